@@ -1,0 +1,74 @@
+// FlowSculpt — sculpting tools and the edits that use them.
+#pragma once
+
+#include "engine/Vec3.h"
+
+#include <string>
+#include <variant>
+#include <vector>
+
+namespace flowsculpt {
+
+enum class ToolShape { Sphere, Cylinder, Box, Capsule, Surface };
+enum class ToolOperation { Add, Remove, Intersect };
+
+const char* toString(ToolShape shape);
+const char* toString(ToolOperation op);
+/// @return false when the name is not a known shape/operation
+bool parseToolShape(const std::string& name, ToolShape& shape);
+bool parseToolOperation(const std::string& name, ToolOperation& op);
+
+/// A tool placed in the world. Placement: the shape is built in its local frame, rotated by
+/// R = Rz·Ry·Rx (angles in degrees about the fixed x, then y, then z axes) and moved to `center`.
+///  - sphere:   radius; length unused
+///  - cylinder: axis +y in the local frame, `length` its full length, centre mid-axis
+///  - box:      half size `radius` in x and z, full size `length` in y
+///  - capsule:  like the cylinder, with hemispherical caps beyond the two ends
+///  - surface:  the triangles of `file` in their own coordinates, rotated then moved;
+///              radius and length unused
+struct Tool {
+    ToolShape shape = ToolShape::Sphere;
+    ToolOperation operation = ToolOperation::Add;
+    Vec3 center;
+    double radius = 0;
+    double length = 0;
+    Vec3 angles;          ///< degrees
+    std::string file;     ///< surface tools only; relative to the file that named it
+    double blend = 0;     ///< fillet radius for smooth add/remove/intersect; 0 = sharp
+
+    /// Signed distance of the analytic shapes at world point p (not for Surface).
+    double signedDistance(const Vec3& p) const;
+    /// World bounding box of the analytic shapes (not for Surface).
+    Aabb bounds() const;
+    /// Throws ConfigError when a dimension is non-positive or non-finite.
+    void validate(const std::string& where) const;
+
+    bool operator==(const Tool& o) const;
+};
+
+/// A capsule from a to b (the stroke of a brush between two mouse samples).
+Tool capsuleBetween(const Vec3& a, const Vec3& b, double radius, ToolOperation op);
+
+/// Grow (positive) or shrink (negative) the whole solid by a distance.
+struct OffsetEdit {
+    double distance = 0;
+    bool operator==(const OffsetEdit& o) const { return distance == o.distance; }
+};
+
+/// Smooth the surface by mean-curvature-like filtering; local inside a sphere when radius > 0.
+struct SmoothEdit {
+    int iterations = 1;
+    Vec3 center;
+    double radius = 0;  ///< 0 = whole surface
+    bool operator==(const SmoothEdit& o) const {
+        return iterations == o.iterations && center == o.center && radius == o.radius;
+    }
+};
+
+/// One entry of the edit document.
+using Edit = std::variant<Tool, OffsetEdit, SmoothEdit>;
+
+/// A short human-readable description ("add cylinder r=0.006 at (…)").
+std::string describe(const Edit& edit);
+
+}  // namespace flowsculpt

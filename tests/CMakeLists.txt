@@ -1,0 +1,27 @@
+# Tests: Catch2, one binary per module, registered with CTest. The Catch2 main is compiled
+# once (object library) and linked into every binary.
+find_package(Catch2 REQUIRED)
+include(Catch)
+
+add_library(catch_main OBJECT catch_main.cpp)
+target_link_libraries(catch_main PUBLIC Catch2::Catch2)
+
+function(flowsculpt_test name)
+  cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${T_SOURCES} $<TARGET_OBJECTS:catch_main>)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(${name} PRIVATE Catch2::Catch2 ${T_LIBS} flowsculpt_warnings)
+  target_compile_definitions(${name} PRIVATE
+    FLOWSCULPT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    FLOWSCULPT_VALIDATION_DIR="${PROJECT_SOURCE_DIR}/../shared/validation"
+    FLOWSCULPT_EXE="$<TARGET_FILE:flowsculpt>")
+  add_dependencies(${name} flowsculpt)
+  add_test(NAME ${name} COMMAND ${name} --durations yes)
+  set_tests_properties(${name} PROPERTIES TIMEOUT 900)
+endfunction()
+
+flowsculpt_test(test_engine
+  SOURCES engine/test_surface_io.cpp engine/test_level_set.cpp engine/test_tools_document.cpp engine/test_cli.cpp
+  LIBS engine ZLIB::ZLIB)
+
+add_subdirectory(bench)

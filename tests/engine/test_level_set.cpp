@@ -1,0 +1,320 @@
+// Level sets against analytic volumes: sphere, CSG lenses, tools, fillets, dirty surfaces,
+// and real third-party geometry (OpenFOAM's tutorial surfaces).
+#include "support/TestSupport.h"
+
+#include "engine/Error.h"
+#include "engine/LevelSet.h"
+#include "engine/TriMesh.h"
+
+#include <cmath>
+#include <map>
+
+using namespace flowsculpt;
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+Tool sphereTool(Vec3 c, double r, ToolOperation op = ToolOperation::Add) {
+    Tool t;
+    t.shape = ToolShape::Sphere;
+    t.center = c;
+    t.radius = r;
+    t.operation = op;
+    return t;
+}
+
+/// Volume of the intersection of two spheres (radii r1, r2, centres d apart, overlapping).
+double lensVolume(double r1, double r2, double d) {
+    return kPi * std::pow(r1 + r2 - d, 2) * (d * d + 2 * d * r2 - 3 * r2 * r2 + 2 * d * r1 + 6 * r1 * r2 - 3 * r1 * r1) /
+           (12 * d);
+}
+double sphereVolume(double r) { return 4.0 / 3.0 * kPi * r * r * r; }
+
+TriMesh unitCube() {
+    TriMesh m;
+    for (int i = 0; i < 8; ++i) m.vertices.push_back({double(i & 1), double((i >> 1) & 1), double((i >> 2) & 1)});
+    m.triangles = {{0, 2, 1}, {1, 2, 3}, {4, 5, 6}, {5, 7, 6}, {0, 1, 4}, {1, 5, 4},
+                   {2, 6, 3}, {3, 6, 7}, {0, 4, 2}, {2, 4, 6}, {1, 3, 5}, {3, 7, 5}};
+    return m;
+}
+
+TriMesh icosphere(int subdivisions, double radius, Vec3 centre = {}) {
+    const double t = (1 + std::sqrt(5.0)) / 2;
+    TriMesh m;
+    m.vertices = {{-1, t, 0}, {1, t, 0}, {-1, -t, 0}, {1, -t, 0}, {0, -1, t}, {0, 1, t},
+                  {0, -1, -t}, {0, 1, -t}, {t, 0, -1}, {t, 0, 1}, {-t, 0, -1}, {-t, 0, 1}};
+    m.triangles = {{0, 11, 5}, {0, 5, 1}, {0, 1, 7}, {0, 7, 10}, {0, 10, 11}, {1, 5, 9}, {5, 11, 4},
+                   {11, 10, 2}, {10, 7, 6}, {7, 1, 8}, {3, 9, 4}, {3, 4, 2}, {3, 2, 6}, {3, 6, 8},
+                   {3, 8, 9}, {4, 9, 5}, {2, 4, 11}, {6, 2, 10}, {8, 6, 7}, {9, 8, 1}};
+    for (int s = 0; s < subdivisions; ++s) {
+        std::vector<std::array<std::uint32_t, 3>> next;
+        std::map<std::pair<std::uint32_t, std::uint32_t>, std::uint32_t> mid;
+        auto midpoint = [&](std::uint32_t a, std::uint32_t b) {
+            auto key = std::minmax(a, b);
+            auto it = mid.find(key);
+            if (it != mid.end()) return it->second;
+            m.vertices.push_back((m.vertices[a] + m.vertices[b]) * 0.5);
+            return mid[key] = std::uint32_t(m.vertices.size() - 1);
+        };
+        for (auto tri : m.triangles) {
+            const std::uint32_t a = midpoint(tri[0], tri[1]), b = midpoint(tri[1], tri[2]), c = midpoint(tri[2], tri[0]);
+            next.push_back({tri[0], a, c});
+            next.push_back({tri[1], b, a});
+            next.push_back({tri[2], c, b});
+            next.push_back({a, b, c});
+        }
+        m.triangles = next;
+    }
+    for (Vec3& v : m.vertices) v = normalized(v) * radius + centre;
+    return m;
+}
+
+}  // namespace
+
+TEST_CASE("sphere level set: volume within 1% at 64 voxels per diameter", "[levelset]") {
+    const double r = 0.5, h = 1.0 / 64;
+    const LevelSet ls = LevelSet::fromTool(sphereTool({0.1, -0.2, 0.3}, r), h);
+    CHECK_THAT(ls.volume(), test::NearRel(sphereVolume(r), 0.01));
+    CHECK_THAT(ls.area(), test::NearRel(4 * kPi * r * r, 0.01));
+    CHECK_THAT(ls.signedDistance({0.1, -0.2, 0.3}), test::Near(-ls.halfWidth(), 1e-6, 0));  // saturated inside
+    CHECK_THAT(ls.signedDistance({0.1 + 0.5, -0.2, 0.3}), test::Near(0.0, 0.1 * h, 0));
+    CHECK_THAT(ls.signedDistance({0.1 + 0.51, -0.2, 0.3}), test::Near(0.01, 0.1 * h, 0));
+    const Vec3 g = ls.gradient({0.1, -0.2 + 0.5, 0.3});
+    CHECK_THAT(g.y, test::Near(1.0, 0.02, 0));
+    const Aabb b = ls.bounds();
+    CHECK_THAT(b.min.x, test::Near(0.1 - r, 0.5 * h, 0));
+    CHECK_THAT(b.max.z, test::Near(0.3 + r, 0.5 * h, 0));
+    CHECK(ls.activeVoxelCount() > 0);
+}
+
+TEST_CASE("sphere from a triangle surface: winding-number sign, volume converges", "[levelset]") {
+    const TriMesh sphere = icosphere(5, 0.5);
+    double previousError = 1e9;
+    for (double h : {1.0 / 16, 1.0 / 32, 1.0 / 64}) {
+        const LevelSet ls = LevelSet::fromSurface(sphere, h);
+        const double err = std::fabs(ls.volume() - std::fabs(sphere.signedVolume())) / std::fabs(sphere.signedVolume());
+        INFO("h = " << h << " rel. error " << err);
+        CHECK(err < previousError);
+        previousError = err;
+    }
+    CHECK(previousError < 0.005);
+}
+
+TEST_CASE("CSG of overlapping spheres matches the lens formulas", "[levelset][csg]") {
+    const double r1 = 0.5, r2 = 0.4, d = 0.6, h = 1.0 / 80;
+    const double lens = lensVolume(r1, r2, d);
+    const Tool a = sphereTool({0, 0, 0}, r1);
+    const Tool b = sphereTool({d, 0, 0}, r2);
+    const LevelSet base = LevelSet::fromTool(a, h);
+    const LevelSet other = LevelSet::fromTool(b, h);
+    SECTION("union") {
+        LevelSet ls = base;
+        ls.combine(other, ToolOperation::Add);
+        CHECK_THAT(ls.volume(), test::NearRel(sphereVolume(r1) + sphereVolume(r2) - lens, 0.01));
+    }
+    SECTION("difference") {
+        LevelSet ls = base;
+        ls.combine(other, ToolOperation::Remove);
+        CHECK_THAT(ls.volume(), test::NearRel(sphereVolume(r1) - lens, 0.01));
+    }
+    SECTION("intersection") {
+        LevelSet ls = base;
+        ls.combine(other, ToolOperation::Intersect);
+        CHECK_THAT(ls.volume(), test::NearRel(lens, 0.02));
+    }
+}
+
+TEST_CASE("cylinder, box and capsule tools: volumes and placement", "[levelset][tools]") {
+    const double h = 0.01;
+    Tool cyl;
+    cyl.shape = ToolShape::Cylinder;
+    cyl.center = {0.1, 0.2, 0.3};
+    cyl.radius = 0.2;
+    cyl.length = 0.8;
+    cyl.angles = {0, 0, 90};  // +y axis turned about z onto -x
+    const LevelSet c = LevelSet::fromTool(cyl, h);
+    CHECK_THAT(c.volume(), test::NearRel(kPi * 0.2 * 0.2 * 0.8, 0.01));
+    CHECK(c.inside(cyl.center + Vec3{-0.38, 0, 0}));
+    CHECK(c.inside(cyl.center + Vec3{0.38, 0, 0}));
+    CHECK_FALSE(c.inside(cyl.center + Vec3{0, 0.3, 0}));
+
+    Tool box;
+    box.shape = ToolShape::Box;
+    box.center = {0, 0, 0};
+    box.radius = 0.25;  // half size in x and z
+    box.length = 0.3;   // full size in y
+    box.angles = {30, 20, 10};
+    const LevelSet bx = LevelSet::fromTool(box, h);
+    CHECK_THAT(bx.volume(), test::NearRel(0.5 * 0.3 * 0.5, 0.01));
+    const Mat3 r = rotationXYZDegrees(box.angles);
+    CHECK(bx.inside(r * Vec3{0.24, 0.14, -0.24}));
+    CHECK_FALSE(bx.inside(r * Vec3{0.26, 0, 0}));
+
+    Tool cap;
+    cap.shape = ToolShape::Capsule;
+    cap.radius = 0.15;
+    cap.length = 0.5;
+    cap.angles = {90, 0, 0};  // axis onto +z
+    const LevelSet cp = LevelSet::fromTool(cap, h);
+    CHECK_THAT(cp.volume(), test::NearRel(kPi * 0.15 * 0.15 * 0.5 + sphereVolume(0.15), 0.01));
+    CHECK(cp.inside({0, 0, 0.39}));
+    CHECK_FALSE(cp.inside({0, 0.39, 0}));
+}
+
+TEST_CASE("rotation convention: R = Rz * Ry * Rx about fixed axes", "[tools]") {
+    const Mat3 rx = rotationXYZDegrees({90, 0, 0});
+    const Vec3 y = rx * Vec3{0, 1, 0};
+    CHECK_THAT(y.z, test::Near(1.0, 1e-12, 0));
+    // x first, then z: y -> z (about x), z stays z (about z).
+    const Vec3 yz = rotationXYZDegrees({90, 0, 90}) * Vec3{0, 1, 0};
+    CHECK_THAT(yz.z, test::Near(1.0, 1e-12, 0));
+    // z only: y -> -x.
+    const Vec3 zx = rotationXYZDegrees({0, 0, 90}) * Vec3{0, 1, 0};
+    CHECK_THAT(zx.x, test::Near(-1.0, 1e-12, 0));
+    const Tool c = capsuleBetween({1, 2, 3}, {1.3, 2.4, 2.0}, 0.1, ToolOperation::Add);
+    const Vec3 axis = rotationXYZDegrees(c.angles) * Vec3{0, 1, 0} * (0.5 * c.length);
+    CHECK_THAT((c.center + axis).x, test::Near(1.3, 1e-12, 0));
+    CHECK_THAT((c.center + axis).y, test::Near(2.4, 1e-12, 0));
+    CHECK_THAT((c.center + axis).z, test::Near(2.0, 1e-12, 0));
+}
+
+TEST_CASE("blend radius makes a fillet", "[levelset][csg][blend]") {
+    const double h = 1.0 / 100, r = 0.3, d = 0.5, k = 0.1;
+    const LevelSet a = LevelSet::fromTool(sphereTool({0, 0, 0}, r), h);
+    const LevelSet b = LevelSet::fromTool(sphereTool({d, 0, 0}, r), h);
+    LevelSet sharp = a;
+    sharp.combine(b, ToolOperation::Add);
+    LevelSet smooth = a;
+    smooth.combine(LevelSet::fromTool(sphereTool({d, 0, 0}, r), h, {}, k + 2 * h), ToolOperation::Add, k);
+    const double vSharp = sharp.volume(), vSmooth = smooth.volume();
+    // The smooth union lies between the sharp union and the union grown by k/4 (the
+    // polynomial blend digs at most k/4 below min(a, b)).
+    const double grown = 2 * sphereVolume(r + k / 4) - lensVolume(r + k / 4, r + k / 4, d);
+    INFO("sharp " << vSharp << " smooth " << vSmooth << " bound " << grown);
+    CHECK(vSmooth > vSharp * 1.002);
+    CHECK(vSmooth < grown);
+    // Material fills the crease at the waist but not far from it.
+    const double waist = std::sqrt(r * r - d * d / 4);
+    const Vec3 crease{d / 2, waist + 0.01, 0};
+    CHECK_FALSE(sharp.inside(crease));
+    CHECK(smooth.inside(crease));
+    CHECK_FALSE(smooth.inside({-r - 0.02, 0, 0}));
+    // Fillets on removal: the difference keeps more than the sharp difference at the rim.
+    LevelSet cut = a, cutSmooth = a;
+    cut.combine(b, ToolOperation::Remove);
+    cutSmooth.combine(LevelSet::fromTool(sphereTool({d, 0, 0}, r), h, {}, k + 2 * h), ToolOperation::Remove, k);
+    CHECK(cutSmooth.volume() < cut.volume());  // the rim is rounded off
+}
+
+TEST_CASE("offset and smoothing", "[levelset]") {
+    const double h = 1.0 / 64;
+    LevelSet ls = LevelSet::fromTool(sphereTool({0, 0, 0}, 0.4), h);
+    ls.offset(0.05);
+    CHECK_THAT(ls.volume(), test::NearRel(sphereVolume(0.45), 0.015));
+    ls.offset(-0.1);
+    CHECK_THAT(ls.volume(), test::NearRel(sphereVolume(0.35), 0.015));
+
+    // Local smoothing rounds a box corner and leaves the far corner alone.
+    Tool box;
+    box.shape = ToolShape::Box;
+    box.radius = 0.3;
+    box.length = 0.6;
+    LevelSet b = LevelSet::fromTool(box, h);
+    const double before = b.volume();
+    const Vec3 corner{0.3, 0.3, 0.3};
+    const double farBefore = b.signedDistance({-0.29, -0.29, -0.29});
+    b.smooth(10, corner, 0.15);
+    CHECK(b.volume() < before);
+    CHECK(b.signedDistance({0.29, 0.29, 0.29}) > 0);  // corner eaten
+    CHECK_THAT(b.signedDistance({-0.29, -0.29, -0.29}), test::Near(farBefore, 1e-6, 0));
+}
+
+TEST_CASE("dirty cube (face missing, face duplicated, triangle flipped) keeps its volume", "[levelset][dirty]") {
+    const TriMesh cube = unitCube();
+    TriMesh dirty;
+    dirty.vertices = cube.vertices;
+    for (std::size_t t = 2; t < cube.triangles.size(); ++t) dirty.triangles.push_back(cube.triangles[t]);
+    dirty.triangles.push_back(cube.triangles[2]);
+    dirty.triangles.push_back(cube.triangles[3]);
+    std::swap(dirty.triangles[4][1], dirty.triangles[4][2]);
+    RepairReport report;
+    const LevelSet ls = LevelSet::fromSurface(dirty, 1.0 / 64, {}, nullptr, &report);
+    CHECK_THAT(ls.volume(), test::NearRel(1.0, 0.02));
+    CHECK(report.holesFilled == 1);
+    CHECK(report.duplicatesRemoved == 2);
+    CHECK(report.trianglesFlipped == 1);
+}
+
+TEST_CASE("overlapping shells give their union; self-intersection is harmless", "[levelset][dirty]") {
+    // Two interpenetrating closed spheres, one of them given inside-out.
+    TriMesh a = icosphere(4, 0.5, {0, 0, 0});
+    TriMesh b = icosphere(4, 0.4, {0.6, 0, 0});
+    for (auto& t : b.triangles) std::swap(t[1], t[2]);
+    TriMesh both = a;
+    both.append(b);
+    const LevelSet ls = LevelSet::fromSurface(both, 1.0 / 64);
+    const double expected = sphereVolume(0.5) + sphereVolume(0.4) - lensVolume(0.5, 0.4, 0.6);
+    CHECK_THAT(ls.volume(), test::NearRel(expected, 0.02));
+    // A surface that encloses nothing is an error, not an empty solid.
+    TriMesh sheet;
+    sheet.vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 1, 0}};
+    sheet.triangles = {{0, 1, 2}, {1, 3, 2}};
+    CHECK_THROWS_WITH(LevelSet::fromSurface(sheet, 0.05), Catch::Contains("encloses nothing"));
+}
+
+TEST_CASE("VDB and extracted surface round trip", "[levelset][io]") {
+    test::TempDir dir;
+    const LevelSet ls = LevelSet::fromTool(sphereTool({0, 0, 0}, 0.5), 1.0 / 32);
+    ls.writeVdb(dir.file("s.vdb"));
+    const LevelSet back = LevelSet::readVdb(dir.file("s.vdb"));
+    CHECK(back.activeVoxelCount() == ls.activeVoxelCount());
+    CHECK(back.volume() == ls.volume());
+    const TriMesh surface = ls.extractSurface();
+    CHECK(surface.triangles.size() > 1000);
+    CHECK_THAT(surface.signedVolume(), test::NearRel(ls.volume(), 0.01));  // outward orientation
+    // Partial extraction gives the triangles of a region only.
+    Aabb half;
+    half.min = {0, -1, -1};
+    half.max = {1, 1, 1};
+    const TriMesh part = ls.extractSurface(half);
+    CHECK(part.triangles.size() > surface.triangles.size() / 3);
+    CHECK(part.triangles.size() < 2 * surface.triangles.size() / 3);
+    test::writeText(dir.file("bad.vdb"), "not a vdb");
+    CHECK_THROWS_AS(LevelSet::readVdb(dir.file("bad.vdb")), InputError);
+    if (test::haveTool("vdb_print")) {
+        std::string out;
+        CHECK(test::run("vdb_print " + dir.file("s.vdb"), &out) == 0);
+        CHECK(out.find("geometry") != std::string::npos);
+    }
+}
+
+TEST_CASE("OpenFOAM tutorial surfaces load and give closed level sets", "[levelset][thirdparty]") {
+    const std::string root = "/usr/share/doc/openfoam-examples/examples/";
+    // The flange is closed; the wing is an open extrusion (both span ends missing) given
+    // inside-out: the repair closes it and turns it outward.
+    struct Case { const char* file; double voxelsAcross; std::size_t holes; };
+    for (const Case& c : {Case{"resources/geometry/flange.stl.gz", 96, 0},
+                          Case{"incompressible/pimpleFoam/RAS/wingMotion/wingMotion_snappyHexMesh/constant/triSurface/wing_5degrees.obj.gz", 128, 2}}) {
+        const std::string path = root + c.file;
+        if (!test::haveFile(path)) continue;
+        INFO(path);
+        RepairReport report;
+        const TriMesh surface = readSurface(path, &report);
+        const double h = surface.bounds().largestExtent() / c.voxelsAcross;
+        const LevelSet ls = LevelSet::fromSurface(surface, h, {}, nullptr, &report);
+        CHECK(report.holesFilled == c.holes);
+        // Closed: the extracted zero level set has no boundary edges, and the solid is not empty.
+        const TriMesh iso = ls.extractSurface();
+        CHECK(ls.volume() > 0);
+        TriMesh check = iso;
+        RepairReport isoReport;
+        repairSurface(check, isoReport);
+        CHECK(isoReport.holesFilled == 0);
+        // The volume agrees with what the repaired (closed, outward) input encloses.
+        TriMesh repaired = surface;
+        RepairReport r;
+        repairSurface(repaired, r);
+        CHECK_THAT(ls.volume(), test::NearRel(repaired.signedVolume(), 0.02));
+    }
+}
