@@ -5,6 +5,7 @@ add_library(engine STATIC
   Document.cpp
   LevelSet.cpp
   MeshRepair.cpp
+  RayCaster.cpp
   SurfaceIO.cpp
   TomlSupport.cpp
   Tool.cpp

@@ -6,6 +6,7 @@
 #include "engine/AtomicFile.h"
 #include "engine/Error.h"
 #include "engine/Progress.h"
+#include "engine/RayCaster.h"
 #include "engine/WindingNumber.h"
 
 #include <openvdb/openvdb.h>
@@ -109,67 +110,95 @@ double defaultVoxelSize(const Aabb& bounds, int voxelsAcross) {
 
 namespace {
 
-/// Gives every active voxel of an unsigned distance grid its sign.
-/// Voxels closer than one voxel to the surface get the winding number's verdict. Farther
-/// voxels take the sign of their 6-neighbour with the smallest distance: the segment to it is
-/// shorter than their distance to the surface, so it cannot cross the surface.
-void signByWindingNumber(FloatGrid& grid, const WindingNumber& winding, double voxel, Progress* progress,
-                         bool threaded) {
+/// Gives every active voxel of an unsigned distance grid its sign from the winding number of
+/// the (repaired, closed, outward) surface. The winding number along a grid line is the
+/// running sum of signed crossings (+1 entering, -1 leaving), so one Embree ray per x-line
+/// signs every voxel on it exactly. Rays are offset by a tiny irrational fraction of a voxel
+/// so they do not run along grid-aligned edges; a line whose crossings do not sum to zero
+/// (a numerically missed or doubled hit) falls back to the fast winding number per voxel.
+void signByRayCrossings(FloatGrid& grid, const TriMesh& mesh, double voxel, Progress* progress, bool threaded) {
     using LeafT = FloatTree::LeafNodeType;
     openvdb::tree::LeafManager<FloatTree> leaves(grid.tree());
-    const float nearLimit = float(voxel * 1.0001);
-    const openvdb::math::Transform& xform = grid.transform();
-    std::atomic<std::size_t> done{0};
     const std::size_t leafCount = leaves.leafCount();
-    auto nearPass = [&](const openvdb::tree::LeafManager<FloatTree>::LeafRange& range) {
-        for (auto leafIt = range.begin(); leafIt; ++leafIt) {
-            LeafT& leaf = *leafIt;
-            for (auto it = leaf.beginValueOn(); it; ++it) {
-                const float d = *it;
-                if (d >= nearLimit) continue;
-                const Vec3 p = fromVdb(xform.indexToWorld(it.getCoord()));
-                if (winding(p) >= 0.5) it.setValue(-d);
-            }
-            const std::size_t n = ++done;
-            if (progress && n % 64 == 0) {
-                progress->update(0.8 * double(n) / double(leafCount));
-            }
+
+    // Lines (y, z) that hold active voxels, and the x extent to cover.
+    auto key = [](int y, int z) { return (std::uint64_t(std::uint32_t(y)) << 32) | std::uint32_t(z); };
+    std::vector<std::uint64_t> lines;
+    lines.reserve(leafCount * 16);
+    openvdb::CoordBBox box = grid.evalActiveVoxelBoundingBox();
+    for (std::size_t i = 0; i < leafCount; ++i) {
+        const LeafT& leaf = leaves.leaf(i);
+        std::uint64_t rows = 0;
+        for (auto it = leaf.cbeginValueOn(); it; ++it) {
+            const Coord c = it.getCoord() - leaf.origin();
+            rows |= 1ull << (c.y() * 8 + c.z());
+        }
+        for (int r = 0; r < 64; ++r)
+            if (rows & (1ull << r)) lines.push_back(key(leaf.origin().y() + r / 8, leaf.origin().z() + r % 8));
+    }
+    if (threaded) tbb::parallel_sort(lines.begin(), lines.end());
+    else std::sort(lines.begin(), lines.end());
+    lines.erase(std::unique(lines.begin(), lines.end()), lines.end());
+
+    const RayCaster rays(mesh);
+    const double jitterY = 0.0012345 * voxel, jitterZ = 0.0021271 * voxel;
+    const double x0 = (box.min().x() - 2) * voxel;
+    const double span = (box.max().x() - box.min().x() + 4) * voxel;
+    std::vector<std::vector<RayCrossing>> crossings(lines.size());
+    std::vector<char> consistent(lines.size(), 1);
+    auto castRays = [&](const tbb::blocked_range<std::size_t>& r) {
+        std::vector<RayCrossing> hits;
+        for (std::size_t i = r.begin(); i != r.end(); ++i) {
+            const int y = int(std::int32_t(lines[i] >> 32)), z = int(std::int32_t(lines[i] & 0xffffffffu));
+            rays.crossings(Vec3{x0, y * voxel + jitterY, z * voxel + jitterZ}, Vec3{1, 0, 0}, span, hits);
+            int sum = 0;
+            for (const RayCrossing& c : hits) sum += c.sign;
+            consistent[i] = sum == 0;
+            crossings[i] = hits;
         }
         progress::checkCancelled(progress);
     };
-    if (threaded) tbb::parallel_for(leaves.leafRange(16), nearPass);
-    else nearPass(leaves.leafRange());
+    progress::update(progress, 0.1);
+    if (threaded) tbb::parallel_for(tbb::blocked_range<std::size_t>(0, lines.size(), 256), castRays);
+    else castRays(tbb::blocked_range<std::size_t>(0, lines.size()));
+    progress::update(progress, 0.6);
 
-    // Far voxels in increasing distance, so each one's nearest neighbour is already signed.
-    struct Far { float d; Coord c; };
-    std::vector<Far> far;
-    for (auto it = grid.tree().cbeginValueOn(); it; ++it)
-        if (*it >= nearLimit) far.push_back({*it, it.getCoord()});
-    auto byDistance = [](const Far& a, const Far& b) { return a.d < b.d; };
-    if (threaded) tbb::parallel_sort(far.begin(), far.end(), byDistance);
-    else std::sort(far.begin(), far.end(), byDistance);
-    auto acc = grid.getAccessor();
-    static const Coord offsets[6] = {Coord(1, 0, 0), Coord(-1, 0, 0), Coord(0, 1, 0),
-                                     Coord(0, -1, 0), Coord(0, 0, 1), Coord(0, 0, -1)};
-    for (std::size_t i = 0; i < far.size(); ++i) {
-        const Far& f = far[i];
-        float best = f.d;
-        float bestValue = 0;
-        bool found = false;
-        for (const Coord& o : offsets) {
-            float v;
-            if (!acc.probeValue(f.c + o, v)) continue;
-            if (std::fabs(v) < best) { best = std::fabs(v); bestValue = v; found = true; }
+    std::unique_ptr<WindingNumber> winding;
+    if (std::find(consistent.begin(), consistent.end(), 0) != consistent.end())
+        winding = std::make_unique<WindingNumber>(mesh);
+    const openvdb::math::Transform& xform = grid.transform();
+    auto signLeaves = [&](const openvdb::tree::LeafManager<FloatTree>::LeafRange& range) {
+        for (auto leafIt = range.begin(); leafIt; ++leafIt) {
+            LeafT& leaf = *leafIt;
+            std::size_t lineOfRow[64];
+            for (int r = 0; r < 64; ++r) {
+                const auto k = key(leaf.origin().y() + r / 8, leaf.origin().z() + r % 8);
+                const auto pos = std::lower_bound(lines.begin(), lines.end(), k);
+                lineOfRow[r] = (pos != lines.end() && *pos == k) ? std::size_t(pos - lines.begin()) : SIZE_MAX;
+            }
+            for (auto it = leaf.beginValueOn(); it; ++it) {
+                const Coord c = it.getCoord();
+                const Coord local = c - leaf.origin();
+                const std::size_t line = lineOfRow[local.y() * 8 + local.z()];
+                bool inside;
+                if (line != SIZE_MAX && consistent[line]) {
+                    const double t = c.x() * voxel - x0;
+                    int w = 0;
+                    for (const RayCrossing& x : crossings[line]) {
+                        if (x.t >= t) break;
+                        w += x.sign;
+                    }
+                    inside = w > 0;
+                } else {
+                    inside = (*winding)(fromVdb(xform.indexToWorld(c))) >= 0.5;
+                }
+                if (inside) it.setValue(-std::fabs(*it));
+            }
         }
-        bool insideVoxel;
-        if (found) insideVoxel = bestValue < 0;
-        else insideVoxel = winding(fromVdb(xform.indexToWorld(f.c))) >= 0.5;  // no descent: ask directly
-        if (insideVoxel) acc.setValueOnly(f.c, -f.d);
-        if (progress && i % 65536 == 0) {
-            progress->update(0.8 + 0.2 * double(i) / double(far.size()));
-            progress::checkCancelled(progress);
-        }
-    }
+    };
+    if (threaded) tbb::parallel_for(leaves.leafRange(16), signLeaves);
+    else signLeaves(leaves.leafRange());
+    progress::update(progress, 1.0);
 }
 
 }  // namespace
@@ -219,8 +248,7 @@ LevelSet LevelSet::fromSurface(const TriMesh& input, double voxelSize, const Lev
 
     // Sign.
     progress::stage(progress, "inside/outside (winding numbers)");
-    const WindingNumber winding(mesh);
-    signByWindingNumber(*grid, winding, voxelSize, progress, options.threaded);
+    signByRayCrossings(*grid, mesh, voxelSize, progress, options.threaded);
     openvdb::tools::signedFloodFill(grid->tree(), options.threaded);
     openvdb::tools::pruneLevelSet(grid->tree(), options.threaded);
 

@@ -2,6 +2,7 @@
 #include "support/TestSupport.h"
 
 #include "engine/AtomicFile.h"
+#include "engine/RayCaster.h"
 #include "engine/Error.h"
 #include "engine/TriMesh.h"
 #include "engine/WindingNumber.h"
@@ -288,4 +289,25 @@ TEST_CASE("fast winding number matches the exact sum", "[winding]") {
         if (rr < 0.95) CHECK_THAT(exact, test::Near(1.0, 1e-9, 0));
         if (rr > 1.05) CHECK_THAT(exact, test::Near(0.0, 1e-9, 0));
     }
+}
+
+TEST_CASE("ray caster: first hit and signed crossings, also through shared edges", "[rays]") {
+    const TriMesh cube = unitCube();
+    const RayCaster rays(cube);
+    const auto hit = rays.firstHit({0.5, 0.5, -1}, {0, 0, 1});
+    REQUIRE(hit.has_value());
+    CHECK_THAT(hit->t, test::Near(1.0, 1e-6, 0));
+    CHECK_THAT(hit->normal.z, test::Near(-1.0, 1e-12, 0));
+    CHECK_FALSE(rays.firstHit({2, 2, -1}, {0, 0, 1}).has_value());
+    std::vector<RayCrossing> xs;
+    // Through the diagonal shared by the two triangles of the bottom and top faces.
+    rays.crossings({0.3, 0.3, -1}, {0, 0, 1}, 10, xs);
+    REQUIRE(xs.size() == 2);
+    CHECK(xs[0].sign == +1);
+    CHECK(xs[1].sign == -1);
+    // Through a vertex shared by several triangles.
+    rays.crossings({-1, 0, 0}, {1, 0, 0}, 10, xs);
+    int sum = 0;
+    for (const auto& x : xs) sum += x.sign;
+    CHECK(sum == 0);
 }
