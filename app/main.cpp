@@ -7,10 +7,25 @@
 #include <CLI/CLI.hpp>
 
 #include <cstdio>
+#include <cstdlib>
+#include <unistd.h>
 #include <exception>
+
+namespace {
+/// Large meshes allocate gigabytes of fresh pages; with transparent huge pages the kernel
+/// zeroes and maps them in 2 MiB steps instead of 4 KiB ones (the mesher runs about twice
+/// as fast here). glibc enables that only through GLIBC_TUNABLES at start-up, so set it and
+/// re-execute once.
+void enableHugePages(char** argv) {
+    if (std::getenv("GLIBC_TUNABLES") || std::getenv("FLOWSCULPT_NO_HUGEPAGES")) return;
+    ::setenv("GLIBC_TUNABLES", "glibc.malloc.hugetlb=1", 1);
+    ::execv("/proc/self/exe", argv);  // returns only on failure: carry on without
+}
+}  // namespace
 
 int main(int argc, char** argv) {
     using namespace flowsculpt;
+    enableHugePages(argv);
     CLI::App cli{"FlowSculpt: sculpt turbomachinery geometry and see the flow respond"};
     cli.require_subcommand(0, 1);
     bool quiet = false;

@@ -5,11 +5,13 @@ add_library(engine STATIC
   Document.cpp
   LevelSet.cpp
   MeshRepair.cpp
+  OctreeMesher.cpp
   RayCaster.cpp
   SurfaceIO.cpp
   TomlSupport.cpp
   Tool.cpp
   ToolFile.cpp
+  VolumeMesh.cpp
   WindingNumber.cpp
 )
 target_include_directories(engine PUBLIC ${PROJECT_SOURCE_DIR})

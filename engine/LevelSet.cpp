@@ -328,8 +328,9 @@ LevelSet LevelSet::fromTool(const Tool& tool, double voxelSize, const LevelSetOp
     const double band = options.halfWidthVoxels * voxelSize + std::max(0.0, extraBand);
     LevelSet ls;
     ls.impl_->voxel = voxelSize;
-    ls.impl_->grid = rasterise([&](const Vec3& p) { return tool.signedDistance(p); }, tool.bounds(), voxelSize,
-                               band, options.threaded);
+    const Mat3 toLocal = rotationXYZDegrees(tool.angles).transposed();
+    ls.impl_->grid = rasterise([&](const Vec3& p) { return tool.localSignedDistance(toLocal * (p - tool.center)); },
+                               tool.bounds(), voxelSize, band, options.threaded);
     return ls;
 }
 
@@ -440,6 +441,33 @@ Aabb LevelSet::bounds() const {
         box.expand(Vec3{c.x() * h, c.y() * h, c.z() * h} - n * double(v));
     }
     return box;
+}
+
+std::vector<Vec3> LevelSet::surfacePoints() const {
+    std::vector<Vec3> out;
+    if (!impl_->grid) return out;
+    const double h = impl_->voxel;
+    openvdb::tree::LeafManager<const FloatTree> leaves(impl_->grid->tree());
+    std::vector<std::vector<Vec3>> perLeaf(leaves.leafCount());
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves.leafCount(), 16), [&](const auto& r) {
+        FloatGrid::ConstAccessor acc = impl_->grid->getConstAccessor();
+        for (std::size_t i = r.begin(); i != r.end(); ++i) {
+            for (auto it = leaves.leaf(i).cbeginValueOn(); it; ++it) {
+                const float v = *it;
+                if (std::fabs(v) >= h) continue;
+                const Coord c = it.getCoord();
+                const Vec3 gr{acc.getValue(c.offsetBy(1, 0, 0)) - acc.getValue(c.offsetBy(-1, 0, 0)),
+                              acc.getValue(c.offsetBy(0, 1, 0)) - acc.getValue(c.offsetBy(0, -1, 0)),
+                              acc.getValue(c.offsetBy(0, 0, 1)) - acc.getValue(c.offsetBy(0, 0, -1))};
+                perLeaf[i].push_back(Vec3{c.x() * h, c.y() * h, c.z() * h} - normalized(gr) * double(v));
+            }
+        }
+    });
+    std::size_t n = 0;
+    for (const auto& v : perLeaf) n += v.size();
+    out.reserve(n);
+    for (const auto& v : perLeaf) out.insert(out.end(), v.begin(), v.end());
+    return out;
 }
 
 TriMesh LevelSet::extractSurface(double adaptivity) const { return extractSurface(Aabb{}, adaptivity); }

@@ -63,6 +63,9 @@ public:
     double area() const;
     /// World bounding box of the zero level set (to within a fraction of a voxel).
     Aabb bounds() const;
+    /// Points on the zero level set: the voxel centres within one voxel of it, projected
+    /// onto it (p - φ ∇φ). About two per voxel face of surface; for meshing and picking.
+    std::vector<Vec3> surfacePoints() const;
     std::uint64_t activeVoxelCount() const;
     std::uint64_t memoryBytes() const;
 

@@ -70,7 +70,10 @@ double capsuleDistance(const Vec3& p, double radius, double halfLength) {
 }  // namespace
 
 double Tool::signedDistance(const Vec3& p) const {
-    const Vec3 local = rotationXYZDegrees(angles).transposed() * (p - center);
+    return localSignedDistance(rotationXYZDegrees(angles).transposed() * (p - center));
+}
+
+double Tool::localSignedDistance(const Vec3& local) const {
     switch (shape) {
     case ToolShape::Sphere: return flowsculpt::length(local) - radius;
     case ToolShape::Cylinder: return cylinderDistance(local, radius, 0.5 * length);

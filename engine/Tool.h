@@ -38,6 +38,8 @@ struct Tool {
 
     /// Signed distance of the analytic shapes at world point p (not for Surface).
     double signedDistance(const Vec3& p) const;
+    /// Same, for a point already in the tool's frame: Rᵀ (p - center).
+    double localSignedDistance(const Vec3& local) const;
     /// World bounding box of the analytic shapes (not for Surface).
     Aabb bounds() const;
     /// Throws ConfigError when a dimension is non-positive or non-finite.
