@@ -1,6 +1,8 @@
 # app: the pipeline shared by the GUI and the CLI (flowsculpt_app) and the executable.
 add_library(flowsculpt_app STATIC
+  Case.cpp
   ConsoleProgress.cpp
+  MeshCommand.cpp
   Report.cpp
   SculptCommand.cpp
 )

@@ -1,6 +1,7 @@
 // FlowSculpt — the `flowsculpt` executable: the GUI and the headless subcommands.
 
 #include "app/ConsoleProgress.h"
+#include "app/MeshCommand.h"
 #include "app/SculptCommand.h"
 #include "engine/Error.h"
 
@@ -41,6 +42,19 @@ int main(int argc, char** argv) {
         ->check(CLI::Range(0.0, 1.0));
     sculptCmd->add_option("--out", sculpt.outDir, "output folder")->required();
 
+    app::MeshOptions meshOpts;
+    std::string formats = "vtu,openfoam,fluent";
+    CLI::App* meshCmd = cli.add_subcommand("mesh", "octree cut-Cartesian mesh of a case; VTU, OpenFOAM and Fluent output");
+    meshCmd->add_option("case", meshOpts.caseFile, "case file (TOML)")->required();
+    meshCmd->add_option("--out", meshOpts.outDir, "output folder")->required();
+    meshCmd->add_option("--format", formats, "comma-separated: vtu, openfoam, fluent");
+    meshCmd->add_option("--region", meshOpts.region, "fluid (default; walls become patch 'wall') or all (fluid and solid zones)");
+
+    std::string convertIn, convertOut;
+    CLI::App* convertCmd = cli.add_subcommand("convert", "convert a volume mesh between VTU, OpenFOAM polyMesh and Fluent .msh");
+    convertCmd->add_option("in", convertIn, "input mesh (.vtu, .msh or a polyMesh/case folder)")->required();
+    convertCmd->add_option("out", convertOut, "output mesh (format from the name: .vtu, .msh, or a folder)")->required();
+
     try {
         cli.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
@@ -53,6 +67,26 @@ int main(int argc, char** argv) {
             app::runSculpt(sculpt, &progress);
             progress.finish();
             std::printf("wrote %s/surface.stl, geometry.vdb, report.json\n", sculpt.outDir.c_str());
+            return 0;
+        }
+        if (meshCmd->parsed()) {
+            meshOpts.formats.clear();
+            std::size_t start = 0;
+            while (start <= formats.size()) {
+                const std::size_t comma = formats.find(',', start);
+                const std::string f = formats.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+                if (!f.empty()) meshOpts.formats.push_back(f);
+                if (comma == std::string::npos) break;
+                start = comma + 1;
+            }
+            app::runMesh(meshOpts, &progress);
+            progress.finish();
+            std::printf("wrote %s/report.json\n", meshOpts.outDir.c_str());
+            return 0;
+        }
+        if (convertCmd->parsed()) {
+            app::runConvert(convertIn, convertOut);
+            std::printf("wrote %s\n", convertOut.c_str());
             return 0;
         }
         std::fputs(cli.help().c_str(), stdout);

@@ -3,15 +3,19 @@
 # the headers other modules include.
 add_library(engine STATIC
   Document.cpp
+  FluentIO.cpp
   LevelSet.cpp
+  MeshIO.cpp
   MeshRepair.cpp
   OctreeMesher.cpp
+  OpenFoamIO.cpp
   RayCaster.cpp
   SurfaceIO.cpp
   TomlSupport.cpp
   Tool.cpp
   ToolFile.cpp
   VolumeMesh.cpp
+  VtuIO.cpp
   WindingNumber.cpp
 )
 target_include_directories(engine PUBLIC ${PROJECT_SOURCE_DIR})

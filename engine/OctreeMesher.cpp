@@ -1015,8 +1015,18 @@ OctreeMesh buildOctreeMesh(const LevelSet& geometry, const MesherSettings& s, Pr
 VolumeMesh fluidRegion(const OctreeMesh& m, std::vector<CellField>* fields) {
     std::vector<char> keep(m.solid.size());
     for (std::size_t c = 0; c < keep.size(); ++c) keep[c] = !m.solid[c];
+    // A cyclic face whose partner belongs to the solid is a wall of the fluid region.
+    std::vector<char> toCut(std::size_t(m.mesh.faceCount()), 0);
+    for (const BoundaryPatch& p : m.mesh.patches) {
+        if (p.type != "cyclic") continue;
+        const int other = m.mesh.findPatch(p.neighbourPatch);
+        if (other < 0 || m.mesh.patches[std::size_t(other)].size != p.size) continue;
+        const BoundaryPatch& q = m.mesh.patches[std::size_t(other)];
+        for (std::int64_t k = 0; k < p.size; ++k)
+            if (m.solid[std::size_t(m.mesh.owner[std::size_t(q.start + k)])]) toCut[std::size_t(p.start + k)] = 1;
+    }
     std::vector<std::int32_t> map;
-    VolumeMesh fluid = extractCells(m.mesh, keep, "wall", "wall", &map);
+    VolumeMesh fluid = extractCells(m.mesh, keep, "wall", "wall", &map, &toCut);
     if (fields) *fields = restrictFields(m.cellFields(), map);
     return fluid;
 }

@@ -163,7 +163,8 @@ MeshCheck checkMesh(const VolumeMesh& mesh, double closedTolerance) {
 }
 
 VolumeMesh extractCells(const VolumeMesh& mesh, const std::vector<char>& keep, const std::string& cutPatch,
-                        const std::string& cutPatchType, std::vector<std::int32_t>* cellMapOut) {
+                        const std::string& cutPatchType, std::vector<std::int32_t>* cellMapOut,
+                        const std::vector<char>* toCut) {
     std::vector<std::int32_t> newIndex(std::size_t(mesh.cellCount), -1);
     std::vector<std::int32_t> cellMap;
     for (std::int32_t c = 0; c < mesh.cellCount; ++c)
@@ -203,7 +204,9 @@ VolumeMesh extractCells(const VolumeMesh& mesh, const std::vector<char>& keep, c
         q.start = out.faceCount();
         for (std::int64_t f = p.start; f < p.start + p.size; ++f) {
             const std::int32_t o = newIndex[std::size_t(mesh.owner[std::size_t(f)])];
-            if (o >= 0) addFace(f, false, o);
+            if (o < 0) continue;
+            if (toCut && (*toCut)[std::size_t(f)]) cutFaces.push_back(f);
+            else addFace(f, false, o);
         }
         q.size = out.faceCount() - q.start;
         out.patches.push_back(q);

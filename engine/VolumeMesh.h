@@ -87,8 +87,11 @@ MeshCheck checkMesh(const VolumeMesh& mesh, double closedTolerance = 1e-12);
 /// The sub-mesh of the cells where keep[c] is true. Faces between a kept and a dropped cell
 /// become boundary faces of patch `cutPatch` (created with type `cutPatchType`); points not
 /// used are dropped. Cell zones and fields are restricted; `cellMap` receives old indices.
+/// `toCut` (optional, per face) moves kept boundary faces into the cut patch as well (cyclic
+/// faces whose partner cell was dropped).
 VolumeMesh extractCells(const VolumeMesh& mesh, const std::vector<char>& keep, const std::string& cutPatch,
-                        const std::string& cutPatchType, std::vector<std::int32_t>* cellMap = nullptr);
+                        const std::string& cutPatchType, std::vector<std::int32_t>* cellMap = nullptr,
+                        const std::vector<char>* toCut = nullptr);
 
 /// Restricts cell fields to the cells of a cell map from extractCells.
 std::vector<CellField> restrictFields(const std::vector<CellField>& fields, const std::vector<std::int32_t>& cellMap);

@@ -1,0 +1,124 @@
+#include "app/MeshCommand.h"
+
+#include "app/Case.h"
+#include "app/Report.h"
+#include "engine/AtomicFile.h"
+#include "engine/Document.h"
+#include "engine/Error.h"
+#include "engine/MeshIO.h"
+#include "engine/OctreeMesher.h"
+#include "engine/Progress.h"
+
+#include <algorithm>
+#include <filesystem>
+
+namespace flowsculpt::app {
+
+namespace fs = std::filesystem;
+
+void writeOpenFoamCaseFiles(const std::string& caseDir) {
+    const fs::path system = fs::path(caseDir) / "system";
+    fs::create_directories(system);
+    const std::string head = "FoamFile\n{\n    version 2.0;\n    format ascii;\n    class dictionary;\n    object ";
+    auto put = [&](const char* name, const std::string& body) {
+        writeFileAtomically((system / name).string(), [&](std::ostream& out) { out << head << name << ";\n}\n\n" << body; }, false);
+    };
+    put("controlDict", "application simpleFoam;\nstartFrom startTime;\nstartTime 0;\nstopAt endTime;\nendTime 1;\n"
+                       "deltaT 1;\nwriteControl timeStep;\nwriteInterval 1;\nwriteFormat ascii;\nwritePrecision 12;\n");
+    put("fvSchemes", "ddtSchemes { default steadyState; }\ngradSchemes { default Gauss linear; }\n"
+                     "divSchemes { default none; }\nlaplacianSchemes { default Gauss linear corrected; }\n"
+                     "interpolationSchemes { default linear; }\nsnGradSchemes { default corrected; }\n");
+    put("fvSolution", "solvers {}\nSIMPLE { nNonOrthogonalCorrectors 0; }\n");
+}
+
+void runMesh(const MeshOptions& options, Progress* progress) {
+    for (const std::string& f : options.formats)
+        if (f != "vtu" && f != "openfoam" && f != "fluent")
+            throw ConfigError("--format: unknown format '" + f + "' (expected vtu, openfoam, fluent)");
+    if (options.region != "fluid" && options.region != "all")
+        throw ConfigError("--region must be 'fluid' or 'all'");
+    StageTimer timer;
+    timer.start("read_case");
+    const CaseFile c = readCase(options.caseFile);
+    if (!c.hasDomain) throw InputError(options.caseFile, "", "missing [domain] table: the mesher needs min, max and cells");
+
+    timer.start("geometry");
+    Document doc;
+    buildGeometry(c, doc, progress);
+
+    timer.start("mesh");
+    OctreeMesh mesh;
+    try {
+        mesh = buildOctreeMesh(doc.geometry(), c.mesher, progress);
+    } catch (const ConfigError& e) {
+        const std::string msg = e.what();
+        if (msg.find("seed") != std::string::npos && c.seedLine > 0) throw InputError(c.path, lineRef(c.seedLine), msg);
+        throw InputError(c.path, "", msg);
+    }
+
+    timer.start("write");
+    fs::create_directories(options.outDir);
+    const fs::path out(options.outDir);
+    auto wants = [&](const char* f) { return std::find(options.formats.begin(), options.formats.end(), f) != options.formats.end(); };
+    std::vector<CellField> fields = mesh.cellFields();
+    if (wants("vtu")) {
+        progress::stage(progress, "write mesh.vtu");
+        writeVtu((out / "mesh.vtu").string(), mesh.mesh, fields);
+    }
+    VolumeMesh exported;
+    const VolumeMesh* target = &mesh.mesh;
+    if ((wants("openfoam") || wants("fluent")) && options.region == "fluid") {
+        exported = fluidRegion(mesh, nullptr);
+        target = &exported;
+    }
+    if (wants("openfoam")) {
+        progress::stage(progress, "write openfoam/constant/polyMesh");
+        const fs::path caseDir = out / "openfoam";
+        writeOpenFoam((caseDir / "constant" / "polyMesh").string(), *target);
+        writeOpenFoamCaseFiles(caseDir.string());
+    }
+    if (wants("fluent")) {
+        progress::stage(progress, "write mesh.msh");
+        writeFluent((out / "mesh.msh").string(), *target);
+    }
+    timer.stop();
+
+    nlohmann::json report;
+    report["case"] = options.caseFile;
+    report["cells"] = {{"total", mesh.mesh.cellCount}, {"fluid", mesh.fluidCells}, {"solid", mesh.solidCells}, {"cut", mesh.cutCells}};
+    report["cells_per_level"] = mesh.cellsPerLevel;
+    report["faces"] = mesh.mesh.faceCount();
+    report["internal_faces"] = mesh.mesh.internalFaceCount();
+    report["points"] = mesh.mesh.pointCount();
+    nlohmann::json voids = nlohmann::json::array();
+    for (const VoidRegion& v : mesh.voids)
+        voids.push_back({{"cells", v.cells}, {"volume", v.volume}, {"point", {v.point.x, v.point.y, v.point.z}}});
+    report["voids"] = voids;
+    report["memory_bytes"] = mesh.memoryEstimateBytes;
+    report["voxel"] = doc.voxelSize();
+    report["geometry_active_voxels"] = doc.geometry().activeVoxelCount();
+    nlohmann::json patches = nlohmann::json::array();
+    for (const BoundaryPatch& p : mesh.mesh.patches) patches.push_back({{"name", p.name}, {"type", p.type}, {"faces", p.size}});
+    report["patches"] = patches;
+    if (options.region == "fluid" && (wants("openfoam") || wants("fluent")))
+        report["exported"] = {{"region", "fluid"}, {"cells", target->cellCount}, {"faces", target->faceCount()}, {"points", target->pointCount()}};
+    nlohmann::json seconds = timer.seconds();
+    for (const auto& [stage, s] : mesh.seconds) seconds["mesh_" + stage] = s;
+    report["seconds"] = seconds;
+    const double meshSeconds = seconds.value("mesh", 0.0);
+    report["cells_per_second"] = meshSeconds > 0 ? double(mesh.mesh.cellCount) / meshSeconds : 0.0;
+    writeJson((out / "report.json").string(), report);
+}
+
+void runConvert(const std::string& in, const std::string& out) {
+    std::vector<CellField> fields;
+    const VolumeMesh mesh = readMesh(in, &fields);
+    if (meshFormatOf(out) == MeshFormat::OpenFoam && fs::path(out).filename() != "polyMesh") {
+        writeMesh(out, mesh, fields);
+        writeOpenFoamCaseFiles(out);
+    } else {
+        writeMesh(out, mesh, fields);
+    }
+}
+
+}  // namespace flowsculpt::app
