@@ -16,21 +16,6 @@ namespace flowsculpt::app {
 
 namespace fs = std::filesystem;
 
-void writeOpenFoamCaseFiles(const std::string& caseDir) {
-    const fs::path system = fs::path(caseDir) / "system";
-    fs::create_directories(system);
-    const std::string head = "FoamFile\n{\n    version 2.0;\n    format ascii;\n    class dictionary;\n    object ";
-    auto put = [&](const char* name, const std::string& body) {
-        writeFileAtomically((system / name).string(), [&](std::ostream& out) { out << head << name << ";\n}\n\n" << body; }, false);
-    };
-    put("controlDict", "application simpleFoam;\nstartFrom startTime;\nstartTime 0;\nstopAt endTime;\nendTime 1;\n"
-                       "deltaT 1;\nwriteControl timeStep;\nwriteInterval 1;\nwriteFormat ascii;\nwritePrecision 12;\n");
-    put("fvSchemes", "ddtSchemes { default steadyState; }\ngradSchemes { default Gauss linear; }\n"
-                     "divSchemes { default none; }\nlaplacianSchemes { default Gauss linear corrected; }\n"
-                     "interpolationSchemes { default linear; }\nsnGradSchemes { default corrected; }\n");
-    put("fvSolution", "solvers {}\nSIMPLE { nNonOrthogonalCorrectors 0; }\n");
-}
-
 void runMesh(const MeshOptions& options, Progress* progress) {
     for (const std::string& f : options.formats)
         if (f != "vtu" && f != "openfoam" && f != "fluent")
@@ -75,7 +60,7 @@ void runMesh(const MeshOptions& options, Progress* progress) {
         progress::stage(progress, "write openfoam/constant/polyMesh");
         const fs::path caseDir = out / "openfoam";
         writeOpenFoam((caseDir / "constant" / "polyMesh").string(), *target);
-        writeOpenFoamCaseFiles(caseDir.string());
+        writeOpenFoamSystemFiles(caseDir.string());
     }
     if (wants("fluent")) {
         progress::stage(progress, "write mesh.msh");
@@ -115,7 +100,7 @@ void runConvert(const std::string& in, const std::string& out) {
     const VolumeMesh mesh = readMesh(in, &fields);
     if (meshFormatOf(out) == MeshFormat::OpenFoam && fs::path(out).filename() != "polyMesh") {
         writeMesh(out, mesh, fields);
-        writeOpenFoamCaseFiles(out);
+        writeOpenFoamSystemFiles(out);
     } else {
         writeMesh(out, mesh, fields);
     }

@@ -25,8 +25,4 @@ void runMesh(const MeshOptions& options, Progress* progress);
 /// Reads IN (VTU, .msh or a polyMesh folder) and writes OUT in the format its name implies.
 void runConvert(const std::string& in, const std::string& out);
 
-/// Writes an OpenFOAM case skeleton (system/controlDict, fvSchemes, fvSolution) beside
-/// constant/polyMesh so OpenFOAM's utilities run on it.
-void writeOpenFoamCaseFiles(const std::string& caseDir);
-
 }  // namespace flowsculpt::app

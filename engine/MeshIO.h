@@ -31,6 +31,9 @@ VolumeMesh readVtu(const std::string& path, std::vector<CellField>* fields = nul
 
 /// Writes `dir`/points, faces, owner, neighbour, boundary, cellZones (dir is the polyMesh folder).
 void writeOpenFoam(const std::string& polyMeshDir, const VolumeMesh& mesh);
+/// Writes an OpenFOAM case skeleton (system/controlDict, fvSchemes, fvSolution) so that
+/// OpenFOAM's utilities (checkMesh ...) run on caseDir/constant/polyMesh.
+void writeOpenFoamSystemFiles(const std::string& caseDir);
 /// Reads a polyMesh folder (or a case folder holding constant/polyMesh); .gz files allowed.
 VolumeMesh readOpenFoam(const std::string& path);
 

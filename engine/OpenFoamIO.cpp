@@ -143,6 +143,21 @@ void writeOpenFoam(const std::string& polyMeshDir, const VolumeMesh& mesh) {
     }
 }
 
+void writeOpenFoamSystemFiles(const std::string& caseDir) {
+    const fs::path system = fs::path(caseDir) / "system";
+    fs::create_directories(system);
+    const std::string head = "FoamFile\n{\n    version 2.0;\n    format ascii;\n    class dictionary;\n    object ";
+    auto put = [&](const char* name, const std::string& body) {
+        writeFileAtomically((system / name).string(), [&](std::ostream& out) { out << head << name << ";\n}\n\n" << body; }, false);
+    };
+    put("controlDict", "application simpleFoam;\nstartFrom startTime;\nstartTime 0;\nstopAt endTime;\nendTime 1;\n"
+                       "deltaT 1;\nwriteControl timeStep;\nwriteInterval 1;\nwriteFormat ascii;\nwritePrecision 12;\n");
+    put("fvSchemes", "ddtSchemes { default steadyState; }\ngradSchemes { default Gauss linear; }\n"
+                     "divSchemes { default none; }\nlaplacianSchemes { default Gauss linear corrected; }\n"
+                     "interpolationSchemes { default linear; }\nsnGradSchemes { default corrected; }\n");
+    put("fvSolution", "solvers {}\nSIMPLE { nNonOrthogonalCorrectors 0; }\n");
+}
+
 // ---------------------------------------------------------------------------------------------
 // Reading
 // ---------------------------------------------------------------------------------------------

@@ -21,7 +21,8 @@ function(flowsculpt_test name)
 endfunction()
 
 flowsculpt_test(test_engine
-  SOURCES engine/test_surface_io.cpp engine/test_level_set.cpp engine/test_tools_document.cpp engine/test_cli.cpp
+  SOURCES engine/test_surface_io.cpp engine/test_level_set.cpp engine/test_tools_document.cpp engine/test_mesher.cpp
+          engine/test_mesh_io.cpp engine/test_cli.cpp
   LIBS engine ZLIB::ZLIB)
 
 add_subdirectory(bench)
