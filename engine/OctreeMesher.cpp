@@ -296,6 +296,39 @@ void radixSortUnique(Keys& keys) {
     keys.erase(std::unique(keys.begin(), keys.end()), keys.end());
 }
 
+/// Index of lattice points (finest-level integer coordinates): a dense array when the
+/// lattice is small compared with the mesh (direct, cache-friendly reads), else a hash.
+class LatticeMap {
+public:
+    LatticeMap(const std::array<std::int64_t, 3>& dims, bool dense, std::size_t expected)
+        : dims_(dims), dense_(dense), hash_(dense ? 1 : expected) {
+        if (dense_) table_.assign(std::size_t(dims[0] * dims[1] * dims[2]), UINT32_MAX);
+    }
+    bool dense() const { return dense_; }
+    std::size_t linear(std::int64_t i, std::int64_t j, std::int64_t k) const {
+        return std::size_t((k * dims_[1] + j) * dims_[0] + i);
+    }
+    std::uint32_t find(std::int64_t i, std::int64_t j, std::int64_t k) const {
+        if (dense_) {
+            if (i < 0 || j < 0 || k < 0 || i >= dims_[0] || j >= dims_[1] || k >= dims_[2]) return UINT32_MAX;
+            return table_[linear(i, j, k)];
+        }
+        return hash_.find(encode(i, j, k));
+    }
+    std::uint32_t find(const std::int64_t c[3]) const { return find(c[0], c[1], c[2]); }
+    void insert(std::int64_t i, std::int64_t j, std::int64_t k, std::uint32_t v) {
+        if (dense_) table_[linear(i, j, k)] = v;
+        else hash_.insert(encode(i, j, k), v);
+    }
+    std::vector<std::uint32_t>& table() { return table_; }
+
+private:
+    std::array<std::int64_t, 3> dims_;
+    bool dense_;
+    KeyIndex hash_;
+    std::vector<std::uint32_t> table_;
+};
+
 struct Leaf {
     std::uint64_t anchor;  ///< Morton code of the min corner on the finest lattice
     std::uint8_t level;
@@ -531,30 +564,63 @@ OctreeMesh buildOctreeMesh(const LevelSet& geometry, const MesherSettings& s, Pr
 
     // ---- Points: every leaf corner on the finest lattice --------------------------------------
     progress::stage(progress, "mesh: points");
-    KeyIndex leafIndex(nLeaves);
+    const std::array<std::int64_t, 3> latticeDims{g.extent(0, L) + 1, g.extent(1, L) + 1, g.extent(2, L) + 1};
+    const double latticePoints = double(latticeDims[0]) * double(latticeDims[1]) * double(latticeDims[2]);
+    const bool dense = latticePoints <= 24.0 * double(nLeaves) + 1e6 && latticePoints * 8 < 0.25 * budget;
+    LatticeMap leafIndex(latticeDims, dense, nLeaves);
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nLeaves, 16384), [&](const auto& r) {
-        for (std::size_t i = r.begin(); i != r.end(); ++i) leafIndex.insert(leaves[i].anchor, std::uint32_t(i));
-    });
-    Keys corners(nLeaves * 8);
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nLeaves, 8192), [&](const auto& r) {
         for (std::size_t i = r.begin(); i != r.end(); ++i) {
             const Ijk a = decode(leaves[i].anchor);
-            const std::int64_t sz = std::int64_t(1) << (L - leaves[i].level);
-            for (int c = 0; c < 8; ++c)
-                corners[8 * i + std::size_t(c)] = encode(a.v[0] + ((c & 1) ? sz : 0), a.v[1] + ((c & 2) ? sz : 0), a.v[2] + ((c & 4) ? sz : 0));
+            leafIndex.insert(a.v[0], a.v[1], a.v[2], std::uint32_t(i));
         }
     });
-    radixSortUnique(corners);
-    KeyIndex pointIndex(corners.size());
-    result.mesh.points.resize(corners.size());
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, corners.size(), 16384), [&](const auto& r) {
-        for (std::size_t i = r.begin(); i != r.end(); ++i) {
-            pointIndex.insert(corners[i], std::uint32_t(i));
-            const Ijk c = decode(corners[i]);
-            result.mesh.points[i] = g.latticePoint(c.v[0], c.v[1], c.v[2]);
-        }
-    });
-    corners = Keys();
+    LatticeMap pointIndex(latticeDims, dense, dense ? 0 : nLeaves * 2);
+    auto cornerOfLeaf = [&](std::size_t i, int c) {
+        const Ijk a = decode(leaves[i].anchor);
+        const std::int64_t sz = std::int64_t(1) << (L - leaves[i].level);
+        return Ijk{{a.v[0] + ((c & 1) ? sz : 0), a.v[1] + ((c & 2) ? sz : 0), a.v[2] + ((c & 4) ? sz : 0)}};
+    };
+    if (dense) {
+        // Mark every corner (the same value from any thread), then number the marks in
+        // lattice order: deterministic, and no sort.
+        std::vector<std::uint32_t>& table = pointIndex.table();
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nLeaves, 8192), [&](const auto& r) {
+            for (std::size_t i = r.begin(); i != r.end(); ++i)
+                for (int c = 0; c < 8; ++c) {
+                    const Ijk q = cornerOfLeaf(i, c);
+                    table[pointIndex.linear(q.v[0], q.v[1], q.v[2])] = 0;
+                }
+        });
+        std::uint32_t next = 0;
+        for (std::uint32_t& v : table)
+            if (v == 0) v = next++ + 1;  // stored +1 so that 0 stays distinguishable while counting
+        result.mesh.points.resize(next);
+        tbb::parallel_for(tbb::blocked_range<std::int64_t>(0, latticeDims[2]), [&](const auto& r) {
+            for (std::int64_t k = r.begin(); k != r.end(); ++k)
+                for (std::int64_t j = 0; j < latticeDims[1]; ++j)
+                    for (std::int64_t i = 0; i < latticeDims[0]; ++i) {
+                        std::uint32_t& v = table[pointIndex.linear(i, j, k)];
+                        if (v == UINT32_MAX) continue;
+                        v -= 1;
+                        result.mesh.points[v] = g.latticePoint(i, j, k);
+                    }
+        });
+    } else {
+        Keys corners(nLeaves * 8);
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nLeaves, 8192), [&](const auto& r) {
+            for (std::size_t i = r.begin(); i != r.end(); ++i)
+                for (int c = 0; c < 8; ++c) corners[8 * i + std::size_t(c)] = encode(cornerOfLeaf(i, c));
+        });
+        radixSortUnique(corners);
+        result.mesh.points.resize(corners.size());
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, corners.size(), 16384), [&](const auto& r) {
+            for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                const Ijk c = decode(corners[i]);
+                pointIndex.insert(c.v[0], c.v[1], c.v[2], std::uint32_t(i));
+                result.mesh.points[i] = g.latticePoint(c.v[0], c.v[1], c.v[2]);
+            }
+        });
+    }
     endStage("points");
 
     // ---- Faces ---------------------------------------------------------------------------------
@@ -603,7 +669,7 @@ OctreeMesh buildOctreeMesh(const LevelSet& geometry, const MesherSettings& s, Pr
     std::vector<Chunk> chunks(nChunks);
     const int uAxis[3] = {1, 2, 0}, vAxis[3] = {2, 0, 1};
 
-    auto pointAt = [&](const std::int64_t c[3]) { return pointIndex.find(encode(c[0], c[1], c[2])); };
+    auto pointAt = [&](const std::int64_t c[3]) { return pointIndex.find(c); };
     // The hanging points strictly inside the edge from p along +axis of length len, in order.
     // A hanging point at a quarter implies one at the half (finer cells come in octets), so
     // recursive midpoints find them all.
@@ -778,8 +844,7 @@ OctreeMesh buildOctreeMesh(const LevelSet& geometry, const MesherSettings& s, Pr
                         }
                         Ijk nc = own;
                         nc.v[a] = n;
-                        const std::uint64_t nAnchor = encode(nc.v[0] << (L - l), nc.v[1] << (L - l), nc.v[2] << (L - l));
-                        const std::uint32_t hit = leafIndex.find(nAnchor);
+                        const std::uint32_t hit = leafIndex.find(nc.v[0] << (L - l), nc.v[1] << (L - l), nc.v[2] << (L - l));
                         if (hit != UINT32_MAX && leaves[hit].level == l) {
                             if (hit > ci) emitOwn(hit, 0, hit, a, side);
                         } else if (hit != UINT32_MAX && leaves[hit].level > l) {
@@ -791,7 +856,7 @@ OctreeMesh buildOctreeMesh(const LevelSet& geometry, const MesherSettings& s, Pr
                                     m[a] = positive ? plane : plane - half;
                                     m[u] = anchor.v[u] + du * half;
                                     m[v] = anchor.v[v] + dv * half;
-                                    const std::uint32_t fine = leafIndex.find(encode(m[0], m[1], m[2]));
+                                    const std::uint32_t fine = leafIndex.find(m);
                                     if (fine == UINT32_MAX) throw Error("mesher: 2:1 balance violated (internal error)");
                                     if (fine <= ci) continue;
                                     FaceOut f{std::uint32_t(ci), fine, 0, fine, std::uint32_t(cellPts.size()), 0};
@@ -805,7 +870,7 @@ OctreeMesh buildOctreeMesh(const LevelSet& geometry, const MesherSettings& s, Pr
                             if (coarse == UINT32_MAX) {
                                 Ijk pc;
                                 for (int k = 0; k < 3; ++k) pc.v[k] = (nc.v[k] >> 1) << (L - l + 1);
-                                coarse = leafIndex.find(encode(pc));
+                                coarse = leafIndex.find(pc.v);
                             }
                             if (coarse == UINT32_MAX) throw Error("mesher: 2:1 balance violated (internal error)");
                             if (coarse > ci) emitOwn(coarse, 0, coarse, a, side);

@@ -50,13 +50,24 @@ std::string xmlEscape(const std::string& s) {
 void writeVtu(const std::string& path, const VolumeMesh& mesh, const std::vector<CellField>& cellFields,
               const std::vector<CellField>& pointFields) {
     const std::size_t nc = std::size_t(mesh.cellCount);
-    // Faces of each cell (outward: reversed where the cell is the neighbour).
-    std::vector<std::vector<std::int64_t>> cellFaces(nc);
+    // Faces of each cell as CSR (counting sort); a face is reversed (~f) where the cell is its
+    // neighbour, so every cell lists its faces outward.
+    std::vector<std::int64_t> cellFaceStart(nc + 1, 0);
     for (std::int64_t f = 0; f < mesh.faceCount(); ++f) {
-        cellFaces[std::size_t(mesh.owner[std::size_t(f)])].push_back(f);
-        if (f < mesh.internalFaceCount()) cellFaces[std::size_t(mesh.neighbour[std::size_t(f)])].push_back(~f);
+        ++cellFaceStart[std::size_t(mesh.owner[std::size_t(f)]) + 1];
+        if (f < mesh.internalFaceCount()) ++cellFaceStart[std::size_t(mesh.neighbour[std::size_t(f)]) + 1];
     }
-    std::vector<std::int64_t> connectivity, offsets, faces, faceOffsets, boundaryPatch, boundaryId;
+    for (std::size_t c = 0; c < nc; ++c) cellFaceStart[c + 1] += cellFaceStart[c];
+    std::vector<std::int64_t> cellFaceList(std::size_t(cellFaceStart[nc]));
+    {
+        std::vector<std::int64_t> fill(cellFaceStart.begin(), cellFaceStart.end() - 1);
+        for (std::int64_t f = 0; f < mesh.faceCount(); ++f) {
+            cellFaceList[std::size_t(fill[std::size_t(mesh.owner[std::size_t(f)])]++)] = f;
+            if (f < mesh.internalFaceCount()) cellFaceList[std::size_t(fill[std::size_t(mesh.neighbour[std::size_t(f)])]++)] = ~f;
+        }
+    }
+    std::vector<std::int32_t> connectivity, faces;
+    std::vector<std::int64_t> offsets(nc), faceOffsets(nc), boundaryPatch, boundaryId;
     std::vector<std::uint8_t> types(nc, kVtkPolyhedron);
     connectivity.reserve(nc * 10);
     faces.reserve(mesh.facePoints.size() * 2 + nc * 8);
@@ -67,8 +78,9 @@ void writeVtu(const std::string& path, const VolumeMesh& mesh, const std::vector
     std::vector<std::int32_t> unique;
     for (std::size_t c = 0; c < nc; ++c) {
         unique.clear();
-        faces.push_back(std::int64_t(cellFaces[c].size()));
-        for (std::int64_t ref : cellFaces[c]) {
+        faces.push_back(std::int32_t(cellFaceStart[c + 1] - cellFaceStart[c]));
+        for (std::int64_t k = cellFaceStart[c]; k < cellFaceStart[c + 1]; ++k) {
+            const std::int64_t ref = cellFaceList[std::size_t(k)];
             const bool reversed = ref < 0;
             const std::int64_t f = reversed ? ~ref : ref;
             const int n = mesh.facePointCount(f);
@@ -84,12 +96,13 @@ void writeVtu(const std::string& path, const VolumeMesh& mesh, const std::vector
                 boundaryId.push_back(f);
             }
         }
-        faceOffsets.push_back(std::int64_t(faces.size()));
+        faceOffsets[c] = std::int64_t(faces.size());
         std::sort(unique.begin(), unique.end());
         unique.erase(std::unique(unique.begin(), unique.end()), unique.end());
         connectivity.insert(connectivity.end(), unique.begin(), unique.end());
-        offsets.push_back(std::int64_t(connectivity.size()));
+        offsets[c] = std::int64_t(connectivity.size());
     }
+    cellFaceList = {};
     std::vector<double> pts(mesh.points.size() * 3);
     for (std::size_t i = 0; i < mesh.points.size(); ++i) {
         pts[3 * i] = mesh.points[i].x;
@@ -110,10 +123,10 @@ void writeVtu(const std::string& path, const VolumeMesh& mesh, const std::vector
 
     std::vector<Block> blocks;
     blocks.push_back({"Float64", "Points", 3, asBytes(pts)});
-    blocks.push_back({"Int64", "connectivity", 1, asBytes(connectivity)});
+    blocks.push_back({"Int32", "connectivity", 1, asBytes(connectivity)});
     blocks.push_back({"Int64", "offsets", 1, asBytes(offsets)});
     blocks.push_back({"UInt8", "types", 1, asBytes(types)});
-    blocks.push_back({"Int64", "faces", 1, asBytes(faces)});
+    blocks.push_back({"Int32", "faces", 1, asBytes(faces)});
     blocks.push_back({"Int64", "faceoffsets", 1, asBytes(faceOffsets)});
     const std::size_t firstCellData = blocks.size();
     for (const CellField& f : cellFields) {
