@@ -9,6 +9,7 @@
 
 #include <cstdio>
 #include <cstdlib>
+#include <malloc.h>
 #include <unistd.h>
 #include <exception>
 
@@ -27,6 +28,12 @@ void enableHugePages(char** argv) {
 int main(int argc, char** argv) {
     using namespace flowsculpt;
     enableHugePages(argv);
+    // Keep freed memory for reuse instead of returning it to the kernel, which would zero it
+    // again on the next large allocation (the mesher's stages hand big buffers to each other).
+    if (!std::getenv("FLOWSCULPT_NO_HUGEPAGES")) {
+        ::mallopt(M_MMAP_MAX, 0);
+        ::mallopt(M_TRIM_THRESHOLD, -1);
+    }
     CLI::App cli{"FlowSculpt: sculpt turbomachinery geometry and see the flow respond"};
     cli.require_subcommand(0, 1);
     bool quiet = false;
@@ -81,7 +88,7 @@ int main(int argc, char** argv) {
             }
             app::runMesh(meshOpts, &progress);
             progress.finish();
-            std::printf("wrote %s/report.json\n", meshOpts.outDir.c_str());
+            if (!quiet) std::printf("wrote %s/report.json\n", meshOpts.outDir.c_str());
             return 0;
         }
         if (convertCmd->parsed()) {

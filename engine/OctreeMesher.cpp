@@ -712,27 +712,27 @@ OctreeMesh buildOctreeMesh(const LevelSet& geometry, const MesherSettings& s, Pr
     // Polygon of the square with min corner `lo` (finest lattice), side len, in the plane
     // normal to axis a: corners c[u][v] and edges along u (at v = 0, 1) and along v (at u = 0, 1),
     // ordered so the right-hand normal points along +a (positive) or -a.
-    auto polygon = [&](const std::int32_t c[2][2], const EdgeList* alongU, const EdgeList* alongV, bool positive,
+    auto polygon = [&](const std::int32_t c[2][2], const EdgeList* const* alongU, const EdgeList* const* alongV, bool positive,
                        std::vector<std::int32_t>& out) {
         // Positive walk: (0,0) -u-> (1,0) -v-> (1,1) -u back-> (0,1) -v back-> (0,0).
         if (positive) {
             out.push_back(c[0][0]);
-            for (int i = 0; i < alongU[0].n; ++i) out.push_back(alongU[0].pts[i]);
+            for (int i = 0; i < alongU[0]->n; ++i) out.push_back(alongU[0]->pts[i]);
             out.push_back(c[1][0]);
-            for (int i = 0; i < alongV[1].n; ++i) out.push_back(alongV[1].pts[i]);
+            for (int i = 0; i < alongV[1]->n; ++i) out.push_back(alongV[1]->pts[i]);
             out.push_back(c[1][1]);
-            for (int i = alongU[1].n - 1; i >= 0; --i) out.push_back(alongU[1].pts[i]);
+            for (int i = alongU[1]->n - 1; i >= 0; --i) out.push_back(alongU[1]->pts[i]);
             out.push_back(c[0][1]);
-            for (int i = alongV[0].n - 1; i >= 0; --i) out.push_back(alongV[0].pts[i]);
+            for (int i = alongV[0]->n - 1; i >= 0; --i) out.push_back(alongV[0]->pts[i]);
         } else {
             out.push_back(c[0][0]);
-            for (int i = 0; i < alongV[0].n; ++i) out.push_back(alongV[0].pts[i]);
+            for (int i = 0; i < alongV[0]->n; ++i) out.push_back(alongV[0]->pts[i]);
             out.push_back(c[0][1]);
-            for (int i = 0; i < alongU[1].n; ++i) out.push_back(alongU[1].pts[i]);
+            for (int i = 0; i < alongU[1]->n; ++i) out.push_back(alongU[1]->pts[i]);
             out.push_back(c[1][1]);
-            for (int i = alongV[1].n - 1; i >= 0; --i) out.push_back(alongV[1].pts[i]);
+            for (int i = alongV[1]->n - 1; i >= 0; --i) out.push_back(alongV[1]->pts[i]);
             out.push_back(c[1][0]);
-            for (int i = alongU[0].n - 1; i >= 0; --i) out.push_back(alongU[0].pts[i]);
+            for (int i = alongU[0]->n - 1; i >= 0; --i) out.push_back(alongU[0]->pts[i]);
         }
     };
     // A general square (used for the quarter faces against finer neighbours).
@@ -759,7 +759,9 @@ OctreeMesh buildOctreeMesh(const LevelSet& geometry, const MesherSettings& s, Pr
             q[v] = v0;
             hangingPoints(q, v, len, ev[k]);
         }
-        polygon(c, eu, ev, positive, out);
+        const EdgeList* pu[2] = {&eu[0], &eu[1]};
+        const EdgeList* pv[2] = {&ev[0], &ev[1]};
+        polygon(c, pu, pv, positive, out);
     };
 
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nChunks, 1), [&](const tbb::blocked_range<std::size_t>& r) {
@@ -810,17 +812,18 @@ OctreeMesh buildOctreeMesh(const LevelSet& geometry, const MesherSettings& s, Pr
                         for (int dv = 0; dv < 2; ++dv) c[du][dv] = cornerOf(a, side, du, dv);
                     // Edge along u at v-offset k, on the face plane (a-offset = side): the edge
                     // along axis u is indexed [u][offset along vAxis[u]][offset along uAxis[v_of_u]].
-                    EdgeList eu[2], ev[2];
+                    const EdgeList* eu[2];
+                    const EdgeList* ev[2];
                     for (int k = 0; k < 2; ++k) {
-                        // Edge along u: its own (u', v') axes are (vAxis... ) — index by actual axes.
+                        // The edge along axis u is indexed by its offsets along uAxis[u], vAxis[u].
                         int offU[3] = {0, 0, 0};
                         offU[a] = side;
                         offU[v] = k;
-                        eu[k] = edge[u][offU[uAxis[u]]][offU[vAxis[u]]];
+                        eu[k] = &edge[u][offU[uAxis[u]]][offU[vAxis[u]]];
                         int offV[3] = {0, 0, 0};
                         offV[a] = side;
                         offV[u] = k;
-                        ev[k] = edge[v][offV[uAxis[v]]][offV[vAxis[v]]];
+                        ev[k] = &edge[v][offV[uAxis[v]]][offV[vAxis[v]]];
                     }
                     polygon(c, eu, ev, side == 1, out);
                 };

@@ -3,7 +3,8 @@ add_executable(bench_engine bench_engine.cpp)
 target_link_libraries(bench_engine PRIVATE engine flowsculpt_warnings)
 target_compile_definitions(bench_engine PRIVATE FLOWSCULPT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_custom_target(bench
-  COMMAND $<TARGET_FILE:bench_engine>
-  DEPENDS bench_engine
+  COMMAND ${CMAKE_COMMAND} -E env GLIBC_TUNABLES=glibc.malloc.hugetlb=1 $<TARGET_FILE:bench_engine>
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bench_mesher.sh $<TARGET_FILE:flowsculpt>
+  DEPENDS bench_engine flowsculpt
   WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
   USES_TERMINAL)
