@@ -10,6 +10,7 @@ add_library(engine STATIC
   OctreeMesher.cpp
   OpenFoamIO.cpp
   RayCaster.cpp
+  SurfaceChunks.cpp
   SurfaceIO.cpp
   TomlSupport.cpp
   Tool.cpp

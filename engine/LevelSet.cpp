@@ -472,13 +472,42 @@ std::vector<Vec3> LevelSet::surfacePoints() const {
 
 TriMesh LevelSet::extractSurface(double adaptivity) const { return extractSurface(Aabb{}, adaptivity); }
 
+namespace {
+/// A copy of the grid restricted to the leaf-sized blocks overlapping `lo..hi` (index space):
+/// leaves are copied, tiles become leaf-sized tiles, so every value inside is exact.
+FloatGrid::Ptr copyRegion(const FloatGrid& grid, const Coord& lo, const Coord& hi) {
+    FloatGrid::Ptr out = FloatGrid::create(grid.background());
+    out->setTransform(grid.transform().copy());
+    out->setGridClass(openvdb::GRID_LEVEL_SET);
+    const FloatTree& tree = grid.tree();
+    FloatTree& dst = out->tree();
+    for (int x = lo.x() & ~7; x <= hi.x(); x += 8)
+        for (int y = lo.y() & ~7; y <= hi.y(); y += 8)
+            for (int z = lo.z() & ~7; z <= hi.z(); z += 8) {
+                const Coord o(x, y, z);
+                if (const auto* leaf = tree.probeConstLeaf(o)) {
+                    dst.addLeaf(new FloatTree::LeafNodeType(*leaf));
+                } else {
+                    float v;
+                    const bool on = tree.probeValue(o, v);
+                    if (on || v != grid.background()) dst.addTile(1, o, v, on);
+                }
+            }
+    return out;
+}
+}  // namespace
+
 TriMesh LevelSet::extractSurface(const Aabb& region, double adaptivity) const {
     TriMesh mesh;
     if (!impl_->grid) return mesh;
     FloatGrid::ConstPtr source = impl_->grid;
     if (!region.empty()) {
-        const Aabb padded = region.padded(3 * impl_->voxel);
-        source = openvdb::tools::clip(*impl_->grid, openvdb::BBoxd(toVdb(padded.min), toVdb(padded.max)));
+        // Padding: the copy's edge (where missing interior tiles read as outside) is at least
+        // two voxels from the region, and triangles are kept by their centroid.
+        const double h = impl_->voxel;
+        const Coord lo(int(std::floor(region.min.x / h)) - 3, int(std::floor(region.min.y / h)) - 3, int(std::floor(region.min.z / h)) - 3);
+        const Coord hi(int(std::ceil(region.max.x / h)) + 3, int(std::ceil(region.max.y / h)) + 3, int(std::ceil(region.max.z / h)) + 3);
+        source = copyRegion(*impl_->grid, lo, hi);
     }
     std::vector<openvdb::Vec3s> points;
     std::vector<openvdb::Vec3I> tris;
@@ -498,7 +527,9 @@ TriMesh LevelSet::extractSurface(const Aabb& region, double adaptivity) const {
         kept.reserve(mesh.triangles.size());
         for (const auto& t : mesh.triangles) {
             const Vec3 c = (mesh.vertices[t[0]] + mesh.vertices[t[1]] + mesh.vertices[t[2]]) / 3.0;
-            if (region.contains(c)) kept.push_back(t);
+            if (c.x >= region.min.x && c.x < region.max.x && c.y >= region.min.y && c.y < region.max.y &&
+                c.z >= region.min.z && c.z < region.max.z)
+                kept.push_back(t);
         }
         mesh.triangles = std::move(kept);
     }

@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <map>
 
 namespace flowsculpt {
 
@@ -136,6 +137,108 @@ void RayCaster::crossings(const Vec3& origin, const Vec3& direction, double tmax
         out[kept++] = out[i];
     }
     out.resize(kept);
+}
+
+}  // namespace flowsculpt
+
+namespace flowsculpt {
+
+struct DynamicRayCaster::Impl {
+    RTCDevice device = nullptr;
+    RTCScene scene = nullptr;
+    struct Entry {
+        unsigned id;
+        std::vector<Vec3> normals;
+    };
+    std::map<std::int64_t, Entry> entries;
+    std::map<unsigned, std::int64_t> keyOfId;
+    std::vector<unsigned> freeIds;
+    unsigned nextId = 0;
+    ~Impl() {
+        if (scene) rtcReleaseScene(scene);
+        if (device) rtcReleaseDevice(device);
+    }
+};
+
+DynamicRayCaster::DynamicRayCaster() : impl_(std::make_unique<Impl>()) {
+    impl_->device = rtcNewDevice("threads=1,set_affinity=0");
+    if (!impl_->device) throw Error("Embree: cannot create a device");
+    impl_->scene = rtcNewScene(impl_->device);
+    rtcSetSceneFlags(impl_->scene, RTCSceneFlags(RTC_SCENE_FLAG_DYNAMIC | RTC_SCENE_FLAG_ROBUST));
+    rtcSetSceneBuildQuality(impl_->scene, RTC_BUILD_QUALITY_LOW);
+}
+DynamicRayCaster::~DynamicRayCaster() = default;
+
+std::size_t DynamicRayCaster::meshCount() const { return impl_->entries.size(); }
+
+void DynamicRayCaster::remove(std::int64_t key) {
+    auto it = impl_->entries.find(key);
+    if (it == impl_->entries.end()) return;
+    rtcDetachGeometry(impl_->scene, it->second.id);
+    impl_->keyOfId.erase(it->second.id);
+    impl_->freeIds.push_back(it->second.id);
+    impl_->entries.erase(it);
+}
+
+void DynamicRayCaster::clear() {
+    std::vector<std::int64_t> keys;
+    for (const auto& [k, e] : impl_->entries) keys.push_back(k);
+    for (std::int64_t k : keys) remove(k);
+}
+
+void DynamicRayCaster::set(std::int64_t key, const TriMesh& mesh) {
+    remove(key);
+    if (mesh.triangles.empty()) return;
+    RTCGeometry geom = rtcNewGeometry(impl_->device, RTC_GEOMETRY_TYPE_TRIANGLE);
+    rtcSetGeometryBuildQuality(geom, RTC_BUILD_QUALITY_LOW);
+    auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float),
+                                                          mesh.vertices.size()));
+    for (std::size_t i = 0; i < mesh.vertices.size(); ++i) {
+        v[3 * i] = float(mesh.vertices[i].x);
+        v[3 * i + 1] = float(mesh.vertices[i].y);
+        v[3 * i + 2] = float(mesh.vertices[i].z);
+    }
+    auto* idx = static_cast<unsigned*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned),
+                                                               mesh.triangles.size()));
+    Impl::Entry entry;
+    entry.normals.resize(mesh.triangles.size());
+    for (std::size_t i = 0; i < mesh.triangles.size(); ++i) {
+        const auto& t = mesh.triangles[i];
+        idx[3 * i] = t[0];
+        idx[3 * i + 1] = t[1];
+        idx[3 * i + 2] = t[2];
+        entry.normals[i] = normalized(cross(mesh.vertices[t[1]] - mesh.vertices[t[0]], mesh.vertices[t[2]] - mesh.vertices[t[0]]));
+    }
+    rtcCommitGeometry(geom);
+    if (!impl_->freeIds.empty()) {
+        entry.id = impl_->freeIds.back();
+        impl_->freeIds.pop_back();
+    } else {
+        entry.id = impl_->nextId++;
+    }
+    rtcAttachGeometryByID(impl_->scene, geom, entry.id);
+    rtcReleaseGeometry(geom);
+    impl_->keyOfId[entry.id] = key;
+    impl_->entries[key] = std::move(entry);
+}
+
+void DynamicRayCaster::commit() { rtcCommitScene(impl_->scene); }
+
+std::optional<RayHit> DynamicRayCaster::firstHit(const Vec3& origin, const Vec3& direction, double tmax) const {
+    const Vec3 d = normalized(direction);
+    RTCIntersectContext ctx;
+    rtcInitIntersectContext(&ctx);
+    RTCRayHit rh = makeRay(origin, d, tmax);
+    rtcIntersect1(impl_->scene, &ctx, &rh);
+    if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return std::nullopt;
+    const auto key = impl_->keyOfId.find(rh.hit.geomID);
+    if (key == impl_->keyOfId.end()) return std::nullopt;
+    RayHit hit;
+    hit.t = rh.ray.tfar;
+    hit.point = origin + d * hit.t;
+    hit.triangle = rh.hit.primID;
+    hit.normal = impl_->entries.at(key->second).normals[rh.hit.primID];
+    return hit;
 }
 
 }  // namespace flowsculpt

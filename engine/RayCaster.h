@@ -46,4 +46,27 @@ private:
     std::unique_ptr<Impl> impl_;
 };
 
+/// A picker over many meshes that change independently (the chunks of a sculpted surface):
+/// an Embree dynamic scene, one geometry per key, so replacing a chunk rebuilds only its BVH.
+class DynamicRayCaster {
+public:
+    DynamicRayCaster();
+    ~DynamicRayCaster();
+    DynamicRayCaster(const DynamicRayCaster&) = delete;
+    DynamicRayCaster& operator=(const DynamicRayCaster&) = delete;
+
+    /// Adds or replaces the mesh stored under `key` (an empty mesh removes it).
+    void set(std::int64_t key, const TriMesh& mesh);
+    void remove(std::int64_t key);
+    void clear();
+    /// Makes the changes visible to queries.
+    void commit();
+    std::optional<RayHit> firstHit(const Vec3& origin, const Vec3& direction, double tmax = 1e30) const;
+    std::size_t meshCount() const;
+
+private:
+    struct Impl;
+    std::unique_ptr<Impl> impl_;
+};
+
 }  // namespace flowsculpt

@@ -4,6 +4,8 @@
 
 #include "engine/Error.h"
 #include "engine/LevelSet.h"
+#include "engine/RayCaster.h"
+#include "engine/SurfaceChunks.h"
 #include "engine/TriMesh.h"
 
 #include <cmath>
@@ -317,4 +319,36 @@ TEST_CASE("OpenFOAM tutorial surfaces load and give closed level sets", "[levels
         repairSurface(repaired, r);
         CHECK_THAT(ls.volume(), test::NearRel(repaired.signedVolume(), 0.02));
     }
+}
+
+TEST_CASE("surface chunks: a local edit re-extracts only nearby chunks, same as a rebuild", "[levelset][chunks]") {
+    const double h = 1.0 / 64;
+    LevelSet ls = LevelSet::fromTool(sphereTool({0, 0, 0}, 0.5), h);
+    SurfaceChunks chunks(16);
+    chunks.rebuild(ls);
+    const std::size_t before = chunks.chunks().size();
+    CHECK(before > 20);
+    CHECK_THAT(chunks.merged().area(), test::NearRel(ls.extractSurface().area(), 1e-9));
+    const Tool dab = sphereTool({0.5, 0, 0}, 0.08);
+    ls.apply(dab);
+    const std::vector<SurfaceChunks::Key> changed = chunks.update(ls, ls.influence(dab));
+    CHECK(changed.size() < before / 4);
+    // The patched chunk set equals a fresh extraction.
+    SurfaceChunks fresh(16);
+    fresh.rebuild(ls);
+    CHECK(chunks.triangleCount() == fresh.triangleCount());
+    CHECK_THAT(chunks.merged().area(), test::NearRel(fresh.merged().area(), 1e-9));
+    CHECK_THAT(chunks.merged().signedVolume(), test::NearRel(fresh.merged().signedVolume(), 1e-9));
+
+    // Picking through the dynamic Embree scene follows the chunks.
+    DynamicRayCaster picker;
+    for (const auto& [key, mesh] : chunks.chunks()) picker.set(key, mesh);
+    picker.commit();
+    const auto hit = picker.firstHit({2, 0, 0}, {-1, 0, 0});
+    REQUIRE(hit.has_value());
+    CHECK_THAT(hit->point.x, test::Near(0.58, 1.5 * h, 0));  // the dab's bump
+    CHECK(hit->normal.x > 0.9);
+    for (const auto& [key, mesh] : chunks.chunks()) picker.remove(key);
+    picker.commit();
+    CHECK_FALSE(picker.firstHit({2, 0, 0}, {-1, 0, 0}).has_value());
 }
