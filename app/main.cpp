@@ -5,6 +5,11 @@
 #include "app/SculptCommand.h"
 #include "engine/Error.h"
 
+#ifdef FLOWSCULPT_HAVE_GUI
+#include "app/gui/GuiApp.h"
+#include "app/render/Headless.h"
+#endif
+
 #include <CLI/CLI.hpp>
 
 #include <cstdio>
@@ -62,6 +67,27 @@ int main(int argc, char** argv) {
     convertCmd->add_option("in", convertIn, "input mesh (.vtu, .msh or a polyMesh/case folder)")->required();
     convertCmd->add_option("out", convertOut, "output mesh (format from the name: .vtu, .msh, or a folder)")->required();
 
+#ifdef FLOWSCULPT_HAVE_GUI
+    gui::GuiOptions guiOpts;
+    std::string guiSize = "1280x720";
+    CLI::App* guiCmd = cli.add_subcommand("gui", "the interactive application (also: no subcommand at all)");
+    guiCmd->add_option("file", guiOpts.file, "surface, case or project to open");
+    guiCmd->add_option("--script", guiOpts.script, "replay a script of input events and checks, then exit");
+    guiCmd->add_option("--size", guiSize, "window size WxH");
+
+    render::RenderOptions renderOpts;
+    std::string renderSize = "1280x720";
+    CLI::App* renderCmd = cli.add_subcommand("render", "render a surface, case or project to PNG without a display (EGL)");
+    renderCmd->add_option("file", renderOpts.file, "surface, case or project")->required();
+    renderCmd->add_option("--view", renderOpts.view, "iso, x, y or z")->check(CLI::IsMember({"iso", "x", "y", "z"}));
+    renderCmd->add_option("--size", renderSize, "image size WxH");
+    renderCmd->add_option("-o,--output", renderOpts.output, "PNG file")->required();
+    renderCmd->add_flag("--colour-by-distance", renderOpts.colourByField, "colour by the distance to the original surface");
+    renderCmd->add_flag("--wireframe", renderOpts.wireframe, "draw the triangle edges");
+    renderCmd->add_option("--slice", renderOpts.slice, "slice plane, e.g. z@0.5 (axis and fraction of the box)");
+    renderCmd->add_flag("--clip", renderOpts.clip, "cut the surface away beyond the slice plane");
+#endif
+
     try {
         cli.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
@@ -96,6 +122,22 @@ int main(int argc, char** argv) {
             std::printf("wrote %s\n", convertOut.c_str());
             return 0;
         }
+#ifdef FLOWSCULPT_HAVE_GUI
+        auto parseSize = [](const std::string& text, int& w, int& h) {
+            if (std::sscanf(text.c_str(), "%dx%d", &w, &h) != 2 || w < 16 || h < 16)
+                throw ConfigError("--size must look like 1280x720, got '" + text + "'");
+        };
+        if (renderCmd->parsed()) {
+            parseSize(renderSize, renderOpts.width, renderOpts.height);
+            render::renderHeadless(renderOpts);
+            if (!quiet) std::printf("wrote %s\n", renderOpts.output.c_str());
+            return 0;
+        }
+        if (guiCmd->parsed() || cli.get_subcommands().empty()) {
+            parseSize(guiSize, guiOpts.width, guiOpts.height);
+            return gui::runGui(guiOpts);
+        }
+#endif
         std::fputs(cli.help().c_str(), stdout);
         return 0;
     } catch (const Error& e) {

@@ -3,19 +3,24 @@
 #include "engine/Error.h"
 #include "engine/Progress.h"
 
+#include <algorithm>
 #include <filesystem>
 
 namespace flowsculpt {
 
-/// What is needed to go back from after edit i to before it: a local patch when the edit
-/// is local, else a full copy. Either may be dropped for memory (then: replay).
+/// What is needed to go back from after edit i to before it: patches of the regions a local
+/// edit touched (restored in reverse order), or a full copy for global edits. An empty
+/// record (dropped for memory) means: replay from the base.
 struct Document::UndoRecord {
-    std::unique_ptr<LevelSetPatch> patch;
+    std::vector<std::unique_ptr<LevelSetPatch>> patches;
     std::unique_ptr<LevelSet> full;
-    Aabb region;  ///< empty when global
+    Aabb region;  ///< union of the patches' regions; empty when global
     std::uint64_t bytes() const {
-        return (patch ? patch->memoryBytes() : 0) + (full ? full->memoryBytes() : 0);
+        std::uint64_t b = full ? full->memoryBytes() : 0;
+        for (const auto& p : patches) b += p->memoryBytes();
+        return b;
     }
+    bool usable() const { return full || !patches.empty(); }
 };
 
 Document::Document() = default;
@@ -24,11 +29,10 @@ Document::Document(Document&&) noexcept = default;
 Document& Document::operator=(Document&&) noexcept = default;
 
 void Document::setBase(const TriMesh& surface, double voxelSize, const std::string& sourcePath, Progress* progress) {
-    repair_ = RepairReport{};
-    LevelSet ls = LevelSet::fromSurface(surface, voxelSize, {}, progress, &repair_);
-    const RepairReport keep = repair_;
+    RepairReport report;
+    LevelSet ls = LevelSet::fromSurface(surface, voxelSize, {}, progress, &report);
     setBase(std::move(ls), sourcePath);
-    repair_ = keep;
+    repair_ = report;
 }
 
 void Document::loadBase(const std::string& path, double voxelSize, Progress* progress) {
@@ -54,6 +58,7 @@ void Document::setBase(LevelSet levelSet, const std::string& sourcePath) {
     sourcePath_ = sourcePath;
     repair_ = RepairReport{};
     lastChange_ = Aabb{};
+    strokeActive_ = false;
     ++version_;
 }
 
@@ -69,53 +74,78 @@ LevelSet Document::buildSurfaceTool(const Tool& tool, Progress* progress) {
     return LevelSet::fromSurface(placed, current_.voxelSize(), {}, progress);
 }
 
+std::vector<Edit> Document::strokeSteps(const StrokeEdit& s, std::size_t from) {
+    std::vector<Edit> steps;
+    for (std::size_t i = from; i < s.points.size(); ++i) {
+        if (s.brush == StrokeEdit::Brush::Smooth) {
+            steps.push_back(SmoothEdit{s.smoothIterations(), s.points[i], s.radius});
+            continue;
+        }
+        const ToolOperation op = s.brush == StrokeEdit::Brush::Add ? ToolOperation::Add : ToolOperation::Remove;
+        const Vec3 prev = i == 0 ? s.points[0] : s.points[i - 1];
+        steps.push_back(capsuleBetween(prev, s.points[i], s.radius, op));
+    }
+    return steps;
+}
+
+namespace {
+/// The region an edit can change, or an empty box when it is global.
+Aabb regionOf(const Edit& edit, const LevelSet& target) {
+    const double pad = target.halfWidth() + 3 * target.voxelSize();
+    if (const Tool* t = std::get_if<Tool>(&edit)) {
+        if (t->operation == ToolOperation::Intersect || t->shape == ToolShape::Surface) return Aabb{};
+        return target.influence(*t);
+    }
+    if (const SmoothEdit* s = std::get_if<SmoothEdit>(&edit)) {
+        if (!(s->radius > 0)) return Aabb{};
+        return Aabb{s->center - Vec3{s->radius, s->radius, s->radius}, s->center + Vec3{s->radius, s->radius, s->radius}}.padded(
+            2 * target.voxelSize());
+    }
+    if (const StrokeEdit* s = std::get_if<StrokeEdit>(&edit)) {
+        Aabb box;
+        for (const Vec3& p : s->points) box.expand(p);
+        return box.empty() ? box : box.padded(s->radius + pad);
+    }
+    return Aabb{};  // offset
+}
+}  // namespace
+
 void Document::applyEdit(LevelSet& target, const Edit& edit, Progress* progress, Aabb* changed) {
     if (target.empty()) throw Error("no geometry loaded: load a surface before editing");
-    Aabb region;  // empty = global
     if (const Tool* tool = std::get_if<Tool>(&edit)) {
         tool->validate("edit");
-        if (tool->shape == ToolShape::Surface) {
-            LevelSet toolSet = buildSurfaceTool(*tool, progress);
-            if (tool->operation != ToolOperation::Intersect) {
-                region = toolSet.bounds().padded(tool->blend + target.halfWidth() + 2 * target.voxelSize());
-            }
-            target.combine(toolSet, tool->operation, tool->blend);
-        } else {
-            if (tool->operation != ToolOperation::Intersect) region = target.influence(*tool);
-            target.apply(*tool);
-        }
+        if (tool->shape == ToolShape::Surface) target.combine(buildSurfaceTool(*tool, progress), tool->operation, tool->blend);
+        else target.apply(*tool);
     } else if (const OffsetEdit* o = std::get_if<OffsetEdit>(&edit)) {
         target.offset(o->distance);
     } else if (const SmoothEdit* s = std::get_if<SmoothEdit>(&edit)) {
-        if (s->radius > 0) region = Aabb{s->center - Vec3{s->radius, s->radius, s->radius},
-                                         s->center + Vec3{s->radius, s->radius, s->radius}}
-                                        .padded(2 * target.voxelSize());
         target.smooth(s->iterations, s->center, s->radius);
+    } else if (const StrokeEdit* st = std::get_if<StrokeEdit>(&edit)) {
+        if (!(st->radius > 0)) throw ConfigError("brush radius must be positive");
+        for (const Edit& step : strokeSteps(*st, 0)) applyEdit(target, step, progress, nullptr);
     }
-    if (changed) *changed = region;
+    if (changed) *changed = regionOf(edit, target);
+}
+
+std::unique_ptr<Document::UndoRecord> Document::recordFor(const Edit& edit) {
+    auto record = std::make_unique<UndoRecord>();
+    const Aabb region = regionOf(edit, current_);
+    if (!region.empty()) {
+        record->patches.push_back(std::make_unique<LevelSetPatch>(current_.capture(region)));
+        record->region = region;
+    } else {
+        record->full = std::make_unique<LevelSet>(current_);  // surface tools and global edits
+    }
+    return record;
 }
 
 void Document::push(const Edit& edit, Progress* progress) {
-    // Work out the region first so the patch covers exactly what the edit may touch.
-    Aabb region;
-    if (const Tool* tool = std::get_if<Tool>(&edit)) {
-        tool->validate("edit");
-        if (tool->operation != ToolOperation::Intersect && tool->shape != ToolShape::Surface)
-            region = current_.influence(*tool);
-    } else if (const SmoothEdit* s = std::get_if<SmoothEdit>(&edit)) {
-        if (s->radius > 0) region = Aabb{s->center - Vec3{s->radius, s->radius, s->radius},
-                                         s->center + Vec3{s->radius, s->radius, s->radius}}
-                                        .padded(2 * current_.voxelSize());
-    }
-    auto record = std::make_unique<UndoRecord>();
-    if (!region.empty()) {
-        record->patch = std::make_unique<LevelSetPatch>(current_.capture(region));
-        record->region = region;
-    } else {
-        record->full = std::make_unique<LevelSet>(current_);  // surface tools land here too
-    }
+    if (strokeActive_) endStroke();
+    if (const Tool* tool = std::get_if<Tool>(&edit)) tool->validate("edit");
+    if (current_.empty()) throw Error("no geometry loaded: load a surface before editing");
+    auto record = recordFor(edit);
     Aabb changed;
-    applyEdit(current_, edit, progress, &changed);  // throws: nothing was changed
+    applyEdit(current_, edit, progress, &changed);  // throws before anything changed
     edits_.resize(applied_);
     undo_.resize(applied_);
     edits_.push_back(edit);
@@ -134,40 +164,76 @@ void Document::pushAll(const std::vector<Edit>& edits, Progress* progress) {
     }
 }
 
+void Document::beginStroke(StrokeEdit::Brush brush, double radius, double strength) {
+    if (current_.empty()) throw Error("no geometry loaded: load a surface before sculpting");
+    if (!(radius > 0)) throw ConfigError("brush radius must be positive");
+    if (strokeActive_) endStroke();
+    StrokeEdit s;
+    s.brush = brush;
+    s.radius = radius;
+    s.strength = std::clamp(strength, 0.0, 1.0);
+    edits_.resize(applied_);
+    undo_.resize(applied_);
+    edits_.push_back(s);
+    undo_.push_back(std::make_unique<UndoRecord>());
+    ++applied_;
+    strokeActive_ = true;
+}
+
+void Document::extendStroke(const Vec3& point) {
+    if (!strokeActive_) throw Error("extendStroke without beginStroke");
+    StrokeEdit& s = std::get<StrokeEdit>(edits_.back());
+    s.points.push_back(point);
+    UndoRecord& record = *undo_.back();
+    Aabb region;
+    for (const Edit& step : strokeSteps(s, s.points.size() - 1)) {
+        const Aabb r = regionOf(step, current_);
+        record.patches.push_back(std::make_unique<LevelSetPatch>(current_.capture(r)));
+        record.region.expand(r);
+        applyEdit(current_, step, nullptr, nullptr);
+        region.expand(r);
+    }
+    lastChange_ = region;
+    ++version_;
+}
+
+void Document::endStroke() {
+    if (!strokeActive_) return;
+    strokeActive_ = false;
+    if (std::get<StrokeEdit>(edits_.back()).points.empty()) {
+        edits_.pop_back();
+        undo_.pop_back();
+        --applied_;
+    }
+    trimUndoRecords();
+}
+
 bool Document::undo() {
+    if (strokeActive_) endStroke();
     if (!canUndo()) return false;
     UndoRecord* record = undo_[applied_ - 1].get();
-    if (record && record->patch) {
-        current_.restore(*record->patch);
-        lastChange_ = record->region;
-    } else if (record && record->full) {
-        current_ = *record->full;
-        lastChange_ = Aabb{};
+    if (record && record->usable()) {
+        if (record->full) {
+            current_ = *record->full;
+            lastChange_ = Aabb{};
+        } else {
+            for (auto it = record->patches.rbegin(); it != record->patches.rend(); ++it) current_.restore(**it);
+            lastChange_ = record->region;
+        }
+        --applied_;
     } else {
         replayTo(applied_ - 1, nullptr);
-        ++version_;
-        return true;
     }
-    --applied_;
     ++version_;
     return true;
 }
 
 bool Document::redo(Progress* progress) {
+    if (strokeActive_) endStroke();
     if (!canRedo()) return false;
     // Re-applying is deterministic, so redo gives the same voxels as the first time.
-    auto record = std::make_unique<UndoRecord>();
     const Edit& edit = edits_[applied_];
-    Aabb region;
-    if (const Tool* tool = std::get_if<Tool>(&edit); tool && tool->operation != ToolOperation::Intersect &&
-                                                     tool->shape != ToolShape::Surface)
-        region = current_.influence(*tool);
-    if (!region.empty()) {
-        record->patch = std::make_unique<LevelSetPatch>(current_.capture(region));
-        record->region = region;
-    } else {
-        record->full = std::make_unique<LevelSet>(current_);
-    }
+    auto record = recordFor(edit);
     Aabb changed;
     applyEdit(current_, edit, progress, &changed);
     undo_.resize(applied_);
@@ -188,15 +254,12 @@ void Document::goTo(std::size_t count, Progress* progress) {
 void Document::replayTo(std::size_t count, Progress* progress) {
     current_ = base_;
     undo_.clear();
-    const std::size_t target = count;
     applied_ = 0;
-    for (std::size_t i = 0; i < target; ++i) {
-        auto record = std::make_unique<UndoRecord>();  // empty: older states replay again
+    for (std::size_t i = 0; i < count; ++i) {
+        undo_.push_back(std::make_unique<UndoRecord>());  // empty: earlier states replay again
         applyEdit(current_, edits_[i], progress, nullptr);
-        undo_.push_back(std::move(record));
         ++applied_;
     }
-    // Only the last state before `target` is needed for the next undo: keep a full copy of it.
     lastChange_ = Aabb{};
 }
 
@@ -209,7 +272,7 @@ std::uint64_t Document::undoMemoryBytes() const {
 void Document::trimUndoRecords() {
     std::uint64_t total = undoMemoryBytes();
     for (std::size_t i = 0; i + 1 < undo_.size() && total > undoBudgetBytes; ++i) {
-        if (!undo_[i] || (!undo_[i]->patch && !undo_[i]->full)) continue;
+        if (!undo_[i] || !undo_[i]->usable()) continue;
         total -= undo_[i]->bytes();
         undo_[i] = std::make_unique<UndoRecord>();
     }

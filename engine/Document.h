@@ -37,6 +37,14 @@ public:
     void push(const Edit& edit, Progress* progress = nullptr);
     /// Applies a list of edits in order.
     void pushAll(const std::vector<Edit>& edits, Progress* progress = nullptr);
+    /// Starts a brush stroke (an edit that grows while the mouse drags).
+    void beginStroke(StrokeEdit::Brush brush, double radius, double strength);
+    /// Adds a dab to the stroke begun last and applies it at once (live sculpting).
+    void extendStroke(const Vec3& point);
+    /// Ends the stroke; a stroke without dabs is dropped.
+    void endStroke();
+    bool strokeActive() const { return strokeActive_; }
+
     bool canUndo() const { return applied_ > 0; }
     bool canRedo() const { return applied_ < edits_.size(); }
     bool undo();
@@ -71,6 +79,9 @@ public:
 private:
     struct UndoRecord;
     LevelSet buildSurfaceTool(const Tool& tool, Progress* progress);
+    /// The local edits a stroke dab (or a whole stroke) consists of.
+    static std::vector<Edit> strokeSteps(const StrokeEdit& stroke, std::size_t fromPoint);
+    std::unique_ptr<UndoRecord> recordFor(const Edit& edit);
     void applyEdit(LevelSet& target, const Edit& edit, Progress* progress, Aabb* changed);
     void trimUndoRecords();
     void replayTo(std::size_t count, Progress* progress);
@@ -85,6 +96,7 @@ private:
     RepairReport repair_;
     std::uint64_t version_ = 0;
     Aabb lastChange_;
+    bool strokeActive_ = false;
 };
 
 }  // namespace flowsculpt

@@ -408,6 +408,23 @@ void LevelSet::signedDistances(const std::vector<Vec3>& points, std::vector<floa
 
 // Serial measure (grain size 0): the sum runs in tree order, so identical voxels give a
 // bit-identical volume (undo and project reload are checked that way).
+void LevelSet::normals(const std::vector<Vec3>& points, std::vector<Vec3>& out) const {
+    out.resize(points.size());
+    if (!impl_->grid) return;
+    const double h = impl_->voxel;
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, points.size(), 2048), [&](const auto& r) {
+        const FloatGrid::ConstAccessor acc = impl_->grid->getConstAccessor();
+        openvdb::tools::GridSampler<FloatGrid::ConstAccessor, openvdb::tools::BoxSampler> sampler(acc, impl_->grid->transform());
+        auto f = [&](const Vec3& p) { return double(sampler.wsSample(toVdb(p))); };
+        for (std::size_t i = r.begin(); i != r.end(); ++i) {
+            const Vec3& p = points[i];
+            const Vec3 g{f(p + Vec3{h, 0, 0}) - f(p - Vec3{h, 0, 0}), f(p + Vec3{0, h, 0}) - f(p - Vec3{0, h, 0}),
+                         f(p + Vec3{0, 0, h}) - f(p - Vec3{0, 0, h})};
+            out[i] = normalized(g);
+        }
+    });
+}
+
 double LevelSet::volume() const {
     if (!impl_->grid) return 0.0;
     openvdb::tools::LevelSetMeasure<FloatGrid> measure(*impl_->grid);

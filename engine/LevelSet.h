@@ -57,6 +57,8 @@ public:
     Vec3 gradient(const Vec3& p) const;
     /// Batch sampling (threaded).
     void signedDistances(const std::vector<Vec3>& points, std::vector<float>& out) const;
+    /// Batch unit normals (normalised central-difference gradients), threaded.
+    void normals(const std::vector<Vec3>& points, std::vector<Vec3>& out) const;
     bool inside(const Vec3& p) const { return signedDistance(p) < 0; }
 
     double volume() const;

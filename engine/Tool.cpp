@@ -146,6 +146,21 @@ Tool capsuleBetween(const Vec3& a, const Vec3& b, double radius, ToolOperation o
     return t;
 }
 
+const char* toString(StrokeEdit::Brush b) {
+    switch (b) {
+    case StrokeEdit::Brush::Add: return "add";
+    case StrokeEdit::Brush::Remove: return "remove";
+    case StrokeEdit::Brush::Smooth: return "smooth";
+    }
+    return "?";
+}
+
+bool parseBrush(const std::string& name, StrokeEdit::Brush& b) {
+    for (StrokeEdit::Brush x : {StrokeEdit::Brush::Add, StrokeEdit::Brush::Remove, StrokeEdit::Brush::Smooth})
+        if (name == toString(x)) { b = x; return true; }
+    return false;
+}
+
 std::string describe(const Edit& edit) {
     std::ostringstream s;
     s.precision(4);
@@ -159,6 +174,8 @@ std::string describe(const Edit& edit) {
         if (t->blend > 0) s << " blend " << t->blend;
     } else if (const OffsetEdit* o = std::get_if<OffsetEdit>(&edit)) {
         s << (o->distance >= 0 ? "grow " : "shrink ") << std::fabs(o->distance);
+    } else if (const StrokeEdit* st = std::get_if<StrokeEdit>(&edit)) {
+        s << toString(st->brush) << " brush r=" << st->radius << ", " << st->points.size() << " dabs";
     } else if (const SmoothEdit* m = std::get_if<SmoothEdit>(&edit)) {
         s << "smooth x" << m->iterations;
         if (m->radius > 0) s << " r=" << m->radius << " at (" << m->center.x << ", " << m->center.y << ", "

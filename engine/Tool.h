@@ -67,8 +67,25 @@ struct SmoothEdit {
     }
 };
 
+/// A brush stroke: dabs along the mouse drag. Add/remove sweep a sphere of `radius` from
+/// each point to the next (capsules); smooth filters a sphere at each point.
+struct StrokeEdit {
+    enum class Brush { Add, Remove, Smooth };
+    Brush brush = Brush::Add;
+    double radius = 0;
+    double strength = 0.5;  ///< 0..1; smoothing iterations for the smooth brush
+    std::vector<Vec3> points;
+    bool operator==(const StrokeEdit& o) const {
+        return brush == o.brush && radius == o.radius && strength == o.strength && points == o.points;
+    }
+    /// Number of smoothing passes per dab of the smooth brush.
+    int smoothIterations() const { return 1 + int(strength * 7.0 + 0.5); }
+};
+const char* toString(StrokeEdit::Brush b);
+bool parseBrush(const std::string& name, StrokeEdit::Brush& b);
+
 /// One entry of the edit document.
-using Edit = std::variant<Tool, OffsetEdit, SmoothEdit>;
+using Edit = std::variant<Tool, OffsetEdit, SmoothEdit, StrokeEdit>;
 
 /// A short human-readable description ("add cylinder r=0.006 at (…)").
 std::string describe(const Edit& edit);

@@ -305,3 +305,45 @@ TEST_CASE("document: surface-file tools are placed and combined", "[document]") 
     REQUIRE(doc.undo());
     CHECK(doc.geometry().volume() == v0);
 }
+
+TEST_CASE("document: a live brush stroke is one edit; undo is exact, redo replays it identically", "[document][stroke]") {
+    Document doc;
+    Tool base;
+    base.shape = ToolShape::Box;
+    base.radius = 0.5;
+    base.length = 1.0;
+    doc.setBase(LevelSet::fromTool(base, 1.0 / 64));
+    const double v0 = doc.geometry().volume();
+    doc.beginStroke(StrokeEdit::Brush::Add, 0.06, 1.0);
+    for (int i = 0; i < 6; ++i) doc.extendStroke({0.5, -0.3 + 0.1 * i, 0.1});
+    doc.endStroke();
+    REQUIRE(doc.appliedCount() == 1);
+    const double v1 = doc.geometry().volume();
+    CHECK(v1 > v0 + 0.5 * 3.14159 * 0.06 * 0.06 * 0.5 * 0.5);  // at least half a capsule sticks out
+    doc.beginStroke(StrokeEdit::Brush::Remove, 0.05, 1.0);
+    for (int i = 0; i < 4; ++i) doc.extendStroke({-0.5, 0.1 * i, -0.1});
+    doc.endStroke();
+    const double v2 = doc.geometry().volume();
+    CHECK(v2 < v1);
+    doc.beginStroke(StrokeEdit::Brush::Smooth, 0.1, 0.5);
+    doc.extendStroke({0.5, 0.5, 0.5});
+    doc.endStroke();
+    const double v3 = doc.geometry().volume();
+    CHECK(v3 < v2);  // the corner is rounded
+    CHECK(doc.appliedCount() == 3);
+    REQUIRE(doc.undo());
+    CHECK(doc.geometry().volume() == v2);
+    REQUIRE(doc.undo());
+    CHECK(doc.geometry().volume() == v1);
+    REQUIRE(doc.undo());
+    CHECK(doc.geometry().volume() == v0);
+    doc.goTo(3);
+    CHECK(doc.geometry().volume() == v3);
+    // An empty stroke leaves no edit.
+    doc.beginStroke(StrokeEdit::Brush::Add, 0.05, 0.5);
+    doc.endStroke();
+    CHECK(doc.appliedCount() == 3);
+    const auto* stroke = std::get_if<StrokeEdit>(&doc.allEdits()[0]);
+    REQUIRE(stroke);
+    CHECK(stroke->points.size() == 6);
+}

@@ -1,0 +1,274 @@
+#include "app/gui/Panels.h"
+
+#include "app/gui/Viewer.h"
+
+#include <imgui.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+namespace flowsculpt::gui {
+
+namespace {
+
+void inputVec3(const char* label, Vec3& v, bool& changed) {
+    double a[3] = {v.x, v.y, v.z};
+    if (ImGui::InputScalarN(label, ImGuiDataType_Double, a, 3, nullptr, nullptr, "%.5g")) {
+        v = {a[0], a[1], a[2]};
+        changed = true;
+    }
+}
+
+void menus(Viewer& v, PanelState& s) {
+    if (!ImGui::BeginMainMenuBar()) return;
+    if (ImGui::BeginMenu("File")) {
+        if (ImGui::MenuItem("Open surface, case or project...", "drop a file"))
+            s.dialog.open("Open", false, {".stl", ".obj", ".gz", ".toml", ".vdb"}, [&v](const std::string& p) { v.open(p); });
+        if (ImGui::MenuItem("Import tool file...", nullptr, false, v.hasGeometry()))
+            s.dialog.open("Import tool file", false, {".cfg", ".txt", ".dat"}, [&v](const std::string& p) { v.open(p); });
+        ImGui::Separator();
+        if (ImGui::MenuItem("Save project", nullptr, false, v.hasGeometry() && !v.projectPath.empty())) v.saveProject(v.projectPath);
+        if (ImGui::MenuItem("Save project as...", nullptr, false, v.hasGeometry()))
+            s.dialog.open("Save project", true, {".toml"}, [&v](const std::string& p) { v.saveProject(p); }, "project.toml");
+        ImGui::Separator();
+        if (ImGui::MenuItem("Export STL...", nullptr, false, v.hasGeometry()))
+            s.dialog.open("Export STL", true, {".stl"}, [&v](const std::string& p) { v.exportStl(p); }, "surface.stl");
+        if (ImGui::MenuItem("Export VDB...", nullptr, false, v.hasGeometry()))
+            s.dialog.open("Export VDB", true, {".vdb"}, [&v](const std::string& p) { v.exportVdb(p); }, "geometry.vdb");
+        if (ImGui::MenuItem("Export tool file...", nullptr, false, v.hasGeometry()))
+            s.dialog.open("Export tool file", true, {".cfg", ".toml"}, [&v](const std::string& p) { v.exportToolFile(p); }, "tools.cfg");
+        if (ImGui::MenuItem("Screenshot...", "F12"))
+            s.dialog.open("Screenshot", true, {".png"}, [&v](const std::string& p) { v.requestScreenshot(p); }, "screenshot.png");
+        ImGui::Separator();
+        if (ImGui::MenuItem("Quit")) s.quit = true;
+        ImGui::EndMenu();
+    }
+    if (ImGui::BeginMenu("Edit")) {
+        if (ImGui::MenuItem("Undo", "Ctrl+Z", false, v.doc.canUndo())) v.undo();
+        if (ImGui::MenuItem("Redo", "Ctrl+Shift+Z", false, v.doc.canRedo())) v.redo();
+        ImGui::EndMenu();
+    }
+    if (ImGui::BeginMenu("View")) {
+        if (ImGui::MenuItem("Frame geometry", "F") && v.hasGeometry()) v.camera.frame(v.doc.geometry().bounds());
+        if (ImGui::MenuItem("Iso", "0")) v.camera.setView(Camera::AxisView::Iso);
+        if (ImGui::MenuItem("Along x", "X")) v.camera.setView(Camera::AxisView::X);
+        if (ImGui::MenuItem("Along y", "Y")) v.camera.setView(Camera::AxisView::Y);
+        if (ImGui::MenuItem("From above (z)", "Z")) v.camera.setView(Camera::AxisView::Z);
+        ImGui::MenuItem("Orthographic", "P", &v.camera.orthographic);
+        ImGui::MenuItem("Wireframe", "W", &v.wireframe);
+        ImGui::MenuItem("Colour by distance to original", nullptr, &v.colourByField);
+        if (ImGui::MenuItem("Slice plane", nullptr, &v.slice.visible)) v.markSliceChanged();
+        ImGui::EndMenu();
+    }
+    if (ImGui::BeginMenu("Help")) {
+        ImGui::MenuItem("Controls", nullptr, &s.showHelp);
+        ImGui::EndMenu();
+    }
+    ImGui::EndMainMenuBar();
+}
+
+void sculptPanel(Viewer& v) {
+    ImGui::SetNextWindowPos(ImVec2(8, 28), ImGuiCond_FirstUseEver);
+    ImGui::SetNextWindowSize(ImVec2(300, 600), ImGuiCond_FirstUseEver);
+    ImGui::Begin("Sculpt");
+    int mode = int(v.mode);
+    const char* modes[] = {"Navigate (N)", "Add brush (A)", "Remove brush (D)", "Smooth brush (S)", "Place tool (T)"};
+    for (int i = 0; i < 5; ++i)
+        if (ImGui::RadioButton(modes[i], &mode, i)) {
+            v.mode = Mode(i);
+            v.markToolChanged();
+        }
+    ImGui::Separator();
+    ImGui::TextUnformatted("Brush  ([ ] radius, Shift+[ ] strength, Ctrl+wheel)");
+    double r = v.brush.radius;
+    const double rmin = 1e-6, rmax = 1e3;
+    if (ImGui::DragScalar("radius", ImGuiDataType_Double, &r, float(std::max(r, 1e-6) * 0.01), &rmin, &rmax, "%.5g")) v.brush.radius = r;
+    float strength = float(v.brush.strength);
+    if (ImGui::SliderFloat("strength", &strength, 0.0f, 1.0f)) v.brush.strength = strength;
+    ImGui::Separator();
+    ImGui::TextUnformatted("Placed tool  (drag its handle; Enter applies)");
+    bool changed = false;
+    int shape = int(v.placedTool.shape);
+    const char* shapes[] = {"sphere", "cylinder", "box", "capsule", "surface file"};
+    if (ImGui::Combo("shape", &shape, shapes, 5)) { v.placedTool.shape = ToolShape(shape); changed = true; }
+    int op = int(v.placedTool.operation);
+    const char* ops[] = {"add", "remove", "intersect"};
+    if (ImGui::Combo("operation", &op, ops, 3)) { v.placedTool.operation = ToolOperation(op); changed = true; }
+    inputVec3("centre", v.placedTool.center, changed);
+    changed |= ImGui::InputDouble("radius##tool", &v.placedTool.radius, 0, 0, "%.5g");
+    changed |= ImGui::InputDouble("length", &v.placedTool.length, 0, 0, "%.5g");
+    inputVec3("angles", v.placedTool.angles, changed);
+    changed |= ImGui::InputDouble("blend", &v.placedTool.blend, 0, 0, "%.5g");
+    if (v.placedTool.shape == ToolShape::Surface) {
+        char buf[512];
+        std::snprintf(buf, sizeof buf, "%s", v.placedTool.file.c_str());
+        if (ImGui::InputText("file", buf, sizeof buf)) { v.placedTool.file = buf; changed = true; }
+    }
+    if (changed) v.markToolChanged();
+    if (ImGui::Button("Apply tool", ImVec2(-1, 0))) v.applyPlacedTool();
+    ImGui::Separator();
+    if (ImGui::Checkbox("slice plane", &v.slice.visible)) v.markSliceChanged();
+    if (v.slice.visible) {
+        const char* axes[] = {"x", "y", "z"};
+        if (ImGui::Combo("axis", &v.slice.axis, axes, 3)) v.markSliceChanged();
+        float pos = float(v.slice.position);
+        if (ImGui::SliderFloat("position (Alt+drag)", &pos, 0.0f, 1.0f)) { v.slice.position = pos; v.markSliceChanged(); }
+        ImGui::Checkbox("cut away beyond the plane", &v.slice.clip);
+    }
+    ImGui::Checkbox("colour by distance to original", &v.colourByField);
+    ImGui::Checkbox("wireframe", &v.wireframe);
+    ImGui::End();
+}
+
+void editPanel(Viewer& v) {
+    const ImGuiIO& io = ImGui::GetIO();
+    ImGui::SetNextWindowPos(ImVec2(io.DisplaySize.x - 328, 28), ImGuiCond_FirstUseEver);
+    ImGui::SetNextWindowSize(ImVec2(320, 300), ImGuiCond_FirstUseEver);
+    ImGui::Begin("Edits");
+    if (ImGui::Button("Undo")) v.undo();
+    ImGui::SameLine();
+    if (ImGui::Button("Redo")) v.redo();
+    ImGui::SameLine();
+    ImGui::Text("%zu of %zu applied", v.doc.appliedCount(), v.doc.allEdits().size());
+    ImGui::BeginChild("list");
+    if (ImGui::Selectable("base geometry", v.doc.appliedCount() == 0)) v.goTo(0);
+    const auto& edits = v.doc.allEdits();
+    for (std::size_t i = 0; i < edits.size(); ++i) {
+        const bool applied = i < v.doc.appliedCount();
+        if (!applied) ImGui::PushStyleColor(ImGuiCol_Text, ImVec4(0.5f, 0.5f, 0.5f, 1));
+        const std::string label = std::to_string(i + 1) + ". " + describe(edits[i]);
+        if (ImGui::Selectable(label.c_str(), i + 1 == v.doc.appliedCount())) v.goTo(i + 1);
+        if (!applied) ImGui::PopStyleColor();
+    }
+    ImGui::EndChild();
+    ImGui::End();
+}
+
+void messagePanel(Viewer& v) {
+    const ImGuiIO& io = ImGui::GetIO();
+    ImGui::SetNextWindowPos(ImVec2(316, io.DisplaySize.y - 150), ImGuiCond_FirstUseEver);
+    ImGui::SetNextWindowSize(ImVec2(io.DisplaySize.x * 0.5f, 118), ImGuiCond_FirstUseEver);
+    ImGui::Begin("Messages");
+    for (const Message& m : v.messages) {
+        const ImVec4 colour = m.level == Message::Level::Error ? ImVec4(1, 0.45f, 0.35f, 1)
+                              : m.level == Message::Level::Warning ? ImVec4(1, 0.85f, 0.3f, 1)
+                                                                   : ImVec4(0.8f, 0.8f, 0.8f, 1);
+        ImGui::PushStyleColor(ImGuiCol_Text, colour);
+        ImGui::TextWrapped("%s", m.text.c_str());
+        ImGui::PopStyleColor();
+    }
+    if (ImGui::GetScrollY() >= ImGui::GetScrollMaxY()) ImGui::SetScrollHereY(1.0f);
+    ImGui::End();
+}
+
+void statusBar(Viewer& v, const PanelState& s) {
+    const ImGuiIO& io = ImGui::GetIO();
+    ImGui::SetNextWindowPos(ImVec2(0, io.DisplaySize.y - 24));
+    ImGui::SetNextWindowSize(ImVec2(io.DisplaySize.x, 24));
+    ImGui::Begin("##status", nullptr, ImGuiWindowFlags_NoDecoration | ImGuiWindowFlags_NoInputs | ImGuiWindowFlags_NoSavedSettings);
+    ImGui::Text("%s | %s | %zu triangles | %llu voxels (voxel %.4g) | brush r %.4g | %.1f ms/frame", toString(v.mode),
+                v.camera.orthographic ? "ortho" : "persp", v.surface().triangleCount(),
+                (unsigned long long)v.doc.geometry().activeVoxelCount(), v.doc.voxelSize(), v.brush.radius, s.frameMs);
+    ImGui::End();
+}
+
+void progressPopup(Viewer& v) {
+    if (!v.busy()) return;
+    const ImGuiIO& io = ImGui::GetIO();
+    ImGui::SetNextWindowPos(ImVec2(io.DisplaySize.x * 0.5f, io.DisplaySize.y * 0.5f), ImGuiCond_Always, ImVec2(0.5f, 0.5f));
+    ImGui::SetNextWindowSize(ImVec2(420, 0));
+    ImGui::Begin("Working", nullptr, ImGuiWindowFlags_NoCollapse | ImGuiWindowFlags_NoSavedSettings);
+    ImGui::TextWrapped("%s", v.job.stage().c_str());
+    ImGui::ProgressBar(float(v.job.fraction()));
+    if (ImGui::Button("Cancel")) v.job.cancel();
+    ImGui::End();
+}
+
+void helpWindow(PanelState& s) {
+    if (!s.showHelp) return;
+    ImGui::Begin("Controls", &s.showHelp);
+    ImGui::TextUnformatted(
+        "Left drag: orbit (in a brush mode: sculpt on the surface)\n"
+        "Middle drag or Shift+left drag: pan        Wheel: zoom towards the cursor\n"
+        "F: frame   X / Y / Z: axis views (Shift: opposite)   0: iso   P: perspective/ortho\n"
+        "W: wireframe   A / D / S: add, remove, smooth brush   T: place tool   N/Esc: navigate\n"
+        "[ ]: brush radius   Shift+[ ]: strength   Ctrl+wheel: radius\n"
+        "Ctrl+Z: undo   Ctrl+Shift+Z or Ctrl+Y: redo   F12: screenshot\n"
+        "Alt+drag: move the slice plane   Drop a file on the window to open it");
+    ImGui::End();
+}
+
+void overlays(Viewer& v) {
+    ImDrawList* dl = ImGui::GetBackgroundDrawList();
+    const Camera& cam = v.camera;
+    // Brush cursor: a circle of the brush radius in the surface's tangent plane.
+    if (v.cursorHit) {
+        const glm::dvec3 c = toGlm(v.cursorHit->point), n = toGlm(v.cursorHit->normal);
+        glm::dvec3 t = glm::cross(n, std::fabs(n.z) < 0.9 ? glm::dvec3(0, 0, 1) : glm::dvec3(1, 0, 0));
+        t = glm::normalize(t);
+        const glm::dvec3 b = glm::cross(n, t);
+        ImVec2 pts[48];
+        int count = 0;
+        for (int i = 0; i < 48; ++i) {
+            const double a = 2 * 3.14159265358979 * i / 48;
+            glm::dvec2 px;
+            if (cam.project(c + v.brush.radius * (std::cos(a) * t + std::sin(a) * b), px)) pts[count++] = ImVec2(float(px.x), float(px.y));
+        }
+        const ImU32 colour = v.mode == Mode::BrushRemove ? IM_COL32(255, 110, 80, 230) : v.mode == Mode::BrushSmooth ? IM_COL32(120, 255, 150, 230) : IM_COL32(90, 170, 255, 230);
+        if (count > 2) dl->AddPolyline(pts, count, colour, ImDrawFlags_Closed, 2.0f);
+    }
+    if (auto h = v.toolHandle()) {
+        dl->AddCircleFilled(ImVec2(float(h->x), float(h->y)), 7.0f, IM_COL32(255, 210, 60, 230));
+        dl->AddCircle(ImVec2(float(h->x), float(h->y)), 11.0f, IM_COL32(20, 20, 20, 200), 0, 2.0f);
+    }
+    // Axis triad, bottom right.
+    const ImVec2 origin(float(cam.width) - 60, float(cam.height) - 70);
+    const glm::dmat4 view = cam.view();
+    const char* names[3] = {"x", "y", "z"};
+    const ImU32 colours[3] = {IM_COL32(230, 80, 80, 255), IM_COL32(80, 200, 80, 255), IM_COL32(90, 140, 255, 255)};
+    for (int a = 0; a < 3; ++a) {
+        glm::dvec4 axis(0, 0, 0, 0);
+        axis[a] = 1;
+        const glm::dvec4 e = view * axis;
+        const ImVec2 tip(origin.x + float(e.x) * 32, origin.y - float(e.y) * 32);
+        dl->AddLine(origin, tip, colours[a], 2.5f);
+        dl->AddText(tip, colours[a], names[a]);
+    }
+    // Colour legend.
+    if (v.colourByField && v.hasGeometry()) {
+        const float x = float(cam.width) - 60, y0 = 360, y1 = std::max(400.0f, float(cam.height) - 190);
+        for (int i = 0; i < 32; ++i) {
+            const float t0 = float(i) / 32, t1 = float(i + 1) / 32;
+            auto cw = [](float t) {
+                const ImVec4 cool(0.230f, 0.299f, 0.754f, 1), mid(0.865f, 0.865f, 0.865f, 1), warm(0.706f, 0.016f, 0.150f, 1);
+                auto mix = [](ImVec4 a, ImVec4 b, float s) { return ImVec4(a.x + (b.x - a.x) * s, a.y + (b.y - a.y) * s, a.z + (b.z - a.z) * s, 1); };
+                return t < 0.5f ? mix(cool, mid, t * 2) : mix(mid, warm, (t - 0.5f) * 2);
+            };
+            dl->AddRectFilled(ImVec2(x, y1 - (y1 - y0) * t1), ImVec2(x + 18, y1 - (y1 - y0) * t0), ImGui::ColorConvertFloat4ToU32(cw(0.5f * (t0 + t1))));
+        }
+        char buf[64];
+        std::snprintf(buf, sizeof buf, "%+.3g", v.fieldRange());
+        dl->AddText(ImVec2(x - 48, y0 - 6), IM_COL32(230, 230, 230, 255), buf);
+        std::snprintf(buf, sizeof buf, "%+.3g", -v.fieldRange());
+        dl->AddText(ImVec2(x - 48, y1 - 6), IM_COL32(230, 230, 230, 255), buf);
+        dl->AddText(ImVec2(x - 130, y1 + 8), IM_COL32(230, 230, 230, 255), "distance to original");
+        dl->AddText(ImVec2(x - 130, y1 + 22), IM_COL32(230, 230, 230, 255), "(+ added, - removed)");
+    }
+}
+
+}  // namespace
+
+void drawPanels(Viewer& v, PanelState& s) {
+    menus(v, s);
+    sculptPanel(v);
+    editPanel(v);
+    messagePanel(v);
+    statusBar(v, s);
+    progressPopup(v);
+    helpWindow(s);
+    s.dialog.draw();
+    overlays(v);
+}
+
+}  // namespace flowsculpt::gui

@@ -1,0 +1,178 @@
+#include "app/gui/Project.h"
+
+#include "engine/AtomicFile.h"
+#include "engine/Error.h"
+#include "engine/TomlSupport.h"
+
+#include <filesystem>
+#include <sstream>
+
+namespace flowsculpt::gui {
+
+namespace fs = std::filesystem;
+using toml_support::formatNumber;
+using toml_support::TableReader;
+
+namespace {
+
+std::string vec(const Vec3& v) { return "[" + formatNumber(v.x) + ", " + formatNumber(v.y) + ", " + formatNumber(v.z) + "]"; }
+std::string quoted(const std::string& s) {
+    std::ostringstream o;
+    o << toml::value<std::string>(s);
+    return o.str();
+}
+
+}  // namespace
+
+std::string formatEdits(const std::vector<Edit>& edits) {
+    std::ostringstream out;
+    for (const Edit& e : edits) {
+        out << "[[edit]]\n";
+        if (const Tool* t = std::get_if<Tool>(&e)) {
+            out << "kind = \"tool\"\nshape = \"" << toString(t->shape) << "\"\noperation = \"" << toString(t->operation) << "\"\n"
+                << "center = " << vec(t->center) << "\nradius = " << formatNumber(t->radius) << "\nlength = " << formatNumber(t->length)
+                << "\nangles = " << vec(t->angles) << "\nblend = " << formatNumber(t->blend) << "\n";
+            if (t->shape == ToolShape::Surface) out << "file = " << quoted(t->file) << "\n";
+        } else if (const OffsetEdit* o = std::get_if<OffsetEdit>(&e)) {
+            out << "kind = \"offset\"\ndistance = " << formatNumber(o->distance) << "\n";
+        } else if (const SmoothEdit* s = std::get_if<SmoothEdit>(&e)) {
+            out << "kind = \"smooth\"\niterations = " << s->iterations << "\ncenter = " << vec(s->center) << "\nradius = " << formatNumber(s->radius) << "\n";
+        } else if (const StrokeEdit* st = std::get_if<StrokeEdit>(&e)) {
+            out << "kind = \"stroke\"\nbrush = \"" << toString(st->brush) << "\"\nradius = " << formatNumber(st->radius)
+                << "\nstrength = " << formatNumber(st->strength) << "\npoints = [";
+            for (std::size_t i = 0; i < st->points.size(); ++i) out << (i ? ", " : "") << vec(st->points[i]);
+            out << "]\n";
+        }
+        out << "\n";
+    }
+    return out.str();
+}
+
+void writeProject(const std::string& path, const Project& p) {
+    std::string surface = p.surface;
+    const fs::path dir = fs::absolute(path).parent_path();
+    std::error_code ec;
+    const fs::path rel = fs::relative(fs::absolute(p.surface), dir, ec);
+    if (!ec && !rel.empty() && rel.native().rfind("..", 0) != 0) surface = rel.string();
+    std::ostringstream out;
+    out << "# FlowSculpt project\n[project]\nformat = 1\nsurface = " << quoted(surface) << "\nvoxel = " << formatNumber(p.voxel)
+        << "\napplied = " << p.applied << "\n\n[view]\ntarget = " << vec(p.view.target) << "\ndistance = " << formatNumber(p.view.distance)
+        << "\nyaw = " << formatNumber(p.view.yaw) << "\npitch = " << formatNumber(p.view.pitch)
+        << "\northographic = " << (p.view.orthographic ? "true" : "false") << "\n\n"
+        << formatEdits(p.edits);
+    const std::string text = out.str();
+    writeFileAtomically(path, [&](std::ostream& o) { o << text; }, false);
+}
+
+bool isProjectFile(const std::string& path) {
+    try {
+        const toml::table doc = toml_support::parseDocument(readFileBytes(path), path);
+        return doc.contains("project");
+    } catch (const Error&) {
+        return false;
+    }
+}
+
+Project readProject(const std::string& path) {
+    const toml::table doc = toml_support::parseDocument(readFileBytes(path), path);
+    const TableReader top(doc, path, "");
+    top.allowOnly({"project", "view", "edit"});
+    const toml::node* pn = top.node("project");
+    if (!pn || !pn->as_table()) throw InputError(path, "", "not a FlowSculpt project: no [project] table");
+    const TableReader pr(*pn->as_table(), path, "project");
+    pr.allowOnly({"format", "surface", "voxel", "applied"});
+    Project p;
+    const auto format = pr.integer("format");
+    if (!format || *format != 1) pr.fail("format", "must be 1");
+    const auto surface = pr.string("surface");
+    if (!surface) pr.fail("surface", "is required");
+    p.surface = fs::path(*surface).is_relative() ? (fs::path(path).parent_path() / *surface).lexically_normal().string() : *surface;
+    p.voxel = pr.requireNumber("voxel");
+    if (!(p.voxel > 0)) pr.fail("voxel", "must be positive");
+    if (const toml::node* vn = top.node("view")) {
+        if (!vn->as_table()) top.fail("view", "must be a table");
+        const TableReader vr(*vn->as_table(), path, "view");
+        vr.allowOnly({"target", "distance", "yaw", "pitch", "orthographic"});
+        p.view.target = vr.vec3("target").value_or(Vec3{});
+        p.view.distance = vr.number("distance", 1.0);
+        if (!(p.view.distance > 0)) vr.fail("distance", "must be positive");
+        p.view.yaw = vr.number("yaw", 0.6);
+        p.view.pitch = vr.number("pitch", 0.45);
+        p.view.orthographic = vr.boolean("orthographic").value_or(false);
+    }
+    if (const toml::node* en = top.node("edit")) {
+        const toml::array* arr = en->as_array();
+        if (!arr) top.fail("edit", "must be an array of tables ([[edit]])");
+        for (std::size_t i = 0; i < arr->size(); ++i) {
+            const toml::table* t = (*arr)[i].as_table();
+            if (!t) top.fail("edit", "entries must be tables");
+            const TableReader r(*t, path, "edit[" + std::to_string(i + 1) + "]");
+            const std::string kind = r.string("kind").value_or("");
+            if (kind == "tool") {
+                r.allowOnly({"kind", "shape", "operation", "center", "radius", "length", "angles", "blend", "file"});
+                Tool tool;
+                const std::string shape = r.string("shape").value_or("");
+                if (!parseToolShape(shape, tool.shape)) r.fail("shape", "is '" + shape + "'; expected sphere, cylinder, box, capsule or surface");
+                const std::string op = r.string("operation").value_or("add");
+                if (!parseToolOperation(op, tool.operation)) r.fail("operation", "is '" + op + "'; expected add, remove or intersect");
+                tool.center = r.vec3("center").value_or(Vec3{});
+                tool.radius = r.number("radius", 0.0);
+                tool.length = r.number("length", 0.0);
+                tool.angles = r.vec3("angles").value_or(Vec3{});
+                tool.blend = r.number("blend", 0.0);
+                tool.file = r.string("file").value_or("");
+                try {
+                    tool.validate(r.keyPath(""));
+                } catch (const ConfigError& e) {
+                    throw InputError(path, lineRef(toml_support::lineOf(t)), e.what());
+                }
+                p.edits.push_back(tool);
+            } else if (kind == "offset") {
+                r.allowOnly({"kind", "distance"});
+                p.edits.push_back(OffsetEdit{r.requireNumber("distance")});
+            } else if (kind == "smooth") {
+                r.allowOnly({"kind", "iterations", "center", "radius"});
+                SmoothEdit s;
+                s.iterations = int(r.integer("iterations").value_or(1));
+                if (s.iterations < 1 || s.iterations > 1000) r.fail("iterations", "must be between 1 and 1000");
+                s.center = r.vec3("center").value_or(Vec3{});
+                s.radius = r.number("radius", 0.0);
+                if (s.radius < 0) r.fail("radius", "must not be negative");
+                p.edits.push_back(s);
+            } else if (kind == "stroke") {
+                r.allowOnly({"kind", "brush", "radius", "strength", "points"});
+                StrokeEdit s;
+                const std::string brush = r.string("brush").value_or("");
+                if (!parseBrush(brush, s.brush)) r.fail("brush", "is '" + brush + "'; expected add, remove or smooth");
+                s.radius = r.requireNumber("radius");
+                if (!(s.radius > 0)) r.fail("radius", "must be positive");
+                s.strength = r.number("strength", 0.5);
+                if (s.strength < 0 || s.strength > 1) r.fail("strength", "must be between 0 and 1");
+                const toml::node* pts = r.node("points");
+                const toml::array* pa = pts ? pts->as_array() : nullptr;
+                if (!pa) r.fail("points", "must be an array of [x, y, z] points");
+                for (std::size_t k = 0; k < pa->size(); ++k) {
+                    const toml::array* q = (*pa)[k].as_array();
+                    if (!q || q->size() != 3) r.fail("points", "entry " + std::to_string(k + 1) + " is not [x, y, z]");
+                    Vec3 v;
+                    for (int c = 0; c < 3; ++c) {
+                        const toml::node& e = (*q)[std::size_t(c)];
+                        if (const auto* f = e.as_floating_point()) v[c] = f->get();
+                        else if (const auto* n = e.as_integer()) v[c] = double(n->get());
+                        else r.fail("points", "entry " + std::to_string(k + 1) + " has a non-number");
+                    }
+                    if (!isFinite(v)) r.fail("points", "entry " + std::to_string(k + 1) + " is not finite");
+                    s.points.push_back(v);
+                }
+                p.edits.push_back(std::move(s));
+            } else {
+                r.fail("kind", "is '" + kind + "'; expected tool, offset, smooth or stroke");
+            }
+        }
+    }
+    p.applied = std::size_t(pr.integer("applied").value_or(std::int64_t(p.edits.size())));
+    if (p.applied > p.edits.size()) pr.fail("applied", "is larger than the number of edits");
+    return p;
+}
+
+}  // namespace flowsculpt::gui

@@ -1,0 +1,294 @@
+#include "app/gui/Script.h"
+
+#include "app/gui/Viewer.h"
+#include "engine/Error.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <map>
+#include <sstream>
+
+namespace flowsculpt::gui {
+
+namespace {
+
+struct Arity {
+    int min, max;
+};
+const std::map<std::string, Arity>& commandTable() {
+    static const std::map<std::string, Arity> table = {
+        {"window", {2, 2}}, {"open", {1, 1}},       {"move", {2, 2}},     {"press", {1, 1}},     {"release", {1, 1}},
+        {"drag", {5, 6}},   {"scroll", {1, 1}},     {"key", {1, 1}},      {"mode", {1, 1}},      {"brush", {2, 2}},
+        {"tool", {2, 4}},   {"apply-tool", {0, 0}}, {"undo", {0, 0}},     {"redo", {0, 0}},      {"goto", {1, 1}},
+        {"slice", {1, 2}},  {"wait", {1, 1}},       {"wait-idle", {0, 0}}, {"save-project", {1, 1}},
+        {"screenshot", {1, 1}}, {"window-shot", {1, 1}}, {"record", {2, 2}}, {"measure-frames", {1, 1}}, {"expect", {1, 2}},
+        {"echo", {0, 100}}, {"quit", {0, 0}},       {"colour", {1, 1}},   {"wireframe", {1, 1}}, {"view", {1, 1}},
+    };
+    return table;
+}
+
+double number(const ScriptCommand& c, std::size_t i, const std::string& name) {
+    try {
+        std::size_t used = 0;
+        const double v = std::stod(c.words.at(i), &used);
+        if (used != c.words[i].size()) throw std::invalid_argument("x");
+        return v;
+    } catch (const std::exception&) {
+        throw InputError(name, lineRef(c.line), "expected a number, got '" + c.words.at(i) + "'");
+    }
+}
+
+MouseButton buttonOf(const std::string& s, const ScriptCommand& c, const std::string& name) {
+    if (s == "left") return MouseButton::Left;
+    if (s == "middle") return MouseButton::Middle;
+    if (s == "right") return MouseButton::Right;
+    throw InputError(name, lineRef(c.line), "unknown mouse button '" + s + "' (left, middle, right)");
+}
+
+bool keyOf(std::string s, Key& key, Modifiers& mods) {
+    std::transform(s.begin(), s.end(), s.begin(), [](unsigned char ch) { return char(std::tolower(ch)); });
+    for (;;) {
+        if (s.rfind("ctrl+", 0) == 0) { mods.ctrl = true; s = s.substr(5); }
+        else if (s.rfind("shift+", 0) == 0) { mods.shift = true; s = s.substr(6); }
+        else if (s.rfind("alt+", 0) == 0) { mods.alt = true; s = s.substr(4); }
+        else break;
+    }
+    static const std::map<std::string, Key> keys = {
+        {"a", Key::A}, {"d", Key::D}, {"f", Key::F}, {"n", Key::N}, {"p", Key::P}, {"s", Key::S}, {"t", Key::T},
+        {"w", Key::W}, {"x", Key::X}, {"y", Key::Y}, {"z", Key::Z}, {"0", Key::Zero}, {"[", Key::LeftBracket},
+        {"]", Key::RightBracket}, {"f12", Key::F12}, {"escape", Key::Escape}, {"enter", Key::Enter}, {"delete", Key::Delete}};
+    auto it = keys.find(s);
+    if (it == keys.end()) return false;
+    key = it->second;
+    return true;
+}
+
+}  // namespace
+
+std::vector<ScriptCommand> parseScript(const std::string& text, const std::string& name) {
+    std::vector<ScriptCommand> out;
+    std::istringstream in(text);
+    std::string line;
+    int number = 0;
+    while (std::getline(in, line)) {
+        ++number;
+        const auto hash = line.find('#');
+        if (hash != std::string::npos) line = line.substr(0, hash);
+        std::istringstream words(line);
+        ScriptCommand c;
+        c.line = number;
+        for (std::string w; words >> w;) c.words.push_back(w);
+        if (c.words.empty()) continue;
+        auto it = commandTable().find(c.words[0]);
+        if (it == commandTable().end()) throw InputError(name, lineRef(number), "unknown command '" + c.words[0] + "'");
+        const int args = int(c.words.size()) - 1;
+        if (args < it->second.min || args > it->second.max)
+            throw InputError(name, lineRef(number), "'" + c.words[0] + "' takes " + std::to_string(it->second.min) +
+                                                        (it->second.max != it->second.min ? "-" + std::to_string(it->second.max) : "") +
+                                                        " arguments, got " + std::to_string(args));
+        out.push_back(std::move(c));
+    }
+    return out;
+}
+
+void ScriptRunner::fail(const ScriptCommand& c, const std::string& what) {
+    std::fprintf(stderr, "%s:line %d: %s\n", name_.c_str(), c.line, what.c_str());
+    failed_ = true;
+}
+
+void ScriptRunner::frameTime(double seconds) {
+    if (measureLeft_ > 0) {
+        frameTimes_.push_back(seconds);
+        if (--measureLeft_ == 0) {
+            std::vector<double> t = frameTimes_;
+            std::sort(t.begin(), t.end());
+            double sum = 0;
+            for (double x : t) sum += x;
+            std::printf("frame time over %zu frames: median %.2f ms, mean %.2f ms, min %.2f ms, max %.2f ms\n", t.size(),
+                        1e3 * t[t.size() / 2], 1e3 * sum / double(t.size()), 1e3 * t.front(), 1e3 * t.back());
+            std::fflush(stdout);
+            frameTimes_.clear();
+        }
+    }
+}
+
+bool ScriptRunner::step(Viewer& v, int& w, int& h, bool& resize) {
+    if (failed_) return false;
+    if (measureLeft_ > 0) return true;
+    if (waitIdle_) {
+        if (v.busy()) return true;
+        v.update();
+        waitIdle_ = false;
+    }
+    if (waitFrames_ > 0) {
+        --waitFrames_;
+        return true;
+    }
+    if (drag_.done >= 0) {  // one interpolated move per frame
+        const double t = double(drag_.done + 1) / drag_.steps;
+        v.mouseMove(drag_.x0 + t * (drag_.x1 - drag_.x0), drag_.y0 + t * (drag_.y1 - drag_.y0));
+        if (++drag_.done == drag_.steps) {
+            v.mouseButton(MouseButton(drag_.button), false, {});
+            drag_.done = -1;
+        }
+        return true;
+    }
+    while (next_ < commands_.size()) {
+        const ScriptCommand& c = commands_[next_++];
+        try {
+            if (!run(c, v, w, h, resize)) return !failed_;  // a command that waits
+        } catch (const std::exception& e) {
+            fail(c, e.what());
+            return false;
+        }
+        if (failed_) return false;
+    }
+    return false;
+}
+
+bool ScriptRunner::run(const ScriptCommand& c, Viewer& v, int& w, int& h, bool& resize) {
+    const std::string& cmd = c.words[0];
+    auto num = [&](std::size_t i) { return number(c, i, name_); };
+    if (cmd == "window") {
+        w = int(num(1));
+        h = int(num(2));
+        resize = true;
+        waitFrames_ = 2;
+        return false;
+    }
+    if (cmd == "open") {
+        v.open(c.words[1], true);
+        return true;
+    }
+    if (cmd == "move") { v.mouseMove(num(1), num(2)); return false; }
+    if (cmd == "press") { v.mouseButton(buttonOf(c.words[1], c, name_), true, {}); return false; }
+    if (cmd == "release") { v.mouseButton(buttonOf(c.words[1], c, name_), false, {}); return false; }
+    if (cmd == "drag") {
+        drag_.button = int(buttonOf(c.words[1], c, name_));
+        drag_.x0 = num(2);
+        drag_.y0 = num(3);
+        drag_.x1 = num(4);
+        drag_.y1 = num(5);
+        drag_.steps = c.words.size() > 6 ? std::max(1, int(num(6))) : 10;
+        v.mouseMove(drag_.x0, drag_.y0);
+        v.mouseButton(MouseButton(drag_.button), true, {});
+        drag_.done = 0;
+        return false;
+    }
+    if (cmd == "scroll") { v.scroll(num(1), {}); return false; }
+    if (cmd == "key") {
+        Key k = Key::None;
+        Modifiers m;
+        if (!keyOf(c.words[1], k, m)) throw InputError(name_, lineRef(c.line), "unknown key '" + c.words[1] + "'");
+        v.key(k, m);
+        return false;
+    }
+    if (cmd == "mode") {
+        const std::map<std::string, Key> modes = {{"add", Key::A}, {"remove", Key::D}, {"smooth", Key::S}, {"navigate", Key::N}, {"tool", Key::T}};
+        auto it = modes.find(c.words[1]);
+        if (it == modes.end()) throw InputError(name_, lineRef(c.line), "unknown mode '" + c.words[1] + "'");
+        v.key(it->second, {});
+        return true;
+    }
+    if (cmd == "brush") {
+        if (c.words[1] == "radius") v.brush.radius = num(2);
+        else if (c.words[1] == "strength") v.brush.strength = num(2);
+        else throw InputError(name_, lineRef(c.line), "brush takes radius or strength");
+        return true;
+    }
+    if (cmd == "tool") {
+        Tool& t = v.placedTool;
+        const std::string& what = c.words[1];
+        if (what == "shape") {
+            if (!parseToolShape(c.words[2], t.shape)) throw InputError(name_, lineRef(c.line), "unknown shape '" + c.words[2] + "'");
+        } else if (what == "operation") {
+            if (!parseToolOperation(c.words[2], t.operation)) throw InputError(name_, lineRef(c.line), "unknown operation '" + c.words[2] + "'");
+        } else if (what == "center" || what == "angles") {
+            if (c.words.size() != 5) throw InputError(name_, lineRef(c.line), "tool " + what + " takes three numbers");
+            (what == "center" ? t.center : t.angles) = Vec3{num(2), num(3), num(4)};
+        } else if (what == "radius") t.radius = num(2);
+        else if (what == "length") t.length = num(2);
+        else if (what == "blend") t.blend = num(2);
+        else if (what == "file") t.file = c.words[2];
+        else throw InputError(name_, lineRef(c.line), "unknown tool setting '" + what + "'");
+        v.markToolChanged();
+        return true;
+    }
+    if (cmd == "apply-tool") { v.applyPlacedTool(); waitIdle_ = true; return false; }
+    if (cmd == "undo") { v.undo(); return false; }
+    if (cmd == "redo") { v.redo(); return false; }
+    if (cmd == "goto") { v.goTo(std::size_t(num(1))); return false; }
+    if (cmd == "slice") {
+        if (c.words[1] == "on" || c.words[1] == "off") v.slice.visible = c.words[1] == "on";
+        else if (c.words[1] == "axis" && c.words.size() == 3) v.slice.axis = c.words[2] == "x" ? 0 : c.words[2] == "y" ? 1 : 2;
+        else if (c.words[1] == "position" && c.words.size() == 3) v.slice.position = num(2);
+        else if (c.words[1] == "clip" && c.words.size() == 3) v.slice.clip = c.words[2] == "on";
+        else throw InputError(name_, lineRef(c.line), "slice takes on, off, axis x|y|z or position P");
+        v.markSliceChanged();
+        return true;
+    }
+    if (cmd == "colour") { v.colourByField = c.words[1] == "field"; return true; }
+    if (cmd == "wireframe") { v.wireframe = c.words[1] == "on"; return true; }
+    if (cmd == "view") {
+        const std::map<std::string, Camera::AxisView> views = {{"iso", Camera::AxisView::Iso}, {"x", Camera::AxisView::X},
+                                                                {"y", Camera::AxisView::Y}, {"z", Camera::AxisView::Z}};
+        auto it = views.find(c.words[1]);
+        if (it == views.end()) throw InputError(name_, lineRef(c.line), "view takes iso, x, y or z");
+        v.camera.setView(it->second);
+        if (v.hasGeometry()) v.camera.frame(v.doc.geometry().bounds());
+        return false;
+    }
+    if (cmd == "wait") { waitFrames_ = std::max(0, int(num(1))); return false; }
+    if (cmd == "wait-idle") { waitIdle_ = true; return false; }
+    if (cmd == "save-project") { v.saveProject(c.words[1]); return true; }
+    if (cmd == "screenshot") { v.requestScreenshot(c.words[1]); waitFrames_ = 1; return false; }
+    if (cmd == "window-shot") { windowShot_ = c.words[1]; waitFrames_ = 1; return false; }
+    if (cmd == "record") {
+        if (c.words[1] != "volume") throw InputError(name_, lineRef(c.line), "record takes 'volume NAME'");
+        recorded_[c.words[2]] = v.doc.geometry().volume();
+        std::printf("volume %s = %.17g\n", c.words[2].c_str(), recorded_[c.words[2]]);
+        return true;
+    }
+    if (cmd == "measure-frames") { measureLeft_ = std::max(1, int(num(1))); return false; }
+    if (cmd == "echo") {
+        std::string s;
+        for (std::size_t i = 1; i < c.words.size(); ++i) s += (i > 1 ? " " : "") + c.words[i];
+        std::printf("%s\n", s.c_str());
+        return true;
+    }
+    if (cmd == "quit") { next_ = commands_.size(); return false; }
+    if (cmd == "expect") {
+        const std::string& what = c.words[1];
+        if (what == "hit") {
+            if (!v.cursorHit) fail(c, "expected the mouse over the surface");
+            return true;
+        }
+        if (c.words.size() < 3) throw InputError(name_, lineRef(c.line), "expect " + what + " needs a value");
+        if (what == "edits" || what == "applied") {
+            const std::size_t n = what == "edits" ? v.doc.allEdits().size() : v.doc.appliedCount();
+            if (n != std::size_t(num(2))) fail(c, "expected " + c.words[2] + " " + what + ", found " + std::to_string(n));
+        } else if (what == "errors") {
+            std::size_t errors = 0;
+            std::string last;
+            for (const Message& m : v.messages)
+                if (m.level == Message::Level::Error) { ++errors; last = m.text; }
+            if (errors != std::size_t(num(2))) fail(c, "expected " + c.words[2] + " errors, found " + std::to_string(errors) + (last.empty() ? "" : " (last: " + last + ")"));
+        } else if (what == "volume" || what == "volume-differs") {
+            auto it = recorded_.find(c.words[2]);
+            if (it == recorded_.end()) throw InputError(name_, lineRef(c.line), "no recorded volume '" + c.words[2] + "'");
+            const double now = v.doc.geometry().volume();
+            if (what == "volume" && now != it->second) {
+                char buf[160];
+                std::snprintf(buf, sizeof buf, "expected volume %s = %.17g exactly, found %.17g", c.words[2].c_str(), it->second, now);
+                fail(c, buf);
+            }
+            if (what == "volume-differs" && now == it->second) fail(c, "expected the volume to differ from " + c.words[2]);
+        } else {
+            throw InputError(name_, lineRef(c.line), "unknown expectation '" + what + "'");
+        }
+        return true;
+    }
+    throw InputError(name_, lineRef(c.line), "unhandled command '" + cmd + "'");
+}
+
+}  // namespace flowsculpt::gui

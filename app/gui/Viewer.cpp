@@ -1,0 +1,651 @@
+#include "app/gui/Viewer.h"
+
+#include "app/Case.h"
+#include "app/render/Png.h"
+#include "engine/Error.h"
+#include "engine/ToolFile.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+
+namespace flowsculpt::gui {
+
+namespace fs = std::filesystem;
+
+const char* toString(Mode m) {
+    switch (m) {
+    case Mode::Navigate: return "navigate";
+    case Mode::BrushAdd: return "add brush";
+    case Mode::BrushRemove: return "remove brush";
+    case Mode::BrushSmooth: return "smooth brush";
+    case Mode::PlaceTool: return "place tool";
+    }
+    return "?";
+}
+
+// ---------------------------------------------------------------------------------------------
+// Jobs
+// ---------------------------------------------------------------------------------------------
+
+void Job::Progress::stage(const std::string& name) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    stage_ = name;
+    update(0.0);
+}
+std::string Job::Progress::current() const {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return stage_;
+}
+std::string Job::stage() const { return name_ + (progress_.current().empty() ? "" : ": " + progress_.current()); }
+
+Viewer::Viewer(render::Renderer* renderer) : renderer_(renderer) {
+    placedTool.shape = ToolShape::Cylinder;
+    placedTool.operation = ToolOperation::Add;
+}
+
+Viewer::~Viewer() {
+    if (job.thread_.joinable()) {
+        job.cancel();
+        job.thread_.join();
+    }
+}
+
+void Viewer::info(const std::string& text) { messages.push_back({Message::Level::Info, text}); }
+void Viewer::error(const std::string& text) { messages.push_back({Message::Level::Error, text}); }
+
+void Viewer::guarded(const std::string& what, const std::function<void()>& f) {
+    try {
+        f();
+    } catch (const CancelledError&) {
+        info(what + ": cancelled");
+    } catch (const std::exception& e) {
+        error(what + ": " + e.what());
+    }
+}
+
+void Viewer::startJob(const std::string& name, std::function<void(Progress&)> work, std::function<void()> onDone) {
+    if (job.running()) {
+        error(name + ": another operation is still running (" + job.stage() + ")");
+        return;
+    }
+    if (job.thread_.joinable()) job.thread_.join();
+    job.progress_.reset();
+    job.error_.clear();
+    job.name_ = name;
+    job.onDone_ = std::move(onDone);
+    job.running_ = true;
+    job.thread_ = std::thread([this, work = std::move(work)] {
+        try {
+            work(job.progress_);
+        } catch (const CancelledError&) {
+            job.error_ = "cancelled";
+        } catch (const std::exception& e) {
+            job.error_ = e.what();
+        }
+        job.running_ = false;
+    });
+}
+
+void Viewer::waitForJob() {
+    if (!job.thread_.joinable()) return;
+    job.thread_.join();
+    finishJob();
+}
+
+void Viewer::finishJob() {
+    if (!job.error_.empty()) error(job.name_ + ": " + job.error_);
+    else if (job.onDone_) guarded(job.name_, job.onDone_);
+    job.onDone_ = nullptr;
+    job.error_.clear();
+}
+
+void Viewer::update() {
+    if (!job.running() && job.thread_.joinable()) {
+        job.thread_.join();
+        finishJob();
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Files
+// ---------------------------------------------------------------------------------------------
+
+void Viewer::open(const std::string& path, bool wait) {
+    std::string ext = fs::path(path).extension().string();
+    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+    if (ext == ".gz") ext = fs::path(path).stem().extension().string() + ".gz";
+    if (!fs::exists(path)) {
+        error(path + ": no such file");
+        return;
+    }
+    if (ext == ".cfg" || ext == ".txt" || ext == ".dat") {
+        guarded("import " + path, [&] {
+            if (!hasGeometry()) throw Error("load a surface before importing tools");
+            std::vector<Tool> tools = readToolFile(path);
+            resolveToolPaths(tools, fs::path(path).parent_path().string());
+            for (const Tool& t : tools) pushEdit(t);
+            info("imported " + std::to_string(tools.size()) + " tools from " + path);
+        });
+        return;
+    }
+    auto loaded = std::make_shared<Document>();
+    auto view = std::make_shared<std::optional<ProjectView>>();
+    std::function<void(Progress&)> work;
+    if (ext == ".toml" && isProjectFile(path)) {
+        work = [loaded, view, path](Progress& p) {
+            const Project project = readProject(path);
+            loaded->baseDirectory = fs::path(path).parent_path().string();
+            loaded->loadBase(project.surface, project.voxel, &p);
+            loaded->pushAll(project.edits, &p);
+            loaded->goTo(project.applied, &p);
+            *view = project.view;
+        };
+        projectPath = path;
+    } else if (ext == ".toml") {
+        work = [loaded, path](Progress& p) {
+            const app::CaseFile c = app::readCase(path);
+            app::buildGeometry(c, *loaded, &p);
+        };
+    } else if (ext == ".vdb") {
+        work = [loaded, path](Progress&) { loaded->setBase(LevelSet::readVdb(path), path); };
+    } else {
+        work = [loaded, path](Progress& p) { loaded->loadBase(path, 0, &p); };
+    }
+    startJob("open " + fs::path(path).filename().string(), work, [this, loaded, view, path] {
+        doc = std::move(*loaded);
+        afterLoad();
+        if (view->has_value()) {
+            const ProjectView& v = **view;
+            camera.target = toGlm(v.target);
+            camera.distance = v.distance;
+            camera.yaw = v.yaw;
+            camera.pitch = v.pitch;
+            camera.orthographic = v.orthographic;
+        }
+        const RepairReport& r = doc.repairReport();
+        info("opened " + path + ": " + std::to_string(doc.geometry().activeVoxelCount()) + " active voxels, voxel " +
+             std::to_string(doc.voxelSize()) + (r.holesFilled + r.trianglesFlipped + r.duplicatesRemoved > 0
+                                                     ? ", repaired (" + std::to_string(r.holesFilled) + " holes, " +
+                                                           std::to_string(r.trianglesFlipped) + " flipped, " +
+                                                           std::to_string(r.duplicatesRemoved) + " duplicates)"
+                                                     : ""));
+    });
+    if (wait) waitForJob();
+}
+
+void Viewer::afterLoad() {
+    const Aabb box = doc.geometry().bounds();
+    const double size = box.largestExtent();
+    brush.radius = 0.02 * size;
+    placedTool.center = box.center();
+    placedTool.radius = 0.04 * size;
+    placedTool.length = 0.25 * size;
+    placedTool.angles = Vec3{};
+    camera.frame(box);
+    overlayDirty_ = sliceDirty_ = true;
+    syncSurface(Aabb{});
+}
+
+void Viewer::saveProject(const std::string& path) {
+    guarded("save project " + path, [&] {
+        if (busy()) throw Error("busy: " + job.stage());
+        if (!hasGeometry()) throw Error("nothing to save: no geometry loaded");
+        if (doc.sourcePath().empty()) throw Error("the geometry has no source surface file to refer to");
+        Project p;
+        p.surface = fs::absolute(doc.sourcePath()).string();
+        p.voxel = doc.voxelSize();
+        p.edits = doc.allEdits();
+        p.applied = doc.appliedCount();
+        p.view = {fromGlm(camera.target), camera.distance, camera.yaw, camera.pitch, camera.orthographic};
+        writeProject(path, p);
+        projectPath = path;
+        info("saved project " + path);
+    });
+}
+
+void Viewer::exportStl(const std::string& path) {
+    guarded("export " + path, [&] {
+        if (!hasGeometry()) throw Error("no geometry loaded");
+        writeStlBinary(path, chunks_.merged());
+        info("wrote " + path);
+    });
+}
+
+void Viewer::exportVdb(const std::string& path) {
+    guarded("export " + path, [&] {
+        if (!hasGeometry()) throw Error("no geometry loaded");
+        doc.geometry().writeVdb(path);
+        info("wrote " + path);
+    });
+}
+
+void Viewer::exportToolFile(const std::string& path) {
+    guarded("export " + path, [&] {
+        std::vector<Tool> tools;
+        std::size_t skipped = 0;
+        for (const Edit& e : doc.appliedEdits()) {
+            if (const Tool* t = std::get_if<Tool>(&e)) tools.push_back(*t);
+            else ++skipped;
+        }
+        writeToolFile(path, tools);
+        info("wrote " + std::to_string(tools.size()) + " tools to " + path +
+             (skipped ? " (" + std::to_string(skipped) + " brush strokes and filters are not tools; save a project to keep them)" : ""));
+    });
+}
+
+void Viewer::requestScreenshot(const std::string& path) { screenshotPath_ = path; }
+
+// ---------------------------------------------------------------------------------------------
+// Edits
+// ---------------------------------------------------------------------------------------------
+
+void Viewer::pushEdit(const Edit& edit) {
+    if (busy()) {
+        error("edit ignored: busy (" + job.stage() + ")");
+        return;
+    }
+    const Tool* tool = std::get_if<Tool>(&edit);
+    if (tool && tool->shape == ToolShape::Surface) {
+        // Building a surface tool's level set can take a while: off the UI thread.
+        Edit copy = edit;
+        startJob("apply " + describe(edit), [this, copy](Progress& p) { doc.push(copy, &p); },
+                 [this] { geometryChanged(doc.lastChange()); });
+        return;
+    }
+    guarded(describe(edit), [&] {
+        doc.push(edit);
+        geometryChanged(doc.lastChange());
+    });
+}
+
+void Viewer::applyPlacedTool() {
+    if (!hasGeometry()) {
+        error("place tool: no geometry loaded");
+        return;
+    }
+    pushEdit(placedTool);
+}
+
+void Viewer::undo() {
+    if (busy()) return;
+    guarded("undo", [&] {
+        if (doc.undo()) geometryChanged(doc.lastChange());
+    });
+}
+
+void Viewer::redo() {
+    if (busy()) return;
+    guarded("redo", [&] {
+        if (doc.redo()) geometryChanged(doc.lastChange());
+    });
+}
+
+void Viewer::goTo(std::size_t applied) {
+    if (busy()) return;
+    guarded("select edit", [&] {
+        doc.goTo(applied);
+        geometryChanged(Aabb{});
+    });
+}
+
+// ---------------------------------------------------------------------------------------------
+// Surface, slice, overlay
+// ---------------------------------------------------------------------------------------------
+
+double Viewer::fieldRange() const { return 3.0 * std::max(doc.voxelSize(), 1e-30); }
+
+render::SurfaceBatch Viewer::batchOf(const TriMesh& mesh) const {
+    render::SurfaceBatch b;
+    b.positions.resize(mesh.vertices.size() * 3);
+    for (std::size_t i = 0; i < mesh.vertices.size(); ++i)
+        for (int k = 0; k < 3; ++k) b.positions[3 * i + std::size_t(k)] = float(mesh.vertices[i][k]);
+    std::vector<Vec3> normals;
+    doc.geometry().normals(mesh.vertices, normals);
+    b.normals.resize(normals.size() * 3);
+    for (std::size_t i = 0; i < normals.size(); ++i)
+        for (int k = 0; k < 3; ++k) b.normals[3 * i + std::size_t(k)] = float(normals[i][k]);
+    // Colour field: the signed distance to the original surface (material added < 0 < removed
+    // is reversed: positive where the surface now lies outside the original, i.e. added).
+    doc.baseGeometry().signedDistances(mesh.vertices, b.scalars);
+    b.indices.reserve(mesh.triangles.size() * 3);
+    for (const auto& t : mesh.triangles) b.indices.insert(b.indices.end(), {t[0], t[1], t[2]});
+    return b;
+}
+
+void Viewer::syncSurface(const Aabb& region) {
+    std::vector<SurfaceChunks::Key> keys;
+    if (region.empty()) {
+        keys = chunks_.rebuild(doc.geometry());
+        if (renderer_) renderer_->clearChunks();
+        picker_.clear();
+    } else {
+        keys = chunks_.update(doc.geometry(), region);
+    }
+    for (SurfaceChunks::Key k : keys) {
+        const TriMesh* m = chunks_.chunk(k);
+        if (m) {
+            if (renderer_) renderer_->setChunk(k, batchOf(*m));
+            picker_.set(k, *m);
+        } else {
+            if (renderer_) renderer_->removeChunk(k);
+            picker_.remove(k);
+        }
+    }
+    picker_.commit();
+    shownVersion_ = doc.version();
+}
+
+void Viewer::uploadAll() {
+    if (!renderer_) return;
+    renderer_->clearChunks();
+    for (const auto& [k, m] : chunks_.chunks()) renderer_->setChunk(k, batchOf(m));
+    sliceDirty_ = overlayDirty_ = true;
+}
+
+void Viewer::geometryChanged(const Aabb& region) {
+    syncSurface(region);
+    sliceDirty_ = true;
+}
+
+void Viewer::refreshSlice() {
+    sliceDirty_ = false;
+    render::SliceImage img;
+    img.visible = slice.visible && hasGeometry();
+    if (!img.visible) {
+        if (renderer_) renderer_->setSlice(img);
+        return;
+    }
+    const Aabb box = doc.geometry().bounds().padded(0.1 * doc.geometry().bounds().largestExtent());
+    const int a = std::clamp(slice.axis, 0, 2), u = (a + 1) % 3, v = (a + 2) % 3;
+    const Vec3 e = box.extent();
+    const double plane = box.min[a] + std::clamp(slice.position, 0.0, 1.0) * e[a];
+    const double scale = double(slice.resolution) / std::max(e[u], e[v]);
+    img.width = std::max(2, int(e[u] * scale));
+    img.height = std::max(2, int(e[v] * scale));
+    std::vector<Vec3> pts(std::size_t(img.width) * std::size_t(img.height));
+    for (int j = 0; j < img.height; ++j)
+        for (int i = 0; i < img.width; ++i) {
+            Vec3 p;
+            p[a] = plane;
+            p[u] = box.min[u] + (i + 0.5) / img.width * e[u];
+            p[v] = box.min[v] + (j + 0.5) / img.height * e[v];
+            pts[std::size_t(j) * std::size_t(img.width) + std::size_t(i)] = p;
+        }
+    std::vector<float> d;
+    doc.geometry().signedDistances(pts, d);
+    const double band = doc.geometry().halfWidth(), h = doc.voxelSize();
+    img.rgba.resize(pts.size() * 4);
+    for (std::size_t k = 0; k < pts.size(); ++k) {
+        // Blue inside the solid, warm near the surface outside fading to grey, the zero
+        // contour dark; translucent away from the surface so the geometry stays visible.
+        const double t = std::clamp(double(d[k]) / band, -1.0, 1.0);
+        double r, g, b, alpha = 0.85;
+        if (t < 0) { r = 0.20 + 0.35 * (1 + t); g = 0.32 + 0.35 * (1 + t); b = 0.80 + 0.1 * (1 + t); }
+        else { r = 0.88 - 0.06 * t; g = 0.38 + 0.44 * t; b = 0.30 + 0.52 * t; alpha = 0.85 - 0.35 * t; }
+        if (std::fabs(d[k]) < 0.6 * h) { r = g = b = 0.05; alpha = 1.0; }
+        img.rgba[4 * k] = std::uint8_t(std::clamp(r, 0.0, 1.0) * 255);
+        img.rgba[4 * k + 1] = std::uint8_t(std::clamp(g, 0.0, 1.0) * 255);
+        img.rgba[4 * k + 2] = std::uint8_t(std::clamp(b, 0.0, 1.0) * 255);
+        img.rgba[4 * k + 3] = std::uint8_t(std::clamp(alpha, 0.0, 1.0) * 255);
+    }
+    auto corner = [&](double cu, double cv) {
+        Vec3 p;
+        p[a] = plane;
+        p[u] = cu;
+        p[v] = cv;
+        return glm::vec3(float(p.x), float(p.y), float(p.z));
+    };
+    img.corners[0] = corner(box.min[u], box.min[v]);
+    img.corners[1] = corner(box.max[u], box.min[v]);
+    img.corners[2] = corner(box.max[u], box.max[v]);
+    img.corners[3] = corner(box.min[u], box.max[v]);
+    if (renderer_) renderer_->setSlice(img);
+}
+
+void Viewer::refreshOverlay() {
+    overlayDirty_ = false;
+    if (mode != Mode::PlaceTool || !hasGeometry() || !renderer_) {
+        if (renderer_) renderer_->setOverlay(nullptr);
+        overlay_.reset();
+        return;
+    }
+    guarded("tool preview", [&] {
+        TriMesh m;
+        if (placedTool.shape == ToolShape::Surface) {
+            m = readSurface(placedTool.file);
+            const Mat3 r = rotationXYZDegrees(placedTool.angles);
+            for (Vec3& v : m.vertices) v = r * v + placedTool.center;
+        } else {
+            placedTool.validate("tool");
+            const double voxel = std::max(doc.voxelSize(), placedTool.bounds().largestExtent() / 48.0);
+            m = LevelSet::fromTool(placedTool, voxel).extractSurface();
+        }
+        overlay_ = std::make_unique<render::OverlayMesh>();
+        std::vector<Vec3> n(m.vertices.size());
+        for (const auto& t : m.triangles) {
+            const Vec3 fn = cross(m.vertices[t[1]] - m.vertices[t[0]], m.vertices[t[2]] - m.vertices[t[0]]);
+            for (auto i : t) n[i] += fn;
+        }
+        for (std::size_t i = 0; i < m.vertices.size(); ++i)
+            for (int k = 0; k < 3; ++k) {
+                overlay_->positions.push_back(float(m.vertices[i][k]));
+                overlay_->normals.push_back(float(normalized(n[i])[k]));
+            }
+        for (const auto& t : m.triangles) overlay_->indices.insert(overlay_->indices.end(), {t[0], t[1], t[2]});
+        overlay_->colour = placedTool.operation == ToolOperation::Remove ? glm::vec4(1.0f, 0.35f, 0.2f, 0.35f)
+                                                                          : glm::vec4(0.2f, 0.55f, 1.0f, 0.35f);
+        renderer_->setOverlay(overlay_.get());
+    });
+}
+
+std::optional<glm::dvec2> Viewer::toolHandle() const {
+    glm::dvec2 px;
+    if (mode != Mode::PlaceTool || !camera.project(toGlm(placedTool.center), px)) return std::nullopt;
+    return px;
+}
+
+void Viewer::render() {
+    if (!busy()) {
+        if (sliceDirty_) refreshSlice();
+        if (overlayDirty_) refreshOverlay();
+    }
+    render::FrameParams p;
+    p.width = camera.width;
+    p.height = camera.height;
+    p.view = glm::mat4(camera.view());
+    p.projection = glm::mat4(camera.projection());
+    p.eye = glm::vec3(camera.eye());
+    p.wireframe = wireframe;
+    p.colour = colourByField ? render::ColourMode::Field : render::ColourMode::Plain;
+    p.fieldMin = float(-fieldRange());
+    p.fieldMax = float(fieldRange());
+    if (slice.visible && slice.clip && hasGeometry()) {
+        const Aabb box = doc.geometry().bounds().padded(0.1 * doc.geometry().bounds().largestExtent());
+        const int a = std::clamp(slice.axis, 0, 2);
+        glm::vec4 plane(0.0f);
+        plane[a] = 1.0f;
+        plane.w = -float(box.min[a] + std::clamp(slice.position, 0.0, 1.0) * box.extent()[a]);
+        p.clip = true;
+        p.clipPlane = plane;
+    }
+    if (!renderer_) return;
+    renderer_->render(p);
+    if (!screenshotPath_.empty()) {
+        const std::string path = screenshotPath_;
+        screenshotPath_.clear();
+        guarded("screenshot " + path, [&] {
+            const std::vector<std::uint8_t> pixels = renderer_->renderToImage(p);
+            render::writePng(path, p.width, p.height, pixels);
+            info("wrote " + path);
+        });
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Input
+// ---------------------------------------------------------------------------------------------
+
+void Viewer::resize(int width, int height) {
+    camera.width = std::max(1, width);
+    camera.height = std::max(1, height);
+}
+
+std::optional<RayHit> Viewer::pick(double x, double y) const {
+    if (picker_.meshCount() == 0) return std::nullopt;
+    const Ray r = camera.pixelRay(x, y);
+    return picker_.firstHit(fromGlm(r.origin), fromGlm(r.direction));
+}
+
+void Viewer::dabAt(const RayHit& hit) {
+    Vec3 centre = hit.point;
+    const double sink = brush.radius * (1.0 - std::clamp(brush.strength, 0.0, 1.0));
+    if (mode == Mode::BrushAdd) centre = hit.point - hit.normal * sink;
+    if (mode == Mode::BrushRemove) centre = hit.point + hit.normal * sink;
+    guarded("brush", [&] {
+        doc.extendStroke(centre);
+        geometryChanged(doc.lastChange());
+    });
+    lastDab_ = hit.point;
+}
+
+void Viewer::mouseButton(MouseButton b, bool pressed, Modifiers mods) {
+    const int i = int(b);
+    if (!pressed) {
+        dragging_[i] = false;
+        if (b == MouseButton::Left) {
+            if (stroking_) {
+                guarded("brush", [&] { doc.endStroke(); });
+                stroking_ = false;
+                lastDab_.reset();
+            }
+            movingTool_ = movingSlice_ = false;
+        }
+        return;
+    }
+    pressX_ = mouseX;
+    pressY_ = mouseY;
+    pressMods_ = mods;
+    if (b == MouseButton::Left && !busy()) {
+        const bool brushMode = mode == Mode::BrushAdd || mode == Mode::BrushRemove || mode == Mode::BrushSmooth;
+        if (mods.alt && slice.visible) {
+            movingSlice_ = true;
+            return;
+        }
+        if (brushMode && !mods.shift && hasGeometry()) {
+            if (auto hit = pick(mouseX, mouseY)) {
+                const StrokeEdit::Brush kind = mode == Mode::BrushAdd ? StrokeEdit::Brush::Add
+                                               : mode == Mode::BrushRemove ? StrokeEdit::Brush::Remove
+                                                                           : StrokeEdit::Brush::Smooth;
+                bool ok = false;
+                guarded("brush", [&] {
+                    doc.beginStroke(kind, brush.radius, brush.strength);
+                    ok = true;
+                });
+                if (ok) {
+                    stroking_ = true;
+                    dabAt(*hit);
+                }
+                return;
+            }
+        }
+        if (mode == Mode::PlaceTool) {
+            if (auto handle = toolHandle(); handle && glm::length(*handle - glm::dvec2(mouseX, mouseY)) < 14.0) {
+                movingTool_ = true;
+                return;
+            }
+        }
+    }
+    dragging_[i] = true;
+}
+
+void Viewer::mouseMove(double x, double y) {
+    const double dx = x - mouseX, dy = y - mouseY;
+    mouseX = x;
+    mouseY = y;
+    const bool brushMode = mode == Mode::BrushAdd || mode == Mode::BrushRemove || mode == Mode::BrushSmooth;
+    if (brushMode && !busy()) cursorHit = pick(x, y);
+    else cursorHit.reset();
+    if (stroking_) {
+        if (cursorHit && lastDab_ && length(cursorHit->point - *lastDab_) >= brush.spacing * brush.radius) dabAt(*cursorHit);
+        return;
+    }
+    if (movingTool_) {
+        // Move the centre in the view plane through it.
+        const glm::dvec3 c = toGlm(placedTool.center);
+        const double depth = camera.orthographic ? camera.distance : glm::dot(c - camera.eye(), camera.forward());
+        const double s = camera.pixelSize() * depth / camera.distance;
+        placedTool.center = fromGlm(c + camera.right() * (dx * s) - camera.up() * (dy * s));
+        overlayDirty_ = true;
+        return;
+    }
+    if (movingSlice_) {
+        slice.position = std::clamp(slice.position - dy / std::max(1, camera.height), 0.0, 1.0);
+        sliceDirty_ = true;
+        return;
+    }
+    if (dragging_[int(MouseButton::Middle)] || (dragging_[int(MouseButton::Left)] && pressMods_.shift)) camera.pan(dx, dy);
+    else if (dragging_[int(MouseButton::Left)] || dragging_[int(MouseButton::Right)]) camera.orbit(dx, dy);
+}
+
+void Viewer::scroll(double steps, Modifiers mods) {
+    if (mods.ctrl) {
+        brush.radius *= std::pow(1.1, steps);
+        return;
+    }
+    camera.zoomAt(steps, mouseX, mouseY);
+}
+
+void Viewer::key(Key k, Modifiers mods) {
+    auto setMode = [&](Mode m) {
+        mode = m;
+        overlayDirty_ = true;
+    };
+    switch (k) {
+    case Key::Z:
+        if (mods.ctrl && mods.shift) redo();
+        else if (mods.ctrl) undo();
+        else camera.setView(mods.shift ? Camera::AxisView::MinusZ : Camera::AxisView::Z);
+        break;
+    case Key::Y:
+        if (mods.ctrl) redo();
+        else camera.setView(mods.shift ? Camera::AxisView::MinusY : Camera::AxisView::Y);
+        break;
+    case Key::X: camera.setView(mods.shift ? Camera::AxisView::MinusX : Camera::AxisView::X); break;
+    case Key::Zero: camera.setView(Camera::AxisView::Iso); break;
+    case Key::F:
+        if (hasGeometry()) camera.frame(doc.geometry().bounds());
+        break;
+    case Key::P: camera.orthographic = !camera.orthographic; break;
+    case Key::W: wireframe = !wireframe; break;
+    case Key::LeftBracket:
+        if (mods.shift) brush.strength = std::max(0.0, brush.strength - 0.1);
+        else brush.radius /= 1.15;
+        break;
+    case Key::RightBracket:
+        if (mods.shift) brush.strength = std::min(1.0, brush.strength + 0.1);
+        else brush.radius *= 1.15;
+        break;
+    case Key::A: setMode(Mode::BrushAdd); break;
+    case Key::D: setMode(Mode::BrushRemove); break;
+    case Key::S: setMode(Mode::BrushSmooth); break;
+    case Key::N:
+    case Key::Escape: setMode(Mode::Navigate); break;
+    case Key::T: setMode(Mode::PlaceTool); break;
+    case Key::Enter:
+        if (mode == Mode::PlaceTool) applyPlacedTool();
+        break;
+    case Key::F12: {
+        static int shot = 0;
+        requestScreenshot("flowsculpt-" + std::to_string(++shot) + ".png");
+        break;
+    }
+    default: break;
+    }
+}
+
+void Viewer::markToolChanged() { overlayDirty_ = true; }
+void Viewer::markSliceChanged() { sliceDirty_ = true; }
+
+}  // namespace flowsculpt::gui

@@ -1,0 +1,178 @@
+// FlowSculpt viewer — the application's state and logic, free of GLFW, ImGui and OpenGL: the
+// edit document, the chunked surface and its picker, camera, brushes, placed tools, slice,
+// messages and background jobs. Input arrives as plain events (from GLFW callbacks or from a
+// script), drawing goes through render::Renderer, so all of it is tested headless.
+#pragma once
+
+#include "app/gui/Camera.h"
+#include "app/gui/Project.h"
+#include "app/render/Renderer.h"
+
+#include <glm/glm.hpp>
+#include "engine/Document.h"
+#include "engine/Progress.h"
+#include "engine/RayCaster.h"
+#include "engine/SurfaceChunks.h"
+
+#include <atomic>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace flowsculpt::gui {
+
+enum class Key { None, A, D, F, N, P, S, T, W, X, Y, Z, Zero, LeftBracket, RightBracket, F12, Escape, Enter, Delete };
+enum class MouseButton { Left, Middle, Right };
+struct Modifiers {
+    bool ctrl = false, shift = false, alt = false;
+};
+
+enum class Mode { Navigate, BrushAdd, BrushRemove, BrushSmooth, PlaceTool };
+const char* toString(Mode m);
+
+struct Message {
+    enum class Level { Info, Warning, Error } level = Level::Info;
+    std::string text;
+};
+
+struct BrushSettings {
+    double radius = 0;     ///< world units; 0 until a geometry is loaded (then 2% of its size)
+    double strength = 0.5; ///< 0..1: how far the sphere sticks out of the surface per dab
+    double spacing = 0.3;  ///< dab spacing as a fraction of the radius
+};
+
+struct SliceSettings {
+    bool visible = false;
+    int axis = 2;            ///< 0 x, 1 y, 2 z
+    double position = 0.5;   ///< 0..1 across the geometry's box
+    int resolution = 256;
+    bool clip = false;       ///< cut the surface away beyond the plane (looks inside)
+};
+
+/// A long operation on a worker thread, with progress and cancel.
+class Job {
+public:
+    bool running() const { return running_.load(); }
+    double fraction() const { return progress_.fraction(); }
+    std::string stage() const;
+    void cancel() { progress_.cancel(); }
+
+private:
+    friend class Viewer;
+    class Progress : public CancellableProgress {
+    public:
+        void stage(const std::string& name) override;
+        std::string current() const;
+
+    private:
+        mutable std::mutex mutex_;
+        std::string stage_;
+    };
+    std::atomic<bool> running_{false};
+    Progress progress_;
+    std::thread thread_;
+    std::function<void()> onDone_;
+    std::string error_;
+    std::string name_;
+};
+
+class Viewer {
+public:
+    explicit Viewer(render::Renderer* renderer);
+    ~Viewer();
+
+    // ---- files (errors go to the messages, never out) ----------------------------------------
+    /// Opens a surface (STL/OBJ/.gz), a case file, a project or a tool file (imported as edits),
+    /// told apart by content and extension. Heavy work runs as a background job unless `wait`.
+    void open(const std::string& path, bool wait = false);
+    void saveProject(const std::string& path);
+    void exportStl(const std::string& path);
+    void exportVdb(const std::string& path);
+    void exportToolFile(const std::string& path);
+    /// The next render() writes the viewport to a PNG.
+    void requestScreenshot(const std::string& path);
+
+    // ---- edits ---------------------------------------------------------------------------------
+    void undo();
+    void redo();
+    void goTo(std::size_t applied);
+    /// Adds the placed tool (placedTool) to the edit list.
+    void applyPlacedTool();
+    void pushEdit(const Edit& edit);
+
+    // ---- input ---------------------------------------------------------------------------------
+    void resize(int width, int height);
+    void mouseMove(double x, double y);
+    void mouseButton(MouseButton b, bool pressed, Modifiers mods);
+    void scroll(double steps, Modifiers mods);
+    void key(Key k, Modifiers mods);
+
+    // ---- per frame -----------------------------------------------------------------------------
+    /// Finishes background jobs and refreshes derived data (slice, overlay).
+    void update();
+    /// Draws the scene through the renderer (and writes a requested screenshot).
+    void render();
+    void waitForJob();
+
+    // ---- state (read by the panels and tests; change it through the functions above) ---------
+    Document doc;
+    Camera camera;
+    Mode mode = Mode::Navigate;
+    BrushSettings brush;
+    Tool placedTool;
+    SliceSettings slice;
+    bool wireframe = false;
+    bool colourByField = false;  ///< colour by the distance to the original surface
+    std::vector<Message> messages;
+    Job job;
+    std::optional<RayHit> cursorHit;  ///< surface point under the mouse (brush cursor)
+    double mouseX = 0, mouseY = 0;
+    double lastFrameSeconds = 0;
+    std::string projectPath;
+
+    bool hasGeometry() const { return !doc.geometry().empty(); }
+    bool busy() const { return job.running(); }
+    const SurfaceChunks& surface() const { return chunks_; }
+    double fieldRange() const;
+    void info(const std::string& text);
+    void error(const std::string& text);
+    /// Screen position of the placed tool's handle (its centre).
+    std::optional<glm::dvec2> toolHandle() const;
+    /// Re-creates the renderer's copy of everything (after a renderer change).
+    void uploadAll();
+    /// Call after changing placedTool / slice settings directly (the panels do).
+    void markToolChanged();
+    void markSliceChanged();
+
+private:
+    void finishJob();
+    void startJob(const std::string& name, std::function<void(Progress&)> work, std::function<void()> onDone);
+    void geometryChanged(const Aabb& region);
+    void syncSurface(const Aabb& region);
+    void refreshSlice();
+    void refreshOverlay();
+    render::SurfaceBatch batchOf(const TriMesh& mesh) const;
+    std::optional<RayHit> pick(double x, double y) const;
+    void dabAt(const RayHit& hit);
+    void afterLoad();
+    void guarded(const std::string& what, const std::function<void()>& f);
+
+    render::Renderer* renderer_;
+    SurfaceChunks chunks_{16};
+    DynamicRayCaster picker_;
+    bool dragging_[3] = {false, false, false};
+    bool stroking_ = false, movingTool_ = false, movingSlice_ = false;
+    double pressX_ = 0, pressY_ = 0;
+    Modifiers pressMods_;
+    std::optional<Vec3> lastDab_;
+    bool sliceDirty_ = true, overlayDirty_ = true;
+    std::uint64_t shownVersion_ = ~0ull;
+    std::string screenshotPath_;
+    std::unique_ptr<render::OverlayMesh> overlay_;
+};
+
+}  // namespace flowsculpt::gui
