@@ -17,14 +17,18 @@ build: deps
 	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release
 	cmake --build $(BUILD) -j $(JOBS)
 
-# The GUI where there is a display; a headless demo run where there is none.
+# The GUI where there is a display; a headless demo run where there is none (the demo
+# cascade meshed, and a picture of the sculpted blade rendered through EGL).
 run: build
-	@if [ -x $(BUILD)/app/flowsculpt-gui-available ] && [ -n "$$DISPLAY$$WAYLAND_DISPLAY" ]; then \
+	@if [ -n "$$DISPLAY$$WAYLAND_DISPLAY" ]; then \
 	  $(BUILD)/app/flowsculpt gui assets/blade/blade.stl; \
 	else \
 	  echo "no display: headless demo run into $(DEMO_OUT)"; \
-	  $(BUILD)/app/flowsculpt sculpt --geometry assets/blade/blade.stl --tools assets/blade/pinfins.cfg --out $(DEMO_OUT) && \
-	  cat $(DEMO_OUT)/report.json; \
+	  mkdir -p $(DEMO_OUT) && \
+	  $(BUILD)/app/flowsculpt sculpt --geometry assets/blade/blade.stl --tools assets/blade/pinfins.cfg --out $(DEMO_OUT)/sculpt && \
+	  $(BUILD)/app/flowsculpt mesh assets/cascade/cascade.toml --out $(DEMO_OUT)/mesh && \
+	  $(BUILD)/app/flowsculpt render assets/cascade/cascade.toml --view iso --slice z@0.45 --clip -o $(DEMO_OUT)/cascade.png && \
+	  echo "demo outputs in $(DEMO_OUT): sculpt/, mesh/ (VTU, OpenFOAM, Fluent, report.json), cascade.png"; \
 	fi
 
 test: build

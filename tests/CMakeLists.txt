@@ -25,4 +25,10 @@ flowsculpt_test(test_engine
           engine/test_mesh_io.cpp engine/test_cli.cpp
   LIBS engine ZLIB::ZLIB)
 
+if(FLOWSCULPT_BUILD_GUI)
+  flowsculpt_test(test_app
+    SOURCES app/test_viewer.cpp app/test_gui.cpp
+    LIBS flowsculpt_app)
+endif()
+
 add_subdirectory(bench)

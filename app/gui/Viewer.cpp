@@ -151,7 +151,13 @@ void Viewer::open(const std::string& path, bool wait) {
     } else if (ext == ".vdb") {
         work = [loaded, path](Progress&) { loaded->setBase(LevelSet::readVdb(path), path); };
     } else {
-        work = [loaded, path](Progress& p) { loaded->loadBase(path, 0, &p); };
+        const int across = std::max(16, voxelsAcross);
+        work = [loaded, path, across](Progress& p) {
+            RepairReport readReport;
+            const TriMesh surface = readSurface(path, &readReport);
+            loaded->baseDirectory = fs::path(path).parent_path().string();
+            loaded->setBase(surface, defaultVoxelSize(surface.bounds(), across), path, &p);
+        };
     }
     startJob("open " + fs::path(path).filename().string(), work, [this, loaded, view, path] {
         doc = std::move(*loaded);

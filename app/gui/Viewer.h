@@ -133,6 +133,7 @@ public:
     double mouseX = 0, mouseY = 0;
     double lastFrameSeconds = 0;
     std::string projectPath;
+    int voxelsAcross = 256;  ///< voxel size for opened surfaces: largest extent / this
 
     bool hasGeometry() const { return !doc.geometry().empty(); }
     bool busy() const { return job.running(); }
