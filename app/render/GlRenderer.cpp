@@ -154,7 +154,15 @@ struct GlRenderer::Impl {
         glUniform4fv(glGetUniformLocation(surfaceProgram, "uClipPlane"), 1, glm::value_ptr(p.clipPlane));
         glEnable(GL_POLYGON_OFFSET_FILL);
         glPolygonOffset(1.0f, 1.0f);
+        // The surface is closed and wound outward: back faces are hidden unless the clip plane
+        // opens it, so cull them (halves the triangles a software rasteriser sets up).
+        if (!p.clip) {
+            glEnable(GL_CULL_FACE);
+            glCullFace(GL_BACK);
+            glFrontFace(GL_CCW);
+        }
         for (const auto& [k, m] : chunks) m.draw();
+        glDisable(GL_CULL_FACE);
         glDisable(GL_POLYGON_OFFSET_FILL);
         if (p.wireframe) {
             glUniform1i(glGetUniformLocation(surfaceProgram, "uWire"), 1);

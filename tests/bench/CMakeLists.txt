@@ -2,9 +2,17 @@
 add_executable(bench_engine bench_engine.cpp)
 target_link_libraries(bench_engine PRIVATE engine flowsculpt_warnings)
 target_compile_definitions(bench_engine PRIVATE FLOWSCULPT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+if(FLOWSCULPT_BUILD_GUI)
+  add_executable(bench_viewer bench_viewer.cpp)
+  target_link_libraries(bench_viewer PRIVATE flowsculpt_app flowsculpt_warnings)
+  target_compile_definitions(bench_viewer PRIVATE FLOWSCULPT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  set(viewer_bench COMMAND ${CMAKE_COMMAND} -E env GLIBC_TUNABLES=glibc.malloc.hugetlb=1 $<TARGET_FILE:bench_viewer>)
+endif()
+
 add_custom_target(bench
   COMMAND ${CMAKE_COMMAND} -E env GLIBC_TUNABLES=glibc.malloc.hugetlb=1 $<TARGET_FILE:bench_engine>
+  ${viewer_bench}
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bench_mesher.sh $<TARGET_FILE:flowsculpt>
-  DEPENDS bench_engine flowsculpt
+  DEPENDS bench_engine flowsculpt $<$<BOOL:${FLOWSCULPT_BUILD_GUI}>:bench_viewer>
   WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
   USES_TERMINAL)
