@@ -297,16 +297,19 @@ void radixSortUnique(Keys& keys) {
 }
 
 /// Index of lattice points (finest-level integer coordinates): a dense array when the
-/// lattice is small compared with the mesh (direct, cache-friendly reads), else a hash.
+/// lattice is small compared with the mesh (direct reads), else a hash. The dense array is
+/// laid out in 8x8x8 bricks, so the corners of leaves visited in Morton order stay in cache.
 class LatticeMap {
 public:
     LatticeMap(const std::array<std::int64_t, 3>& dims, bool dense, std::size_t expected)
         : dims_(dims), dense_(dense), hash_(dense ? 1 : expected) {
-        if (dense_) table_.assign(std::size_t(dims[0] * dims[1] * dims[2]), UINT32_MAX);
+        for (int a = 0; a < 3; ++a) bricks_[std::size_t(a)] = (dims[std::size_t(a)] + 7) / 8;
+        if (dense_) table_.assign(std::size_t(bricks_[0] * bricks_[1] * bricks_[2] * 512), UINT32_MAX);
     }
     bool dense() const { return dense_; }
     std::size_t linear(std::int64_t i, std::int64_t j, std::int64_t k) const {
-        return std::size_t((k * dims_[1] + j) * dims_[0] + i);
+        const std::int64_t brick = ((k >> 3) * bricks_[1] + (j >> 3)) * bricks_[0] + (i >> 3);
+        return std::size_t(brick * 512 + (((k & 7) * 8 + (j & 7)) * 8 + (i & 7)));
     }
     std::uint32_t find(std::int64_t i, std::int64_t j, std::int64_t k) const {
         if (dense_) {
@@ -321,9 +324,11 @@ public:
         else hash_.insert(encode(i, j, k), v);
     }
     std::vector<std::uint32_t>& table() { return table_; }
+    const std::array<std::int64_t, 3>& bricks() const { return bricks_; }
 
 private:
     std::array<std::int64_t, 3> dims_;
+    std::array<std::int64_t, 3> bricks_{};
     bool dense_;
     KeyIndex hash_;
     std::vector<std::uint32_t> table_;
@@ -591,19 +596,24 @@ OctreeMesh buildOctreeMesh(const LevelSet& geometry, const MesherSettings& s, Pr
                     table[pointIndex.linear(q.v[0], q.v[1], q.v[2])] = 0;
                 }
         });
+        // Numbering in brick order (the table's own order): deterministic, and no sort.
         std::uint32_t next = 0;
         for (std::uint32_t& v : table)
-            if (v == 0) v = next++ + 1;  // stored +1 so that 0 stays distinguishable while counting
+            if (v == 0) v = next++;
         result.mesh.points.resize(next);
-        tbb::parallel_for(tbb::blocked_range<std::int64_t>(0, latticeDims[2]), [&](const auto& r) {
-            for (std::int64_t k = r.begin(); k != r.end(); ++k)
-                for (std::int64_t j = 0; j < latticeDims[1]; ++j)
-                    for (std::int64_t i = 0; i < latticeDims[0]; ++i) {
-                        std::uint32_t& v = table[pointIndex.linear(i, j, k)];
-                        if (v == UINT32_MAX) continue;
-                        v -= 1;
-                        result.mesh.points[v] = g.latticePoint(i, j, k);
-                    }
+        const auto& bricks = pointIndex.bricks();
+        tbb::parallel_for(tbb::blocked_range<std::int64_t>(0, bricks[2]), [&](const auto& r) {
+            for (std::int64_t bk = r.begin(); bk != r.end(); ++bk)
+                for (std::int64_t bj = 0; bj < bricks[1]; ++bj)
+                    for (std::int64_t bi = 0; bi < bricks[0]; ++bi)
+                        for (int lk = 0; lk < 8; ++lk)
+                            for (int lj = 0; lj < 8; ++lj)
+                                for (int li = 0; li < 8; ++li) {
+                                    const std::int64_t i = bi * 8 + li, j = bj * 8 + lj, k = bk * 8 + lk;
+                                    if (i >= latticeDims[0] || j >= latticeDims[1] || k >= latticeDims[2]) continue;
+                                    const std::uint32_t v = table[pointIndex.linear(i, j, k)];
+                                    if (v != UINT32_MAX) result.mesh.points[v] = g.latticePoint(i, j, k);
+                                }
         });
     } else {
         Keys corners(nLeaves * 8);
