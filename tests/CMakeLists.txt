@@ -25,6 +25,10 @@ flowsculpt_test(test_engine
           engine/test_mesh_io.cpp engine/test_cli.cpp
   LIBS engine ZLIB::ZLIB)
 
+flowsculpt_test(test_solver
+  SOURCES solver/test_solver.cpp
+  LIBS solver engine)
+
 if(FLOWSCULPT_BUILD_GUI)
   flowsculpt_test(test_app
     SOURCES app/test_viewer.cpp app/test_gui.cpp

@@ -1,0 +1,426 @@
+#include "solver/FlowSolver.h"
+
+#include "engine/Error.h"
+#include "solver/LinearAlgebra.h"
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+namespace flowsculpt::solver {
+
+const char* toString(BoundaryType t) {
+    switch (t) {
+    case BoundaryType::VelocityInlet: return "velocity";
+    case BoundaryType::PressureOutlet: return "pressure";
+    case BoundaryType::Wall: return "wall";
+    case BoundaryType::Symmetry: return "symmetry";
+    }
+    return "?";
+}
+
+double Residuals::max() const { return std::max({ux, uy, uz, continuity}); }
+
+namespace {
+
+template <typename F>
+void forCells(std::int32_t n, F&& f) {
+    tbb::parallel_for(tbb::blocked_range<std::int32_t>(0, n, 2048), [&](const tbb::blocked_range<std::int32_t>& r) {
+        for (std::int32_t i = r.begin(); i != r.end(); ++i) f(i);
+    });
+}
+
+double component(const Vec3& v, int c) { return c == 0 ? v.x : (c == 1 ? v.y : v.z); }
+
+/// Pattern of a face-based matrix: each internal face couples owner and neighbour both ways.
+SparseMatrix facePattern(const FvMesh& m) {
+    std::vector<std::pair<std::int32_t, std::int32_t>> off;
+    off.reserve(m.internal.size() * 2);
+    for (const auto& f : m.internal) {
+        off.push_back({f.owner, f.neighbour});
+        off.push_back({f.neighbour, f.owner});
+    }
+    return SparseMatrix::fromPattern(m.cellCount, off);
+}
+
+}  // namespace
+
+FlowSolver::FlowSolver(FvMesh mesh, FlowSettings settings) : mesh_(std::move(mesh)), settings_(std::move(settings)) {
+    if (!(settings_.viscosity > 0)) throw ConfigError("flow.viscosity must be positive");
+    if (!(settings_.density > 0)) throw ConfigError("flow.density must be positive");
+    const std::size_t nb = mesh_.boundary.size();
+    boundaryType_.assign(nb, BoundaryType::Wall);
+    boundaryValue_.assign(nb, Vec3{});
+    boundaryPressure_.assign(nb, 0.0);
+    for (const auto& [name, bc] : settings_.boundary)
+        if (mesh_.findPatch(name) < 0) {
+            std::string names;
+            for (const auto& p : mesh_.patches) names += (names.empty() ? "" : ", ") + p.name;
+            throw ConfigError("flow.boundary." + name + ": the mesh has no patch '" + name + "' (patches: " + names + ")");
+        }
+    for (const auto& patch : mesh_.patches) {
+        auto it = settings_.boundary.find(patch.name);
+        BoundaryCondition bc;
+        if (it != settings_.boundary.end()) bc = it->second;
+        else if (patch.type == "symmetry") bc.type = BoundaryType::Symmetry;
+        for (std::int32_t b : patch.faces) {
+            boundaryType_[std::size_t(b)] = bc.type;
+            if (bc.velocity) boundaryValue_[std::size_t(b)] = bc.velocity(mesh_.boundary[std::size_t(b)].centre);
+            boundaryPressure_[std::size_t(b)] = bc.pressure / settings_.density;
+            if (bc.type == BoundaryType::PressureOutlet) closed_ = false;
+            if (!isFinite(boundaryValue_[std::size_t(b)]))
+                throw ConfigError("flow.boundary." + patch.name + ": the velocity is not finite at a face centre");
+        }
+    }
+    const std::size_t n = std::size_t(mesh_.cellCount);
+    U_.assign(n, settings_.initialVelocity);
+    p_.assign(n, 0.0);
+    flux_.assign(mesh_.internal.size(), 0.0);
+    bflux_.assign(nb, 0.0);
+    // Reference speed for the divergence guard: the largest prescribed or initial speed.
+    referenceVelocity_ = std::max(length(settings_.initialVelocity), 1e-12);
+    for (const Vec3& v : boundaryValue_) referenceVelocity_ = std::max(referenceVelocity_, length(v));
+    for (std::size_t f = 0; f < mesh_.internal.size(); ++f) {
+        const auto& face = mesh_.internal[f];
+        flux_[f] = dot(settings_.initialVelocity, face.area);
+    }
+    for (std::size_t b = 0; b < nb; ++b) {
+        const BoundaryType t = boundaryType_[b];
+        if (t == BoundaryType::VelocityInlet || t == BoundaryType::Wall) bflux_[b] = dot(boundaryValue_[b], mesh_.boundary[b].area);
+        else if (t == BoundaryType::PressureOutlet) bflux_[b] = dot(settings_.initialVelocity, mesh_.boundary[b].area);
+    }
+    A_ = facePattern(mesh_);
+    P_ = facePattern(mesh_);
+    entryPN_.resize(mesh_.internal.size());
+    entryNP_.resize(mesh_.internal.size());
+    for (std::size_t f = 0; f < mesh_.internal.size(); ++f) {
+        entryPN_[f] = A_.find(mesh_.internal[f].owner, mesh_.internal[f].neighbour);
+        entryNP_[f] = A_.find(mesh_.internal[f].neighbour, mesh_.internal[f].owner);
+    }
+    for (int c = 0; c < 3; ++c) {
+        diag_[c].assign(n, 0.0);
+        source_[c].assign(n, 0.0);
+    }
+    rAU_.assign(n, 0.0);
+    gradP_.assign(n, Vec3{});
+}
+
+FlowSolver::~FlowSolver() = default;
+
+void FlowSolver::setFields(const std::vector<Vec3>& velocity, const std::vector<double>& pressure) {
+    if (velocity.size() != U_.size() || pressure.size() != p_.size()) throw Error("solver: initial fields do not match the mesh");
+    U_ = velocity;
+    for (std::size_t i = 0; i < p_.size(); ++i) p_[i] = pressure[i] / settings_.density;
+    for (std::size_t f = 0; f < mesh_.internal.size(); ++f) {
+        const auto& face = mesh_.internal[f];
+        const Vec3 uf = face.weight * U_[std::size_t(face.owner)] + (1 - face.weight) * U_[std::size_t(face.neighbour)];
+        flux_[f] = dot(uf, face.area);
+    }
+    for (std::size_t b = 0; b < mesh_.boundary.size(); ++b)
+        if (boundaryType_[b] == BoundaryType::PressureOutlet) bflux_[b] = dot(U_[std::size_t(mesh_.boundary[b].owner)], mesh_.boundary[b].area);
+}
+
+std::vector<double> FlowSolver::pressure() const {
+    std::vector<double> out(p_.size());
+    for (std::size_t i = 0; i < p_.size(); ++i) out[i] = settings_.density * p_[i];
+    return out;
+}
+
+Vec3 FlowSolver::boundaryVelocity(std::int32_t b) const {
+    switch (boundaryType_[std::size_t(b)]) {
+    case BoundaryType::VelocityInlet:
+    case BoundaryType::Wall: return boundaryValue_[std::size_t(b)];
+    case BoundaryType::PressureOutlet: return U_[std::size_t(mesh_.boundary[std::size_t(b)].owner)];
+    case BoundaryType::Symmetry: {
+        const Vec3 u = U_[std::size_t(mesh_.boundary[std::size_t(b)].owner)];
+        const Vec3 n = normalized(mesh_.boundary[std::size_t(b)].area);
+        return u - dot(u, n) * n;
+    }
+    }
+    return Vec3{};
+}
+
+double FlowSolver::normalisedResidual(const SparseMatrix& A, const std::vector<double>& b, const std::vector<double>& x) const {
+    // OpenFOAM's normalisation: Σ|b - Ax| / (Σ|Ax - A x̄| + Σ|b - A x̄| + tiny), x̄ = mean(x).
+    std::vector<double> Ax;
+    A.multiply(x, Ax);
+    double mean = 0;
+    for (double v : x) mean += v;
+    mean /= double(std::max<std::size_t>(x.size(), 1));
+    std::vector<double> ones(x.size(), mean), Am;
+    A.multiply(ones, Am);
+    double r = 0, n = 0;
+    for (std::size_t i = 0; i < x.size(); ++i) {
+        r += std::fabs(b[i] - Ax[i]);
+        n += std::fabs(Ax[i] - Am[i]) + std::fabs(b[i] - Am[i]);
+    }
+    return r / (n + 1e-300);
+}
+
+void FlowSolver::assembleMomentum() {
+    const std::size_t n = std::size_t(mesh_.cellCount);
+    const double nu = settings_.viscosity;
+    // Gradients of U (for deferred correction and non-orthogonal diffusion) and of p.
+    std::vector<Vec3> gradU[3];
+    std::vector<double> flat(n * 3);
+    for (std::size_t i = 0; i < n; ++i) {
+        flat[3 * i] = U_[i].x;
+        flat[3 * i + 1] = U_[i].y;
+        flat[3 * i + 2] = U_[i].z;
+    }
+    std::vector<Vec3> bu(mesh_.boundary.size());
+    for (std::size_t b = 0; b < bu.size(); ++b) bu[b] = boundaryVelocity(std::int32_t(b));
+    for (int c = 0; c < 3; ++c)
+        leastSquaresGradient(mesh_, flat.data(), 3, c, [&](std::int32_t b, int comp) { return component(bu[std::size_t(b)], comp); }, gradU[c]);
+    leastSquaresGradient(mesh_, p_.data(), 1, 0, [&](std::int32_t b, int) {
+        return boundaryType_[std::size_t(b)] == BoundaryType::PressureOutlet ? boundaryPressure_[std::size_t(b)] : p_[std::size_t(mesh_.boundary[std::size_t(b)].owner)];
+    }, gradP_);
+
+    std::fill(A_.value.begin(), A_.value.end(), 0.0);
+    std::fill(A_.diagonal.begin(), A_.diagonal.end(), 0.0);
+    for (int c = 0; c < 3; ++c) {
+        std::fill(diag_[c].begin(), diag_[c].end(), 0.0);
+        std::fill(source_[c].begin(), source_[c].end(), 0.0);
+    }
+    // Internal faces (serial: scattered writes; the cost is small next to the solves).
+    for (std::size_t fi = 0; fi < mesh_.internal.size(); ++fi) {
+        const auto& f = mesh_.internal[fi];
+        const std::size_t P = std::size_t(f.owner), N = std::size_t(f.neighbour);
+        const double F = flux_[fi];
+        const double D = nu * f.coefficient;
+        A_.value[std::size_t(entryPN_[fi])] += -D - std::max(-F, 0.0);
+        A_.value[std::size_t(entryNP_[fi])] += -D - std::max(F, 0.0);
+        A_.diagonal[P] += D + std::max(F, 0.0);
+        A_.diagonal[N] += D + std::max(-F, 0.0);
+        for (int c = 0; c < 3; ++c) {
+            const Vec3 gf = f.weight * gradU[c][P] + (1 - f.weight) * gradU[c][N];
+            const double nonOrth = nu * dot(f.correction, gf);
+            source_[c][P] += nonOrth;
+            source_[c][N] -= nonOrth;
+            if (settings_.secondOrder && F != 0) {
+                const bool fromOwner = F > 0;
+                const std::size_t up = fromOwner ? P : N;
+                const double uU = component(U_[up], c), uD = component(U_[fromOwner ? N : P], c);
+                const Vec3 r = fromOwner ? (f.centre - mesh_.centre[P]) : (f.centre - (mesh_.centre[P] + f.delta));
+                const double ho = std::clamp(uU + dot(gradU[c][up], r), std::min(uU, uD), std::max(uU, uD));
+                const double corr = F * (ho - uU);
+                source_[c][P] -= corr;
+                source_[c][N] += corr;
+            }
+        }
+    }
+    // Boundary faces.
+    for (std::size_t b = 0; b < mesh_.boundary.size(); ++b) {
+        const auto& bf = mesh_.boundary[b];
+        const std::size_t P = std::size_t(bf.owner);
+        const double area = length(bf.area);
+        const double D = nu * area / std::max(bf.distance, 1e-30);
+        const Vec3 nrm = bf.area / area;
+        switch (boundaryType_[b]) {
+        case BoundaryType::Wall:
+        case BoundaryType::VelocityInlet: {
+            const double F = bflux_[b];
+            A_.diagonal[P] += D + std::max(F, 0.0);
+            for (int c = 0; c < 3; ++c) source_[c][P] += (D + std::max(-F, 0.0)) * component(boundaryValue_[b], c);
+            break;
+        }
+        case BoundaryType::PressureOutlet: {
+            const double F = bflux_[b];
+            if (F >= 0) A_.diagonal[P] += F;
+            else  // backflow: bring in the cell's own velocity, explicitly
+                for (int c = 0; c < 3; ++c) source_[c][P] += -F * component(U_[P], c);
+            break;
+        }
+        case BoundaryType::Symmetry:
+            for (int c = 0; c < 3; ++c)
+                if (std::fabs(component(nrm, c)) > 0.5) diag_[c][P] += D;  // normal component held at zero
+            break;
+        }
+    }
+    // Pressure gradient, under-relaxation, SIMPLEC's rAU.
+    const double alpha = settings_.relaxVelocity;
+    forCells(mesh_.cellCount, [&](std::int32_t i) {
+        const std::size_t c = std::size_t(i);
+        const double V = mesh_.volume[c];
+        for (int k = 0; k < 3; ++k) {
+            diag_[k][c] = (A_.diagonal[c] + diag_[k][c]) / alpha;
+            source_[k][c] += -component(gradP_[c], k) * V + (1 - alpha) * diag_[k][c] * component(U_[c], k);
+        }
+        double h1 = 0;
+        for (std::int64_t j = A_.start[c]; j < A_.start[c + 1]; ++j) h1 -= A_.value[std::size_t(j)];
+        const double aP = A_.diagonal[c] / alpha;
+        rAU_[c] = V / std::max(aP - h1, 1e-12 * aP);
+    });
+}
+
+void FlowSolver::solveMomentum() {
+    const std::size_t n = std::size_t(mesh_.cellCount);
+    double* residual[3] = {&residuals_.ux, &residuals_.uy, &residuals_.uz};
+    SparseMatrix Ak = A_;
+    for (int c = 0; c < 3; ++c) {
+        Ak.diagonal = diag_[c];
+        std::vector<double> x(n);
+        for (std::size_t i = 0; i < n; ++i) x[i] = component(U_[i], c);
+        *residual[c] = normalisedResidual(Ak, source_[c], x);
+        solveBiCGStab(Ak, source_[c], x, 0.05, 50);
+        for (std::size_t i = 0; i < n; ++i) (c == 0 ? U_[i].x : c == 1 ? U_[i].y : U_[i].z) = x[i];
+    }
+}
+
+void FlowSolver::pressureCorrection() {
+    const std::size_t n = std::size_t(mesh_.cellCount);
+    // Rhie–Chow face fluxes from the momentum predictor.
+    std::vector<Vec3> gradP;
+    leastSquaresGradient(mesh_, p_.data(), 1, 0, [&](std::int32_t b, int) {
+        return boundaryType_[std::size_t(b)] == BoundaryType::PressureOutlet ? boundaryPressure_[std::size_t(b)] : p_[std::size_t(mesh_.boundary[std::size_t(b)].owner)];
+    }, gradP);
+    std::vector<double> faceD(mesh_.internal.size());
+    std::fill(P_.value.begin(), P_.value.end(), 0.0);
+    std::fill(P_.diagonal.begin(), P_.diagonal.end(), 0.0);
+    std::vector<double> rhs(n, 0.0);
+    for (std::size_t fi = 0; fi < mesh_.internal.size(); ++fi) {
+        const auto& f = mesh_.internal[fi];
+        const std::size_t P = std::size_t(f.owner), N = std::size_t(f.neighbour);
+        const double d = f.weight * rAU_[P] + (1 - f.weight) * rAU_[N];
+        const Vec3 uf = f.weight * U_[P] + (1 - f.weight) * U_[N];
+        const Vec3 gpf = f.weight * gradP[P] + (1 - f.weight) * gradP[N];
+        const Vec3 ortho = f.delta * f.coefficient;
+        const double F = dot(uf, f.area) - d * (f.coefficient * (p_[N] - p_[P]) - dot(gpf, ortho));
+        flux_[fi] = F;
+        const double a = d * f.coefficient;
+        faceD[fi] = a;
+        P_.value[std::size_t(entryPN_[fi])] -= a;
+        P_.value[std::size_t(entryNP_[fi])] -= a;
+        P_.diagonal[P] += a;
+        P_.diagonal[N] += a;
+        rhs[P] -= F;
+        rhs[N] += F;
+    }
+    std::vector<double> outletD(mesh_.boundary.size(), 0.0);
+    for (std::size_t b = 0; b < mesh_.boundary.size(); ++b) {
+        const auto& bf = mesh_.boundary[b];
+        const std::size_t P = std::size_t(bf.owner);
+        if (boundaryType_[b] == BoundaryType::PressureOutlet) {
+            const double area = length(bf.area);
+            const double coef = area / std::max(bf.distance, 1e-30);
+            const double pb = boundaryPressure_[b];
+            const double F = dot(U_[P], bf.area) - rAU_[P] * (coef * (pb - p_[P]) - dot(gradP[P], bf.area / area) * area);
+            bflux_[b] = F;
+            const double a = rAU_[P] * coef;
+            outletD[b] = a;
+            P_.diagonal[P] += a;
+            rhs[P] -= F;
+        } else {
+            rhs[P] -= bflux_[b];
+        }
+    }
+    // Continuity residual: the imbalance the correction has to remove, normalised.
+    std::vector<double> zero(n, 0.0);
+    double imbalance = 0, scale = 0;
+    for (std::size_t i = 0; i < n; ++i) imbalance += std::fabs(rhs[i]);
+    for (double F : flux_) scale += std::fabs(F);
+    for (double F : bflux_) scale += std::fabs(F);
+    residuals_.continuity = imbalance / (scale + 1e-300);
+
+    if (!amg_) amg_ = std::make_unique<AmgPreconditioner>(P_, closed_);
+    else amg_->update(P_);
+    std::vector<double> pc(n, 0.0);
+    solveCg(P_, *amg_, rhs, pc, 0.02, 100, closed_);
+    // Correct fluxes, pressure, velocity.
+    for (std::size_t fi = 0; fi < mesh_.internal.size(); ++fi) {
+        const auto& f = mesh_.internal[fi];
+        flux_[fi] -= faceD[fi] * (pc[std::size_t(f.neighbour)] - pc[std::size_t(f.owner)]);
+    }
+    for (std::size_t b = 0; b < mesh_.boundary.size(); ++b)
+        if (boundaryType_[b] == BoundaryType::PressureOutlet) bflux_[b] -= outletD[b] * (0.0 - pc[std::size_t(mesh_.boundary[b].owner)]);
+    std::vector<Vec3> gradPc;
+    leastSquaresGradient(mesh_, pc.data(), 1, 0, [&](std::int32_t b, int) {
+        return boundaryType_[std::size_t(b)] == BoundaryType::PressureOutlet ? 0.0 : pc[std::size_t(mesh_.boundary[std::size_t(b)].owner)];
+    }, gradPc);
+    const double ap = settings_.relaxPressure;
+    forCells(mesh_.cellCount, [&](std::int32_t i) {
+        const std::size_t c = std::size_t(i);
+        p_[c] += ap * pc[c];
+        U_[c] -= rAU_[c] * gradPc[c];
+    });
+}
+
+bool FlowSolver::iterate() {
+    if (status_ == SolverStatus::Diverged) return false;
+    assembleMomentum();
+    solveMomentum();
+    pressureCorrection();
+    ++iteration_;
+    history_.push_back(residuals_);
+    // Divergence guard: NaN anywhere, or speeds far beyond anything prescribed.
+    double maxSpeed = 0;
+    bool finite = true;
+    for (std::size_t i = 0; i < U_.size(); ++i) {
+        if (!isFinite(U_[i]) || !std::isfinite(p_[i])) { finite = false; break; }
+        maxSpeed = std::max(maxSpeed, length(U_[i]));
+    }
+    if (!finite || !std::isfinite(residuals_.max()) || maxSpeed > 1e4 * referenceVelocity_) {
+        status_ = SolverStatus::Diverged;
+        std::ostringstream m;
+        m << "solver diverged at iteration " << iteration_ << ": " << (!finite ? "NaN in the fields" : "velocity " + std::to_string(maxSpeed) + " m/s")
+          << " (try a smaller relaxation, a finer mesh or a lower Reynolds number)";
+        message_ = m.str();
+        return false;
+    }
+    if (residuals_.max() < settings_.tolerance) status_ = SolverStatus::Converged;
+    return true;
+}
+
+SolverStatus FlowSolver::solve(const std::function<bool(int, const Residuals&)>& onIteration) {
+    status_ = SolverStatus::Running;
+    while (iteration_ < settings_.maxIterations) {
+        if (!iterate()) return status_;
+        if (onIteration && !onIteration(iteration_, residuals_)) return status_;
+        if (status_ == SolverStatus::Converged) return status_;
+    }
+    status_ = SolverStatus::MaxIterations;
+    return status_;
+}
+
+std::vector<PatchFlow> FlowSolver::patchFlows() const {
+    std::vector<PatchFlow> out;
+    const double rho = settings_.density, nu = settings_.viscosity;
+    for (const auto& patch : mesh_.patches) {
+        PatchFlow pf;
+        pf.name = patch.name;
+        double pA = 0;
+        for (std::int32_t b : patch.faces) {
+            const auto& bf = mesh_.boundary[std::size_t(b)];
+            const std::size_t P = std::size_t(bf.owner);
+            const double area = length(bf.area);
+            pf.massFlow += rho * bflux_[std::size_t(b)];
+            // Face pressure: prescribed at outlets, else extrapolated from the cell.
+            const double pb = boundaryType_[std::size_t(b)] == BoundaryType::PressureOutlet
+                                  ? boundaryPressure_[std::size_t(b)]
+                                  : p_[P] + dot(gradP_[P], bf.centre - mesh_.centre[P]);
+            pA += pb * area;
+            pf.area += area;
+            pf.pressureForce += rho * pb * bf.area;
+            if (boundaryType_[std::size_t(b)] == BoundaryType::Wall) {
+                const Vec3 n = bf.area / area;
+                Vec3 du = U_[P] - boundaryValue_[std::size_t(b)];
+                du -= dot(du, n) * n;  // shear: the tangential slip over the wall distance
+                pf.viscousForce += rho * nu * area / std::max(bf.distance, 1e-30) * du;
+            }
+        }
+        pf.meanPressure = pf.area > 0 ? rho * pA / pf.area : 0;
+        out.push_back(pf);
+    }
+    return out;
+}
+
+Vec3 FlowSolver::force(const std::string& patch) const {
+    for (const PatchFlow& p : patchFlows())
+        if (p.name == patch) return p.pressureForce + p.viscousForce;
+    return Vec3{};
+}
+
+}  // namespace flowsculpt::solver

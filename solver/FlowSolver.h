@@ -1,0 +1,119 @@
+// FlowSculpt solver — steady incompressible Navier–Stokes (laminar) on the octree VolumeMesh:
+// cell-centred collocated finite volumes, SIMPLEC pressure–velocity coupling with Rhie–Chow
+// face fluxes, bounded second-order convection (linear upwind clipped to the neighbour range,
+// as a deferred correction), second-order diffusion with over-relaxed non-orthogonal
+// correction, pressure by AMG-preconditioned conjugate gradients. Immersed walls use the true
+// wall distance from the level set on their castellated faces (a ghost-cell-like linear
+// reconstruction), which gives the wall shear its second-order position.
+#pragma once
+
+#include "solver/FvMesh.h"
+#include "solver/LinearAlgebra.h"
+
+#include <functional>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace flowsculpt::solver {
+
+enum class BoundaryType { VelocityInlet, PressureOutlet, Wall, Symmetry };
+const char* toString(BoundaryType t);
+
+struct BoundaryCondition {
+    BoundaryType type = BoundaryType::Wall;
+    /// Inlet velocity, or the wall's own velocity (a moving lid); empty = zero.
+    std::function<Vec3(const Vec3& point)> velocity;
+    double pressure = 0;  ///< outlet, kinematic units × density
+};
+
+struct FlowSettings {
+    double density = 1.0;
+    double viscosity = 1e-3;  ///< kinematic
+    int maxIterations = 2000;
+    double tolerance = 1e-6;  ///< on the normalised residuals
+    double relaxVelocity = 0.8;
+    double relaxPressure = 1.0;  ///< SIMPLEC
+    bool secondOrder = true;
+    Vec3 initialVelocity;
+    /// By patch name; patches not listed are no-slip walls.
+    std::map<std::string, BoundaryCondition> boundary;
+};
+
+struct Residuals {
+    double ux = 1, uy = 1, uz = 1, continuity = 1;
+    double max() const;
+};
+
+struct PatchFlow {
+    std::string name;
+    double massFlow = 0;       ///< outward, kg/s
+    double meanPressure = 0;   ///< area-weighted, Pa
+    Vec3 pressureForce, viscousForce;  ///< on the patch (by the fluid)
+    double area = 0;
+};
+
+enum class SolverStatus { Running, Converged, MaxIterations, Diverged };
+
+class FlowSolver {
+public:
+    FlowSolver(FvMesh mesh, FlowSettings settings);
+    ~FlowSolver();
+
+    /// Sets the initial fields (e.g. mapped from a previous solution). Sizes must match.
+    void setFields(const std::vector<Vec3>& velocity, const std::vector<double>& pressure);
+    /// One SIMPLEC iteration. @return false once diverged (NaN or blow-up); see message().
+    bool iterate();
+    /// Iterates until converged, diverged or maxIterations; `onIteration` may return false to stop.
+    SolverStatus solve(const std::function<bool(int, const Residuals&)>& onIteration = {});
+
+    int iteration() const { return iteration_; }
+    const Residuals& residuals() const { return residuals_; }
+    const std::vector<Residuals>& history() const { return history_; }
+    SolverStatus status() const { return status_; }
+    const std::string& message() const { return message_; }
+
+    const std::vector<Vec3>& velocity() const { return U_; }
+    /// Pressure in Pa (density × kinematic pressure).
+    std::vector<double> pressure() const;
+    const FvMesh& mesh() const { return mesh_; }
+    const FlowSettings& settings() const { return settings_; }
+
+    std::vector<PatchFlow> patchFlows() const;
+    /// Forces on all patches of wall type whose name is `patch` (pressure + viscous), N.
+    Vec3 force(const std::string& patch) const;
+
+private:
+    void assembleMomentum();
+    void solveMomentum();
+    void pressureCorrection();
+    Vec3 boundaryVelocity(std::int32_t b) const;
+    double normalisedResidual(const SparseMatrix& A, const std::vector<double>& b, const std::vector<double>& x) const;
+
+    FvMesh mesh_;
+    FlowSettings settings_;
+    std::vector<BoundaryType> boundaryType_;  ///< per boundary face
+    std::vector<Vec3> boundaryValue_;         ///< prescribed velocity per boundary face
+    std::vector<double> boundaryPressure_;    ///< kinematic, outlet faces
+    std::vector<Vec3> U_;
+    std::vector<double> p_;        ///< kinematic pressure
+    std::vector<double> flux_;     ///< internal faces, owner -> neighbour
+    std::vector<double> bflux_;    ///< boundary faces, outward
+    SparseMatrix A_;               ///< momentum (shared off-diagonals)
+    std::vector<double> diag_[3], source_[3];
+    std::vector<double> rAU_;      ///< V / (a_P - H1): SIMPLEC
+    std::vector<Vec3> gradP_;
+    SparseMatrix P_;               ///< pressure correction pattern
+    std::vector<std::int64_t> entryPN_, entryNP_;  ///< per internal face: where (P,N) and (N,P) sit in A_ and P_
+    std::unique_ptr<AmgPreconditioner> amg_;       ///< hierarchy reused; values refreshed each iteration
+    bool closed_ = true;           ///< no pressure outlet: pressure defined up to a constant
+    int iteration_ = 0;
+    Residuals residuals_;
+    std::vector<Residuals> history_;
+    SolverStatus status_ = SolverStatus::Running;
+    std::string message_;
+    double referenceVelocity_ = 1;
+};
+
+}  // namespace flowsculpt::solver

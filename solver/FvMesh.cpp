@@ -1,0 +1,131 @@
+#include "solver/FvMesh.h"
+
+#include "engine/Error.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+
+namespace flowsculpt::solver {
+
+int FvMesh::findPatch(const std::string& name) const {
+    for (std::size_t p = 0; p < patches.size(); ++p)
+        if (patches[p].name == name) return int(p);
+    return -1;
+}
+
+namespace {
+
+FvMesh::InternalFace makeInternal(const FvMesh& m, std::int32_t o, std::int32_t n, const Vec3& area, const Vec3& centre, const Vec3& shift) {
+    FvMesh::InternalFace f;
+    f.owner = o;
+    f.neighbour = n;
+    f.area = area;
+    f.centre = centre;
+    f.delta = m.centre[std::size_t(n)] + shift - m.centre[std::size_t(o)];
+    const Vec3 nrm = normalized(area);
+    const double dn = dot(f.delta, nrm);
+    const double toNeighbour = dot(m.centre[std::size_t(n)] + shift - centre, nrm);
+    f.weight = dn != 0 ? std::clamp(toNeighbour / dn, 0.0, 1.0) : 0.5;
+    const double ds = dot(f.delta, area);
+    // Over-relaxed decomposition: S = Δ + k with Δ ∥ d and |Δ| = |S|²/(d·S).
+    f.coefficient = dot(area, area) / ds;
+    f.correction = area - f.delta * f.coefficient;
+    return f;
+}
+
+}  // namespace
+
+FvMesh buildFvMesh(const VolumeMesh& mesh) {
+    FvMesh m;
+    m.cellCount = mesh.cellCount;
+    cellGeometry(mesh, m.volume, m.centre);
+    for (std::int32_t c = 0; c < mesh.cellCount; ++c)
+        if (!(m.volume[std::size_t(c)] > 0)) throw Error("solver: cell " + std::to_string(c) + " has a non-positive volume");
+    const std::int64_t ni = mesh.internalFaceCount();
+    m.internal.reserve(std::size_t(ni));
+    for (std::int64_t f = 0; f < ni; ++f) {
+        Vec3 s, c;
+        faceGeometry(mesh, f, s, c);
+        m.internal.push_back(makeInternal(m, mesh.owner[std::size_t(f)], mesh.neighbour[std::size_t(f)], s, c, Vec3{}));
+    }
+    std::map<std::string, int> done;
+    for (std::size_t pi = 0; pi < mesh.patches.size(); ++pi) {
+        const BoundaryPatch& p = mesh.patches[pi];
+        if (p.type == "cyclic") {
+            const int other = mesh.findPatch(p.neighbourPatch);
+            if (other < 0 || mesh.patches[std::size_t(other)].size != p.size)
+                throw Error("solver: cyclic patch " + p.name + " has no partner of the same size (" + p.neighbourPatch + ")");
+            if (done.count(p.neighbourPatch)) continue;  // coupled from the other half
+            done[p.name] = 1;
+            const BoundaryPatch& q = mesh.patches[std::size_t(other)];
+            for (std::int64_t k = 0; k < p.size; ++k) {
+                Vec3 sa, ca, sb, cb;
+                faceGeometry(mesh, p.start + k, sa, ca);
+                faceGeometry(mesh, q.start + k, sb, cb);
+                const Vec3 shift = ca - cb;  // moves the partner's cells next to this half
+                std::int32_t o = mesh.owner[std::size_t(p.start + k)], n = mesh.owner[std::size_t(q.start + k)];
+                m.internal.push_back(makeInternal(m, o, n, sa, ca, shift));
+            }
+            continue;
+        }
+        FvMesh::Patch fp;
+        fp.name = p.name;
+        fp.type = p.type;
+        for (std::int64_t f = p.start; f < p.start + p.size; ++f) {
+            FvMesh::BoundaryFace b;
+            b.owner = mesh.owner[std::size_t(f)];
+            b.patch = int(m.patches.size());
+            faceGeometry(mesh, f, b.area, b.centre);
+            b.distance = std::fabs(dot(b.centre - m.centre[std::size_t(b.owner)], normalized(b.area)));
+            b.meshFace = f;
+            fp.faces.push_back(std::int32_t(m.boundary.size()));
+            m.boundary.push_back(b);
+        }
+        m.patches.push_back(std::move(fp));
+    }
+    // Cell -> faces (CSR).
+    m.cellFaceStart.assign(std::size_t(m.cellCount) + 1, 0);
+    for (const auto& f : m.internal) {
+        ++m.cellFaceStart[std::size_t(f.owner) + 1];
+        ++m.cellFaceStart[std::size_t(f.neighbour) + 1];
+    }
+    for (const auto& b : m.boundary) ++m.cellFaceStart[std::size_t(b.owner) + 1];
+    for (std::size_t c = 0; c < std::size_t(m.cellCount); ++c) m.cellFaceStart[c + 1] += m.cellFaceStart[c];
+    m.cellFaces.resize(std::size_t(m.cellFaceStart.back()));
+    std::vector<std::int64_t> fill(m.cellFaceStart.begin(), m.cellFaceStart.end() - 1);
+    for (std::size_t f = 0; f < m.internal.size(); ++f) {
+        m.cellFaces[std::size_t(fill[std::size_t(m.internal[f].owner)]++)] = std::int64_t(f);
+        m.cellFaces[std::size_t(fill[std::size_t(m.internal[f].neighbour)]++)] = std::int64_t(f);
+    }
+    for (std::size_t b = 0; b < m.boundary.size(); ++b) m.cellFaces[std::size_t(fill[std::size_t(m.boundary[b].owner)]++)] = ~std::int64_t(b);
+    // Least-squares matrices (all faces, weight 1/|d|²).
+    m.lsInverse.resize(std::size_t(m.cellCount));
+    for (std::int32_t c = 0; c < m.cellCount; ++c) {
+        double a[9] = {0};
+        for (std::int64_t k = m.cellFaceStart[std::size_t(c)]; k < m.cellFaceStart[std::size_t(c) + 1]; ++k) {
+            const std::int64_t ref = m.cellFaces[std::size_t(k)];
+            Vec3 d;
+            if (ref >= 0) d = m.internal[std::size_t(ref)].delta;
+            else d = m.boundary[std::size_t(~ref)].centre - m.centre[std::size_t(c)];
+            const double w = 1.0 / dot(d, d);
+            for (int i = 0; i < 3; ++i)
+                for (int j = 0; j < 3; ++j) a[3 * i + j] += w * d[i] * d[j];
+        }
+        const double det = a[0] * (a[4] * a[8] - a[5] * a[7]) - a[1] * (a[3] * a[8] - a[5] * a[6]) + a[2] * (a[3] * a[7] - a[4] * a[6]);
+        auto& g = m.lsInverse[std::size_t(c)];
+        if (std::fabs(det) < 1e-300) throw Error("solver: cell " + std::to_string(c) + " has a singular least-squares gradient");
+        g[0] = (a[4] * a[8] - a[5] * a[7]) / det;
+        g[1] = (a[2] * a[7] - a[1] * a[8]) / det;
+        g[2] = (a[1] * a[5] - a[2] * a[4]) / det;
+        g[3] = (a[5] * a[6] - a[3] * a[8]) / det;
+        g[4] = (a[0] * a[8] - a[2] * a[6]) / det;
+        g[5] = (a[2] * a[3] - a[0] * a[5]) / det;
+        g[6] = (a[3] * a[7] - a[4] * a[6]) / det;
+        g[7] = (a[1] * a[6] - a[0] * a[7]) / det;
+        g[8] = (a[0] * a[4] - a[1] * a[3]) / det;
+    }
+    return m;
+}
+
+}  // namespace flowsculpt::solver

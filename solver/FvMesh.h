@@ -1,0 +1,68 @@
+// FlowSculpt solver — finite-volume geometry of a VolumeMesh: cell volumes and centres, face
+// area vectors, interpolation weights, over-relaxed non-orthogonal decomposition, and the
+// least-squares gradient operator. Cyclic patch pairs become internal couplings (with the
+// translation between the halves), so the solver sees one face list.
+#pragma once
+
+#include "engine/VolumeMesh.h"
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace flowsculpt::solver {
+
+struct FvMesh {
+    struct InternalFace {
+        std::int32_t owner, neighbour;
+        Vec3 area;      ///< S_f, from owner to neighbour
+        Vec3 centre;    ///< on the owner's side (cyclic faces: the owner half)
+        Vec3 delta;     ///< C_N - C_P (through the cyclic translation)
+        double weight;  ///< owner weight of linear interpolation
+        double coefficient;  ///< |S|² / (d · S): the orthogonal part of the face gradient
+        Vec3 correction;     ///< k = S - Δ: non-orthogonal part (explicit)
+    };
+    struct BoundaryFace {
+        std::int32_t owner;
+        int patch;
+        Vec3 area;       ///< outward
+        Vec3 centre;
+        double distance; ///< centre-to-face distance along the normal (a wall's true distance when set)
+        std::int64_t meshFace;  ///< index in the VolumeMesh
+    };
+    struct Patch {
+        std::string name, type;  ///< type from the mesh (patch, wall, symmetry, cyclic)
+        std::vector<std::int32_t> faces;  ///< indices into boundary
+    };
+
+    std::int32_t cellCount = 0;
+    std::vector<double> volume;
+    std::vector<Vec3> centre;
+    std::vector<InternalFace> internal;
+    std::vector<BoundaryFace> boundary;
+    std::vector<Patch> patches;  ///< non-cyclic patches of the mesh (cyclic ones are coupled)
+    /// Per cell: the faces it touches (index into internal, or ~index into boundary).
+    std::vector<std::int64_t> cellFaceStart;
+    std::vector<std::int64_t> cellFaces;
+    /// Least squares: per cell the inverse of Σ w d dᵀ (row-major 3x3).
+    std::vector<std::array<double, 9>> lsInverse;
+
+    int findPatch(const std::string& name) const;
+};
+
+/// Builds the finite-volume geometry. Cyclic patches with a partner of the same size are
+/// coupled face by face.
+/// @throws Error when cyclic partners do not match
+FvMesh buildFvMesh(const VolumeMesh& mesh);
+
+/// Least-squares gradient of a cell field; `boundaryValue(b, component)` gives the value at
+/// every boundary face b (for zero-gradient faces: the cell's own value, which is what a
+/// zero normal gradient means at the face).
+template <typename BoundaryValue>
+void leastSquaresGradient(const FvMesh& m, const double* field, int stride, int component, BoundaryValue boundaryValue,
+                          std::vector<Vec3>& gradient);
+
+}  // namespace flowsculpt::solver
+
+#include "solver/FvMeshGradient.inl"

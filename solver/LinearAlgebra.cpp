@@ -1,0 +1,390 @@
+#include "solver/LinearAlgebra.h"
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/parallel_reduce.h>
+#include <tbb/partitioner.h>
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+namespace flowsculpt::solver {
+
+namespace {
+
+constexpr std::int64_t kGrain = 4096;
+
+template <typename F>
+void forRows(std::int64_t n, F&& f) {
+    tbb::parallel_for(tbb::blocked_range<std::int64_t>(0, n, kGrain), [&](const tbb::blocked_range<std::int64_t>& r) {
+        for (std::int64_t i = r.begin(); i != r.end(); ++i) f(i);
+    });
+}
+
+/// Sum with a fixed tree over fixed blocks: the same bits for any number of threads.
+template <typename F>
+double deterministicSum(std::int64_t n, F&& term) {
+    return tbb::parallel_deterministic_reduce(
+        tbb::blocked_range<std::int64_t>(0, n, kGrain), 0.0,
+        [&](const tbb::blocked_range<std::int64_t>& r, double acc) {
+            for (std::int64_t i = r.begin(); i != r.end(); ++i) acc += term(i);
+            return acc;
+        },
+        std::plus<double>(), tbb::simple_partitioner());
+}
+
+}  // namespace
+
+void SparseMatrix::multiply(const std::vector<double>& x, std::vector<double>& y) const {
+    y.resize(static_cast<std::size_t>(rows));
+    forRows(rows, [&](std::int64_t i) {
+        double s = diagonal[std::size_t(i)] * x[std::size_t(i)];
+        for (std::int64_t k = start[std::size_t(i)]; k < start[std::size_t(i) + 1]; ++k) s += value[std::size_t(k)] * x[std::size_t(column[std::size_t(k)])];
+        y[std::size_t(i)] = s;
+    });
+}
+
+SparseMatrix SparseMatrix::fromPattern(std::int32_t rows, const std::vector<std::pair<std::int32_t, std::int32_t>>& off) {
+    SparseMatrix m;
+    m.rows = rows;
+    m.start.assign(std::size_t(rows) + 1, 0);
+    for (const auto& [r, c] : off) ++m.start[std::size_t(r) + 1];
+    for (std::size_t i = 0; i < std::size_t(rows); ++i) m.start[i + 1] += m.start[i];
+    m.column.resize(off.size());
+    std::vector<std::int64_t> fill(m.start.begin(), m.start.end() - 1);
+    for (const auto& [r, c] : off) m.column[std::size_t(fill[std::size_t(r)]++)] = c;
+    for (std::int32_t i = 0; i < rows; ++i) std::sort(m.column.begin() + m.start[std::size_t(i)], m.column.begin() + m.start[std::size_t(i) + 1]);
+    m.value.assign(m.column.size(), 0.0);
+    m.diagonal.assign(std::size_t(rows), 0.0);
+    return m;
+}
+
+std::int64_t SparseMatrix::find(std::int32_t row, std::int32_t col) const {
+    const auto b = column.begin() + start[std::size_t(row)], e = column.begin() + start[std::size_t(row) + 1];
+    const auto it = std::lower_bound(b, e, col);
+    return (it != e && *it == col) ? std::int64_t(it - column.begin()) : -1;
+}
+
+double dot(const std::vector<double>& a, const std::vector<double>& b) {
+    return deterministicSum(std::int64_t(a.size()), [&](std::int64_t i) { return a[std::size_t(i)] * b[std::size_t(i)]; });
+}
+
+double norm1(const std::vector<double>& a) {
+    return deterministicSum(std::int64_t(a.size()), [&](std::int64_t i) { return std::fabs(a[std::size_t(i)]); });
+}
+
+SolveStats solveBiCGStab(const SparseMatrix& A, const std::vector<double>& b, std::vector<double>& x, double relTol, int maxIter) {
+    const std::size_t n = std::size_t(A.rows);
+    SolveStats st;
+    x.resize(n, 0.0);
+    std::vector<double> r(n), rhat, p(n, 0.0), v(n, 0.0), s(n), t(n), y(n), z(n), Ax(n);
+    A.multiply(x, Ax);
+    forRows(std::int64_t(n), [&](std::int64_t i) { r[std::size_t(i)] = b[std::size_t(i)] - Ax[std::size_t(i)]; });
+    rhat = r;
+    const double r0 = std::sqrt(dot(r, r));
+    const double bn = std::sqrt(dot(b, b));
+    st.initialResidual = bn > 0 ? r0 / bn : 0;
+    if (r0 == 0) return st;
+    double rho = 1, alpha = 1, omega = 1;
+    double res = r0;
+    for (int it = 0; it < maxIter && res > relTol * r0; ++it) {
+        const double rhoNew = dot(rhat, r);
+        if (rhoNew == 0) break;
+        const double beta = (rhoNew / rho) * (alpha / omega);
+        rho = rhoNew;
+        forRows(std::int64_t(n), [&](std::int64_t i) {
+            p[std::size_t(i)] = r[std::size_t(i)] + beta * (p[std::size_t(i)] - omega * v[std::size_t(i)]);
+            y[std::size_t(i)] = p[std::size_t(i)] / A.diagonal[std::size_t(i)];
+        });
+        A.multiply(y, v);
+        const double rv = dot(rhat, v);
+        if (rv == 0) break;
+        alpha = rho / rv;
+        forRows(std::int64_t(n), [&](std::int64_t i) {
+            s[std::size_t(i)] = r[std::size_t(i)] - alpha * v[std::size_t(i)];
+            z[std::size_t(i)] = s[std::size_t(i)] / A.diagonal[std::size_t(i)];
+        });
+        A.multiply(z, t);
+        const double tt = dot(t, t);
+        omega = tt > 0 ? dot(t, s) / tt : 0;
+        forRows(std::int64_t(n), [&](std::int64_t i) {
+            x[std::size_t(i)] += alpha * y[std::size_t(i)] + omega * z[std::size_t(i)];
+            r[std::size_t(i)] = s[std::size_t(i)] - omega * t[std::size_t(i)];
+        });
+        res = std::sqrt(dot(r, r));
+        st.iterations = it + 1;
+        if (omega == 0) break;
+    }
+    st.finalResidual = bn > 0 ? res / bn : 0;
+    return st;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Aggregation AMG
+// ---------------------------------------------------------------------------------------------
+
+struct AmgPreconditioner::Level {
+    SparseMatrix A;
+    /// Galerkin map: where each fine entry lands on the next level (-1 - I: its diagonal).
+    std::vector<std::int64_t> offMap, diagMap;
+    std::vector<std::int32_t> aggregate;  ///< fine row -> coarse row (to the next level)
+    std::int32_t coarseRows = 0;
+    std::vector<double> invDiagonal;
+    // Coarsest level: dense LU (row-major) with pivots.
+    std::vector<double> lu;
+    std::vector<int> pivot;
+};
+
+namespace {
+
+/// Greedy aggregation on strong connections (|a_ij| >= θ max_k |a_ik|), in row order, so the
+/// hierarchy is deterministic. Two passes of pairwise-style growth give aggregates of ~8.
+std::vector<std::int32_t> aggregateRows(const SparseMatrix& A, std::int32_t& count) {
+    const std::int32_t n = A.rows;
+    std::vector<std::int32_t> agg(std::size_t(n), -1);
+    std::vector<double> maxOff(std::size_t(n), 0.0);
+    for (std::int32_t i = 0; i < n; ++i)
+        for (std::int64_t k = A.start[std::size_t(i)]; k < A.start[std::size_t(i) + 1]; ++k)
+            maxOff[std::size_t(i)] = std::max(maxOff[std::size_t(i)], std::fabs(A.value[std::size_t(k)]));
+    const double theta = 0.08;
+    auto strong = [&](std::int32_t i, std::int64_t k) { return std::fabs(A.value[std::size_t(k)]) >= theta * maxOff[std::size_t(i)] && A.value[std::size_t(k)] < 0; };
+    count = 0;
+    // Pass 1: a root with all its strong neighbours still free starts an aggregate.
+    for (std::int32_t i = 0; i < n; ++i) {
+        if (agg[std::size_t(i)] >= 0) continue;
+        bool free = true;
+        for (std::int64_t k = A.start[std::size_t(i)]; k < A.start[std::size_t(i) + 1] && free; ++k)
+            if (strong(i, k) && agg[std::size_t(A.column[std::size_t(k)])] >= 0) free = false;
+        if (!free) continue;
+        agg[std::size_t(i)] = count;
+        for (std::int64_t k = A.start[std::size_t(i)]; k < A.start[std::size_t(i) + 1]; ++k)
+            if (strong(i, k)) agg[std::size_t(A.column[std::size_t(k)])] = count;
+        ++count;
+    }
+    // Pass 2: leftovers join the neighbouring aggregate they are most strongly tied to.
+    for (std::int32_t i = 0; i < n; ++i) {
+        if (agg[std::size_t(i)] >= 0) continue;
+        double best = 0;
+        std::int32_t target = -1;
+        for (std::int64_t k = A.start[std::size_t(i)]; k < A.start[std::size_t(i) + 1]; ++k) {
+            const std::int32_t j = A.column[std::size_t(k)];
+            if (agg[std::size_t(j)] >= 0 && -A.value[std::size_t(k)] > best) { best = -A.value[std::size_t(k)]; target = agg[std::size_t(j)]; }
+        }
+        agg[std::size_t(i)] = target >= 0 ? target : count++;
+    }
+    return agg;
+}
+
+/// A_c = Pᵀ A P with piecewise-constant P: A_c[I][J] = Σ_{i∈I, j∈J} a_ij. Also returns
+/// where every fine entry is summed (coarse off-diagonal index, or -1 - I for a diagonal).
+SparseMatrix galerkin(const SparseMatrix& A, const std::vector<std::int32_t>& agg, std::int32_t nc,
+                      std::vector<std::int64_t>& offMap, std::vector<std::int64_t>& diagMap) {
+    std::vector<std::vector<std::int32_t>> rows(static_cast<std::size_t>(nc));
+    for (std::int32_t i = 0; i < A.rows; ++i) {
+        const std::int32_t I = agg[std::size_t(i)];
+        for (std::int64_t k = A.start[std::size_t(i)]; k < A.start[std::size_t(i) + 1]; ++k) {
+            const std::int32_t J = agg[std::size_t(A.column[std::size_t(k)])];
+            if (J != I) rows[std::size_t(I)].push_back(J);
+        }
+    }
+    SparseMatrix c;
+    c.rows = nc;
+    c.start.assign(std::size_t(nc) + 1, 0);
+    for (std::int32_t I = 0; I < nc; ++I) {
+        auto& r = rows[std::size_t(I)];
+        std::sort(r.begin(), r.end());
+        r.erase(std::unique(r.begin(), r.end()), r.end());
+        c.column.insert(c.column.end(), r.begin(), r.end());
+        c.start[std::size_t(I) + 1] = std::int64_t(c.column.size());
+    }
+    c.value.assign(c.column.size(), 0.0);
+    c.diagonal.assign(std::size_t(nc), 0.0);
+    offMap.resize(A.column.size());
+    diagMap.resize(std::size_t(A.rows));
+    for (std::int32_t i = 0; i < A.rows; ++i) {
+        const std::int32_t I = agg[std::size_t(i)];
+        diagMap[std::size_t(i)] = -1 - I;
+        for (std::int64_t k = A.start[std::size_t(i)]; k < A.start[std::size_t(i) + 1]; ++k) {
+            const std::int32_t J = agg[std::size_t(A.column[std::size_t(k)])];
+            offMap[std::size_t(k)] = J == I ? -1 - I : c.find(I, J);
+        }
+    }
+    return c;
+}
+
+/// Sums the fine values into the coarse operator through the maps (fixed order).
+void galerkinValues(const SparseMatrix& A, const std::vector<std::int64_t>& offMap, const std::vector<std::int64_t>& diagMap, SparseMatrix& c) {
+    std::fill(c.value.begin(), c.value.end(), 0.0);
+    std::fill(c.diagonal.begin(), c.diagonal.end(), 0.0);
+    for (std::int32_t i = 0; i < A.rows; ++i) {
+        c.diagonal[std::size_t(-1 - diagMap[std::size_t(i)])] += A.diagonal[std::size_t(i)];
+        for (std::int64_t k = A.start[std::size_t(i)]; k < A.start[std::size_t(i) + 1]; ++k) {
+            const std::int64_t t = offMap[std::size_t(k)];
+            if (t < 0) c.diagonal[std::size_t(-1 - t)] += A.value[std::size_t(k)];
+            else c.value[std::size_t(t)] += A.value[std::size_t(k)];
+        }
+    }
+}
+
+}  // namespace
+
+AmgPreconditioner::AmgPreconditioner(const SparseMatrix& A, bool singular) : singular_(singular) {
+    auto level = std::make_unique<Level>();
+    level->A = A;
+    levels_.push_back(std::move(level));
+    while (levels_.back()->A.rows > 400 && levels_.size() < 25) {
+        Level& L = *levels_.back();
+        std::int32_t nc = 0;
+        L.aggregate = aggregateRows(L.A, nc);
+        if (nc >= L.A.rows * 0.9) break;  // no longer coarsening
+        L.coarseRows = nc;
+        auto next = std::make_unique<Level>();
+        next->A = galerkin(L.A, L.aggregate, nc, L.offMap, L.diagMap);
+        galerkinValues(L.A, L.offMap, L.diagMap, next->A);
+        levels_.push_back(std::move(next));
+    }
+    factorCoarsest();
+}
+
+void AmgPreconditioner::update(const SparseMatrix& A) {
+    levels_[0]->A.value = A.value;
+    levels_[0]->A.diagonal = A.diagonal;
+    for (std::size_t l = 0; l + 1 < levels_.size(); ++l)
+        galerkinValues(levels_[l]->A, levels_[l]->offMap, levels_[l]->diagMap, levels_[l + 1]->A);
+    factorCoarsest();
+}
+
+void AmgPreconditioner::factorCoarsest() {
+    for (auto& L : levels_) {
+        L->invDiagonal.resize(std::size_t(L->A.rows));
+        for (std::int32_t i = 0; i < L->A.rows; ++i) L->invDiagonal[std::size_t(i)] = L->A.diagonal[std::size_t(i)] != 0 ? 1.0 / L->A.diagonal[std::size_t(i)] : 0.0;
+    }
+    // Coarsest: dense LU with partial pivoting (a singular Neumann matrix gets its first
+    // unknown pinned, which is harmless since CG projects the mean).
+    Level& C = *levels_.back();
+    const std::int32_t n = C.A.rows;
+    C.lu.assign(std::size_t(n) * std::size_t(n), 0.0);
+    for (std::int32_t i = 0; i < n; ++i) {
+        C.lu[std::size_t(i) * std::size_t(n) + std::size_t(i)] = C.A.diagonal[std::size_t(i)];
+        for (std::int64_t k = C.A.start[std::size_t(i)]; k < C.A.start[std::size_t(i) + 1]; ++k)
+            C.lu[std::size_t(i) * std::size_t(n) + std::size_t(C.A.column[std::size_t(k)])] += C.A.value[std::size_t(k)];
+    }
+    if (singular_ && n > 0) {
+        for (std::int32_t j = 0; j < n; ++j) C.lu[std::size_t(j)] = 0.0;
+        C.lu[0] = 1.0;
+    }
+    C.pivot.resize(static_cast<std::size_t>(n));
+    for (std::int32_t k = 0; k < n; ++k) {
+        std::int32_t p = k;
+        for (std::int32_t i = k + 1; i < n; ++i)
+            if (std::fabs(C.lu[std::size_t(i) * std::size_t(n) + std::size_t(k)]) > std::fabs(C.lu[std::size_t(p) * std::size_t(n) + std::size_t(k)])) p = i;
+        C.pivot[std::size_t(k)] = p;
+        if (p != k)
+            for (std::int32_t j = 0; j < n; ++j) std::swap(C.lu[std::size_t(k) * std::size_t(n) + std::size_t(j)], C.lu[std::size_t(p) * std::size_t(n) + std::size_t(j)]);
+        double piv = C.lu[std::size_t(k) * std::size_t(n) + std::size_t(k)];
+        if (std::fabs(piv) < 1e-300) { C.lu[std::size_t(k) * std::size_t(n) + std::size_t(k)] = piv = 1e-300; }
+        for (std::int32_t i = k + 1; i < n; ++i) {
+            double& f = C.lu[std::size_t(i) * std::size_t(n) + std::size_t(k)];
+            f /= piv;
+            if (f == 0) continue;
+            for (std::int32_t j = k + 1; j < n; ++j) C.lu[std::size_t(i) * std::size_t(n) + std::size_t(j)] -= f * C.lu[std::size_t(k) * std::size_t(n) + std::size_t(j)];
+        }
+    }
+}
+
+AmgPreconditioner::~AmgPreconditioner() = default;
+int AmgPreconditioner::levels() const { return int(levels_.size()); }
+std::int64_t AmgPreconditioner::operatorComplexityCells() const {
+    std::int64_t n = 0;
+    for (const auto& L : levels_) n += L->A.rows;
+    return n;
+}
+
+void AmgPreconditioner::cycle(std::size_t l, const std::vector<double>& b, std::vector<double>& x) const {
+    const Level& L = *levels_[l];
+    const std::size_t n = std::size_t(L.A.rows);
+    if (l + 1 == levels_.size()) {
+        // Direct solve on the coarsest level.
+        std::vector<double> y = b;
+        if (singular_ && n > 0) y[0] = 0.0;
+        for (std::size_t k = 0; k < n; ++k) std::swap(y[k], y[std::size_t(L.pivot[k])]);
+        for (std::size_t i = 0; i < n; ++i)
+            for (std::size_t j = 0; j < i; ++j) y[i] -= L.lu[i * n + j] * y[j];
+        for (std::size_t i = n; i-- > 0;) {
+            for (std::size_t j = i + 1; j < n; ++j) y[i] -= L.lu[i * n + j] * y[j];
+            y[i] /= L.lu[i * n + i];
+        }
+        x = y;
+        return;
+    }
+    const double omega = 0.67;
+    std::vector<double> r(n), Ax(n);
+    x.assign(n, 0.0);
+    auto smooth = [&](int sweeps) {
+        for (int s = 0; s < sweeps; ++s) {
+            L.A.multiply(x, Ax);
+            forRows(std::int64_t(n), [&](std::int64_t i) { x[std::size_t(i)] += omega * L.invDiagonal[std::size_t(i)] * (b[std::size_t(i)] - Ax[std::size_t(i)]); });
+        }
+    };
+    smooth(2);
+    L.A.multiply(x, Ax);
+    std::vector<double> rc(std::size_t(L.coarseRows), 0.0), xc;
+    for (std::size_t i = 0; i < n; ++i) rc[std::size_t(L.aggregate[i])] += b[i] - Ax[i];  // serial: fixed order
+    cycle(l + 1, rc, xc);
+    // Unsmoothed aggregation under-corrects smooth errors; a scaled correction helps.
+    const double scale = 1.5;
+    forRows(std::int64_t(n), [&](std::int64_t i) { x[std::size_t(i)] += scale * xc[std::size_t(L.aggregate[std::size_t(i)])]; });
+    smooth(2);
+}
+
+void AmgPreconditioner::apply(const std::vector<double>& r, std::vector<double>& z) const { cycle(0, r, z); }
+
+SolveStats solveCg(const SparseMatrix& A, const AmgPreconditioner& M, const std::vector<double>& bIn, std::vector<double>& x,
+                   double relTol, int maxIter, bool singular) {
+    const std::size_t n = std::size_t(A.rows);
+    SolveStats st;
+    x.resize(n, 0.0);
+    std::vector<double> b = bIn;
+    auto removeMean = [&](std::vector<double>& v) {
+        const double mean = deterministicSum(std::int64_t(n), [&](std::int64_t i) { return v[std::size_t(i)]; }) / double(std::max<std::size_t>(n, 1));
+        forRows(std::int64_t(n), [&](std::int64_t i) { v[std::size_t(i)] -= mean; });
+    };
+    if (singular) removeMean(b);
+    std::vector<double> r(n), z, p, Ap(n);
+    A.multiply(x, Ap);
+    forRows(std::int64_t(n), [&](std::int64_t i) { r[std::size_t(i)] = b[std::size_t(i)] - Ap[std::size_t(i)]; });
+    const double r0 = std::sqrt(dot(r, r));
+    const double bn = std::sqrt(dot(b, b));
+    st.initialResidual = bn > 0 ? r0 / bn : 0;
+    if (r0 == 0 || bn == 0) return st;
+    M.apply(r, z);
+    if (singular) removeMean(z);
+    p = z;
+    double rz = dot(r, z);
+    double res = r0;
+    for (int it = 0; it < maxIter && res > relTol * r0; ++it) {
+        A.multiply(p, Ap);
+        const double pAp = dot(p, Ap);
+        if (pAp <= 0) break;
+        const double alpha = rz / pAp;
+        forRows(std::int64_t(n), [&](std::int64_t i) {
+            x[std::size_t(i)] += alpha * p[std::size_t(i)];
+            r[std::size_t(i)] -= alpha * Ap[std::size_t(i)];
+        });
+        res = std::sqrt(dot(r, r));
+        st.iterations = it + 1;
+        if (res <= relTol * r0) break;
+        M.apply(r, z);
+        if (singular) removeMean(z);
+        const double rzNew = dot(r, z);
+        const double beta = rzNew / rz;
+        rz = rzNew;
+        forRows(std::int64_t(n), [&](std::int64_t i) { p[std::size_t(i)] = z[std::size_t(i)] + beta * p[std::size_t(i)]; });
+    }
+    if (singular) removeMean(x);
+    st.finalResidual = res / bn;
+    return st;
+}
+
+}  // namespace flowsculpt::solver

@@ -1,0 +1,66 @@
+// FlowSculpt solver — sparse matrices and the linear solvers: Jacobi-preconditioned BiCGStab
+// for the momentum equations and conjugate gradients preconditioned by aggregation algebraic
+// multigrid for the pressure equation. Every reduction has a fixed order (deterministic over
+// thread counts), so results do not depend on how many threads run.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+namespace flowsculpt::solver {
+
+/// Compressed sparse rows with the diagonal stored separately.
+struct SparseMatrix {
+    std::int32_t rows = 0;
+    std::vector<std::int64_t> start;  ///< rows + 1
+    std::vector<std::int32_t> column;
+    std::vector<double> value;        ///< off-diagonal entries
+    std::vector<double> diagonal;
+
+    void multiply(const std::vector<double>& x, std::vector<double>& y) const;
+    /// Builds the pattern from (row, col) pairs, sorted per row; values zeroed.
+    static SparseMatrix fromPattern(std::int32_t rows, const std::vector<std::pair<std::int32_t, std::int32_t>>& offDiagonal);
+    /// Index of entry (row, col) in `value`, or -1.
+    std::int64_t find(std::int32_t row, std::int32_t col) const;
+};
+
+double dot(const std::vector<double>& a, const std::vector<double>& b);
+double norm1(const std::vector<double>& a);
+
+struct SolveStats {
+    int iterations = 0;
+    double initialResidual = 0, finalResidual = 0;  ///< relative to |b| (or to the first residual)
+};
+
+/// Jacobi-preconditioned BiCGStab. Stops when |r| <= relTol * |r0| or after maxIter.
+SolveStats solveBiCGStab(const SparseMatrix& A, const std::vector<double>& b, std::vector<double>& x, double relTol, int maxIter);
+
+/// Aggregation AMG hierarchy for symmetric M-matrix-like systems (the pressure Laplacian).
+class AmgPreconditioner {
+public:
+    /// @param singular the matrix has the constant vector in its null space (closed domains)
+    explicit AmgPreconditioner(const SparseMatrix& A, bool singular = false);
+    ~AmgPreconditioner();
+    /// New values on the same sparsity pattern: keeps the aggregates, recomputes the coarse
+    /// operators (cheaper than a new hierarchy; the pressure matrix changes every iteration).
+    void update(const SparseMatrix& A);
+    /// One V-cycle: z ≈ A⁻¹ r.
+    void apply(const std::vector<double>& r, std::vector<double>& z) const;
+    int levels() const;
+    std::int64_t operatorComplexityCells() const;  ///< unknowns summed over levels
+
+private:
+    struct Level;
+    std::vector<std::unique_ptr<Level>> levels_;
+    bool singular_;
+    void factorCoarsest();
+    void cycle(std::size_t level, const std::vector<double>& b, std::vector<double>& x) const;
+};
+
+/// Preconditioned conjugate gradients. With `singular`, the mean is projected out of the
+/// right-hand side and the solution (consistent Neumann problems).
+SolveStats solveCg(const SparseMatrix& A, const AmgPreconditioner& M, const std::vector<double>& b, std::vector<double>& x,
+                   double relTol, int maxIter, bool singular);
+
+}  // namespace flowsculpt::solver
