@@ -60,6 +60,11 @@ void MesherSettings::validate() const {
             throw ConfigError("periodic pairs must be opposite faces of the domain box (e.g. ymin, ymax)");
     }
     if (seed && !domain.contains(*seed)) throw ConfigError("domain.seed lies outside the domain box");
+    if (planarAxis >= 0) {
+        if (planarAxis > 2) throw ConfigError("domain.planar must be x, y or z");
+        if (cells[std::size_t(planarAxis)] != 1) throw ConfigError("domain.planar: a planar mesh has exactly one cell along its axis");
+        if (planarAxis != 2) throw ConfigError("domain.planar: only z is supported (one cell thick along z)");
+    }
 }
 
 std::vector<CellField> OctreeMesh::cellFields() const {
@@ -143,9 +148,12 @@ struct Lattice {
     std::array<std::int64_t, 3> base{};
     int L = 0;
     std::array<bool, 3> periodic{};
+    std::array<bool, 3> refines{true, true, true};  ///< false along a planar mesh's axis
     Vec3 origin;
     Vec3 baseSize;  ///< level-0 cell size per axis
-    std::int64_t extent(int a, int level) const { return base[std::size_t(a)] << level; }
+    std::int64_t extent(int a, int level) const { return base[std::size_t(a)] << (refines[std::size_t(a)] ? level : 0); }
+    /// Edge of a level-l cell along axis a, in finest-lattice units.
+    std::int64_t size(int a, int level) const { return refines[std::size_t(a)] ? std::int64_t(1) << (L - level) : 1; }
     /// Moves coordinate c along axis a by delta at `level`; false when it leaves a
     /// non-periodic domain (periodic axes wrap).
     bool shift(Ijk& c, int a, std::int64_t delta, int level) const {
@@ -158,8 +166,13 @@ struct Lattice {
         c.v[a] = v;
         return true;
     }
-    Vec3 cellSize(int level) const { return baseSize / double(1 << level); }
-    double finestUnit(int a) const { return baseSize[a] / double(1 << L); }
+    Vec3 cellSize(int level) const {
+        Vec3 h = baseSize;
+        for (int a = 0; a < 3; ++a)
+            if (refines[std::size_t(a)]) h[a] /= double(1 << level);
+        return h;
+    }
+    double finestUnit(int a) const { return refines[std::size_t(a)] ? baseSize[a] / double(1 << L) : baseSize[a]; }
     Vec3 latticePoint(std::int64_t i, std::int64_t j, std::int64_t k) const {
         return {origin.x + double(i) * finestUnit(0), origin.y + double(j) * finestUnit(1), origin.z + double(k) * finestUnit(2)};
     }
@@ -200,10 +213,12 @@ Keys faceNeighbours(const Keys& in, int level, const Lattice& g, bool threaded) 
     return out;
 }
 
-Keys children(const Keys& parents) {
-    Keys out(parents.size() * 8);
+/// Children in Morton order; a planar mesh (one layer, z = 0 at every level) has four.
+Keys children(const Keys& parents, bool planar) {
+    const int n = planar ? 4 : 8;
+    Keys out(parents.size() * std::size_t(n));
     for (std::size_t i = 0; i < parents.size(); ++i)
-        for (int c = 0; c < 8; ++c) out[8 * i + std::size_t(c)] = (parents[i] << 3) | std::uint64_t(c);
+        for (int c = 0; c < n; ++c) out[std::size_t(n) * i + std::size_t(c)] = (parents[i] << 3) | std::uint64_t(c);
     return out;  // sorted because the parents are
 }
 
@@ -433,6 +448,8 @@ OctreeMesh buildOctreeMesh(const LevelSet& geometry, const MesherSettings& s, Pr
     for (int a = 0; a < 3; ++a) g.base[std::size_t(a)] = s.cells[std::size_t(a)];
     g.L = s.levels;
     for (const auto& p : s.periodic) g.periodic[std::size_t(p[0] / 2)] = true;
+    const bool planar = s.planarAxis >= 0;
+    if (planar) g.refines[std::size_t(s.planarAxis)] = false;
     g.origin = s.domain.min;
     g.baseSize = {(s.domain.max.x - s.domain.min.x) / s.cells[0], (s.domain.max.y - s.domain.min.y) / s.cells[1],
                   (s.domain.max.z - s.domain.min.z) / s.cells[2]};
@@ -513,7 +530,7 @@ OctreeMesh buildOctreeMesh(const LevelSet& geometry, const MesherSettings& s, Pr
         refined[std::size_t(l)] = setIntersection(want, exist[std::size_t(l)]);
         symmetrisePeriodic(refined[std::size_t(l)], l, g, threaded);
         refined[std::size_t(l)] = setIntersection(refined[std::size_t(l)], exist[std::size_t(l)]);
-        exist[std::size_t(l) + 1] = children(refined[std::size_t(l)]);
+        exist[std::size_t(l) + 1] = children(refined[std::size_t(l)], planar);
         leafEstimate += 7.0 * double(refined[std::size_t(l)].size());
         if (leafEstimate * kBytesPerCell > budget)
             throw BudgetError("mesh needs about " + mib(leafEstimate * kBytesPerCell) + " for " +
@@ -541,7 +558,7 @@ OctreeMesh buildOctreeMesh(const LevelSet& geometry, const MesherSettings& s, Pr
         // Rebuild the existing cells from the final refinement, top-down.
         for (int l = 0; l < L; ++l) {
             refined[std::size_t(l)] = setIntersection(refined[std::size_t(l)], exist[std::size_t(l)]);
-            exist[std::size_t(l) + 1] = children(refined[std::size_t(l)]);
+            exist[std::size_t(l) + 1] = children(refined[std::size_t(l)], planar);
         }
     }
     endStage("balance");
@@ -582,8 +599,8 @@ OctreeMesh buildOctreeMesh(const LevelSet& geometry, const MesherSettings& s, Pr
     LatticeMap pointIndex(latticeDims, dense, dense ? 0 : nLeaves * 2);
     auto cornerOfLeaf = [&](std::size_t i, int c) {
         const Ijk a = decode(leaves[i].anchor);
-        const std::int64_t sz = std::int64_t(1) << (L - leaves[i].level);
-        return Ijk{{a.v[0] + ((c & 1) ? sz : 0), a.v[1] + ((c & 2) ? sz : 0), a.v[2] + ((c & 4) ? sz : 0)}};
+        const int l = leaves[i].level;
+        return Ijk{{a.v[0] + ((c & 1) ? g.size(0, l) : 0), a.v[1] + ((c & 2) ? g.size(1, l) : 0), a.v[2] + ((c & 4) ? g.size(2, l) : 0)}};
     };
     if (dense) {
         // Mark every corner (the same value from any thread), then number the marks in
@@ -746,8 +763,8 @@ OctreeMesh buildOctreeMesh(const LevelSet& geometry, const MesherSettings& s, Pr
         }
     };
     // A general square (used for the quarter faces against finer neighbours).
-    auto squareFace = [&](int a, std::int64_t plane, std::int64_t u0, std::int64_t v0, std::int64_t len, bool positive,
-                          std::vector<std::int32_t>& out) {
+    auto squareFace = [&](int a, std::int64_t plane, std::int64_t u0, std::int64_t v0, std::int64_t lenU, std::int64_t lenV,
+                          bool positive, std::vector<std::int32_t>& out) {
         const int u = uAxis[a], v = vAxis[a];
         std::int32_t c[2][2];
         EdgeList eu[2], ev[2];
@@ -755,19 +772,19 @@ OctreeMesh buildOctreeMesh(const LevelSet& geometry, const MesherSettings& s, Pr
             for (int dv = 0; dv < 2; ++dv) {
                 std::int64_t q[3];
                 q[a] = plane;
-                q[u] = u0 + du * len;
-                q[v] = v0 + dv * len;
+                q[u] = u0 + du * lenU;
+                q[v] = v0 + dv * lenV;
                 c[du][dv] = std::int32_t(pointAt(q));
             }
         for (int k = 0; k < 2; ++k) {
             std::int64_t q[3];
             q[a] = plane;
             q[u] = u0;
-            q[v] = v0 + k * len;
-            hangingPoints(q, u, len, eu[k]);
-            q[u] = u0 + k * len;
+            q[v] = v0 + k * lenV;
+            hangingPoints(q, u, lenU, eu[k]);
+            q[u] = u0 + k * lenU;
             q[v] = v0;
-            hangingPoints(q, v, len, ev[k]);
+            hangingPoints(q, v, lenV, ev[k]);
         }
         const EdgeList* pu[2] = {&eu[0], &eu[1]};
         const EdgeList* pv[2] = {&ev[0], &ev[1]};
@@ -788,15 +805,15 @@ OctreeMesh buildOctreeMesh(const LevelSet& geometry, const MesherSettings& s, Pr
                 cellPts.clear();
                 const Leaf& leaf = leaves[ci];
                 const int l = leaf.level;
-                const std::int64_t sz = std::int64_t(1) << (L - l);
+                const std::int64_t sz3[3] = {g.size(0, l), g.size(1, l), g.size(2, l)};
                 const Ijk anchor = decode(leaf.anchor);
                 Ijk own;  // level-local coordinates
-                for (int a = 0; a < 3; ++a) own.v[a] = anchor.v[a] >> (L - l);
+                for (int a = 0; a < 3; ++a) own.v[a] = g.refines[std::size_t(a)] ? anchor.v[a] >> (L - l) : anchor.v[a];
                 // The cell's 8 corners and the hanging points of its 12 edges, shared by its faces.
                 std::int32_t corner[8];
                 for (int c = 0; c < 8; ++c) {
-                    const std::int64_t q[3] = {anchor.v[0] + ((c & 1) ? sz : 0), anchor.v[1] + ((c & 2) ? sz : 0),
-                                               anchor.v[2] + ((c & 4) ? sz : 0)};
+                    const std::int64_t q[3] = {anchor.v[0] + ((c & 1) ? sz3[0] : 0), anchor.v[1] + ((c & 2) ? sz3[1] : 0),
+                                               anchor.v[2] + ((c & 4) ? sz3[2] : 0)};
                     corner[c] = std::int32_t(pointAt(q));
                 }
                 EdgeList edge[3][2][2];  // [axis][offset along u][offset along v] (u, v cyclic after axis)
@@ -804,9 +821,9 @@ OctreeMesh buildOctreeMesh(const LevelSet& geometry, const MesherSettings& s, Pr
                     for (int du = 0; du < 2; ++du)
                         for (int dv = 0; dv < 2; ++dv) {
                             std::int64_t q[3] = {anchor.v[0], anchor.v[1], anchor.v[2]};
-                            q[uAxis[a]] += du * sz;
-                            q[vAxis[a]] += dv * sz;
-                            hangingPoints(q, a, sz, edge[a][du][dv]);
+                            q[uAxis[a]] += du * sz3[uAxis[a]];
+                            q[vAxis[a]] += dv * sz3[vAxis[a]];
+                            hangingPoints(q, a, sz3[a], edge[a][du][dv]);
                         }
                 auto cornerOf = [&](int a, int side, int du, int dv) {
                     int bits[3];
@@ -847,7 +864,7 @@ OctreeMesh buildOctreeMesh(const LevelSet& geometry, const MesherSettings& s, Pr
                     const int u = uAxis[a], v = vAxis[a];
                     for (int side = 0; side < 2; ++side) {
                         const bool positive = side == 1;
-                        const std::int64_t plane = anchor.v[a] + (positive ? sz : 0);
+                        const std::int64_t plane = anchor.v[a] + (positive ? sz3[a] : 0);
                         const std::int64_t n = own.v[a] + (positive ? 1 : -1);
                         if (n < 0 || n >= g.extent(a, l)) {
                             const int boxFace = 2 * a + side;
@@ -857,23 +874,30 @@ OctreeMesh buildOctreeMesh(const LevelSet& geometry, const MesherSettings& s, Pr
                         }
                         Ijk nc = own;
                         nc.v[a] = n;
-                        const std::uint32_t hit = leafIndex.find(nc.v[0] << (L - l), nc.v[1] << (L - l), nc.v[2] << (L - l));
+                        auto toLattice = [&](const Ijk& c, int level) {
+                            Ijk q;
+                            for (int k = 0; k < 3; ++k) q.v[k] = g.refines[std::size_t(k)] ? c.v[k] << (L - level) : c.v[k];
+                            return q;
+                        };
+                        const Ijk nAnchor = toLattice(nc, l);
+                        const std::uint32_t hit = leafIndex.find(nAnchor.v);
                         if (hit != UINT32_MAX && leaves[hit].level == l) {
                             if (hit > ci) emitOwn(hit, 0, hit, a, side);
                         } else if (hit != UINT32_MAX && leaves[hit].level > l) {
-                            // Four finer neighbours (2:1): the quarter faces touching ours.
-                            const std::int64_t half = sz / 2;
-                            for (int du = 0; du < 2; ++du)
-                                for (int dv = 0; dv < 2; ++dv) {
+                            // Four finer neighbours (2:1; two on a planar mesh): the quarter faces touching ours.
+                            auto halfOf = [&](int k) { return g.refines[std::size_t(k)] ? sz3[k] / 2 : sz3[k]; };
+                            const std::int64_t halfA = halfOf(a), halfU = halfOf(u), halfV = halfOf(v);
+                            for (int du = 0; du < (g.refines[std::size_t(u)] ? 2 : 1); ++du)
+                                for (int dv = 0; dv < (g.refines[std::size_t(v)] ? 2 : 1); ++dv) {
                                     std::int64_t m[3];
-                                    m[a] = positive ? plane : plane - half;
-                                    m[u] = anchor.v[u] + du * half;
-                                    m[v] = anchor.v[v] + dv * half;
+                                    m[a] = positive ? plane : plane - halfA;
+                                    m[u] = anchor.v[u] + du * halfU;
+                                    m[v] = anchor.v[v] + dv * halfV;
                                     const std::uint32_t fine = leafIndex.find(m);
                                     if (fine == UINT32_MAX) throw Error("mesher: 2:1 balance violated (internal error)");
                                     if (fine <= ci) continue;
                                     FaceOut f{std::uint32_t(ci), fine, 0, fine, std::uint32_t(cellPts.size()), 0};
-                                    squareFace(a, plane, m[u], m[v], half, positive, cellPts);
+                                    squareFace(a, plane, m[u], m[v], halfU, halfV, positive, cellPts);
                                     f.count = std::uint32_t(cellPts.size()) - f.first;
                                     cellFaces.push_back(f);
                                 }
@@ -882,7 +906,7 @@ OctreeMesh buildOctreeMesh(const LevelSet& geometry, const MesherSettings& s, Pr
                             std::uint32_t coarse = hit;
                             if (coarse == UINT32_MAX) {
                                 Ijk pc;
-                                for (int k = 0; k < 3; ++k) pc.v[k] = (nc.v[k] >> 1) << (L - l + 1);
+                                for (int k = 0; k < 3; ++k) pc.v[k] = g.refines[std::size_t(k)] ? (nc.v[k] >> 1) << (L - l + 1) : nc.v[k];
                                 coarse = leafIndex.find(pc.v);
                             }
                             if (coarse == UINT32_MAX) throw Error("mesher: 2:1 balance violated (internal error)");
@@ -985,9 +1009,9 @@ OctreeMesh buildOctreeMesh(const LevelSet& geometry, const MesherSettings& s, Pr
     for (std::size_t i = 0; i < nLeaves; ++i) {
         const Ijk a = decode(leaves[i].anchor);
         const int l = leaves[i].level;
-        const double half = 0.5 * double(std::int64_t(1) << (L - l));
-        centres[i] = g.latticePoint(0, 0, 0) + Vec3{(double(a.v[0]) + half) * g.finestUnit(0), (double(a.v[1]) + half) * g.finestUnit(1),
-                                                  (double(a.v[2]) + half) * g.finestUnit(2)};
+        centres[i] = g.latticePoint(0, 0, 0) + Vec3{(double(a.v[0]) + 0.5 * double(g.size(0, l))) * g.finestUnit(0),
+                                                  (double(a.v[1]) + 0.5 * double(g.size(1, l))) * g.finestUnit(1),
+                                                  (double(a.v[2]) + 0.5 * double(g.size(2, l))) * g.finestUnit(2)};
         result.level[i] = std::uint8_t(l);
     }
     result.distance = sampleDistance(geometry, centres, g, s.domain);

@@ -43,6 +43,9 @@ struct MesherSettings {
     std::array<std::string, 6> patchTypes{"patch", "patch", "patch", "patch", "patch", "patch"};
     std::vector<std::array<int, 2>> periodic;  ///< pairs of opposite BoxFace values
     double memoryBudgetBytes = 0;              ///< 0: 75% of the machine's RAM
+    /// Planar (2-D) meshes: the axis (0, 1, 2) that is never refined, with one base cell along
+    /// it (a one-cell-thick slab refined as a quadtree); -1 for 3-D meshes.
+    int planarAxis = -1;
     bool threaded = true;
 
     /// Throws ConfigError naming the setting when something is impossible.

@@ -3,6 +3,7 @@
 add_library(solver STATIC
   FlowSolver.cpp
   FvMesh.cpp
+  ImmersedWall.cpp
   LinearAlgebra.cpp
 )
 target_include_directories(solver PUBLIC ${PROJECT_SOURCE_DIR})

@@ -79,13 +79,14 @@ FlowSolver::FlowSolver(FvMesh mesh, FlowSettings settings) : mesh_(std::move(mes
     U_.assign(n, settings_.initialVelocity);
     p_.assign(n, 0.0);
     flux_.assign(mesh_.internal.size(), 0.0);
+    interpolatedFlux_.assign(mesh_.internal.size(), 0.0);
     bflux_.assign(nb, 0.0);
     // Reference speed for the divergence guard: the largest prescribed or initial speed.
     referenceVelocity_ = std::max(length(settings_.initialVelocity), 1e-12);
     for (const Vec3& v : boundaryValue_) referenceVelocity_ = std::max(referenceVelocity_, length(v));
     for (std::size_t f = 0; f < mesh_.internal.size(); ++f) {
         const auto& face = mesh_.internal[f];
-        flux_[f] = dot(settings_.initialVelocity, face.area);
+        flux_[f] = interpolatedFlux_[f] = dot(settings_.initialVelocity, face.area);
     }
     for (std::size_t b = 0; b < nb; ++b) {
         const BoundaryType t = boundaryType_[b];
@@ -117,7 +118,7 @@ void FlowSolver::setFields(const std::vector<Vec3>& velocity, const std::vector<
     for (std::size_t f = 0; f < mesh_.internal.size(); ++f) {
         const auto& face = mesh_.internal[f];
         const Vec3 uf = face.weight * U_[std::size_t(face.owner)] + (1 - face.weight) * U_[std::size_t(face.neighbour)];
-        flux_[f] = dot(uf, face.area);
+        flux_[f] = interpolatedFlux_[f] = dot(uf, face.area);
     }
     for (std::size_t b = 0; b < mesh_.boundary.size(); ++b)
         if (boundaryType_[b] == BoundaryType::PressureOutlet) bflux_[b] = dot(U_[std::size_t(mesh_.boundary[b].owner)], mesh_.boundary[b].area);
@@ -220,7 +221,16 @@ void FlowSolver::assembleMomentum() {
         const double D = nu * area / std::max(bf.distance, 1e-30);
         const Vec3 nrm = bf.area / area;
         switch (boundaryType_[b]) {
-        case BoundaryType::Wall:
+        case BoundaryType::Wall: {
+            // Shear on the wall's tangent plane: implicit on the whole vector, with the normal
+            // part of the slip put back explicitly (the wall is impermeable through the flux).
+            const double c = nu * bf.shearArea / std::max(bf.distance, 1e-30);
+            A_.diagonal[P] += c;
+            const Vec3 slip = U_[P] - boundaryValue_[b];
+            const Vec3 keep = boundaryValue_[b] + dot(slip, bf.wallNormal) * bf.wallNormal;
+            for (int k = 0; k < 3; ++k) source_[k][P] += c * component(keep, k);
+            break;
+        }
         case BoundaryType::VelocityInlet: {
             const double F = bflux_[b];
             A_.diagonal[P] += D + std::max(F, 0.0);
@@ -288,7 +298,10 @@ void FlowSolver::pressureCorrection() {
         const Vec3 uf = f.weight * U_[P] + (1 - f.weight) * U_[N];
         const Vec3 gpf = f.weight * gradP[P] + (1 - f.weight) * gradP[N];
         const Vec3 ortho = f.delta * f.coefficient;
-        const double F = dot(uf, f.area) - d * (f.coefficient * (p_[N] - p_[P]) - dot(gpf, ortho));
+        // Rhie–Chow, with the under-relaxation made consistent (Majumdar 1988): the converged
+        // fluxes do not depend on the relaxation factor.
+        const double F = dot(uf, f.area) - d * (f.coefficient * (p_[N] - p_[P]) - dot(gpf, ortho)) +
+                         (1 - settings_.relaxVelocity) * (flux_[fi] - interpolatedFlux_[fi]);
         flux_[fi] = F;
         const double a = d * f.coefficient;
         faceD[fi] = a;
@@ -346,6 +359,10 @@ void FlowSolver::pressureCorrection() {
         p_[c] += ap * pc[c];
         U_[c] -= rAU_[c] * gradPc[c];
     });
+    for (std::size_t fi = 0; fi < mesh_.internal.size(); ++fi) {
+        const auto& f = mesh_.internal[fi];
+        interpolatedFlux_[fi] = dot(f.weight * U_[std::size_t(f.owner)] + (1 - f.weight) * U_[std::size_t(f.neighbour)], f.area);
+    }
 }
 
 bool FlowSolver::iterate() {
@@ -398,17 +415,18 @@ std::vector<PatchFlow> FlowSolver::patchFlows() const {
             const double area = length(bf.area);
             pf.massFlow += rho * bflux_[std::size_t(b)];
             // Face pressure: prescribed at outlets, else extrapolated from the cell.
-            const double pb = boundaryType_[std::size_t(b)] == BoundaryType::PressureOutlet
-                                  ? boundaryPressure_[std::size_t(b)]
-                                  : p_[P] + dot(gradP_[P], bf.centre - mesh_.centre[P]);
+            // Face pressure: prescribed at outlets; at walls extrapolated to the wall itself.
+            const Vec3 to = (boundaryType_[std::size_t(b)] == BoundaryType::Wall ? bf.wallPoint : bf.centre) - mesh_.centre[P];
+            const double pb = boundaryType_[std::size_t(b)] == BoundaryType::PressureOutlet ? boundaryPressure_[std::size_t(b)]
+                                                                                            : p_[P] + dot(gradP_[P], to);
             pA += pb * area;
             pf.area += area;
             pf.pressureForce += rho * pb * bf.area;
             if (boundaryType_[std::size_t(b)] == BoundaryType::Wall) {
-                const Vec3 n = bf.area / area;
+                const Vec3& n = bf.wallNormal;
                 Vec3 du = U_[P] - boundaryValue_[std::size_t(b)];
                 du -= dot(du, n) * n;  // shear: the tangential slip over the wall distance
-                pf.viscousForce += rho * nu * area / std::max(bf.distance, 1e-30) * du;
+                pf.viscousForce += rho * nu * bf.shearArea / std::max(bf.distance, 1e-30) * du;
             }
         }
         pf.meanPressure = pf.area > 0 ? rho * pA / pf.area : 0;

@@ -99,6 +99,7 @@ private:
     std::vector<Vec3> U_;
     std::vector<double> p_;        ///< kinematic pressure
     std::vector<double> flux_;     ///< internal faces, owner -> neighbour
+    std::vector<double> interpolatedFlux_;  ///< Ū·S of the previous iteration (relaxation-consistent Rhie–Chow)
     std::vector<double> bflux_;    ///< boundary faces, outward
     SparseMatrix A_;               ///< momentum (shared off-diagonals)
     std::vector<double> diag_[3], source_[3];

@@ -78,6 +78,9 @@ FvMesh buildFvMesh(const VolumeMesh& mesh) {
             b.patch = int(m.patches.size());
             faceGeometry(mesh, f, b.area, b.centre);
             b.distance = std::fabs(dot(b.centre - m.centre[std::size_t(b.owner)], normalized(b.area)));
+            b.wallNormal = -normalized(b.area);
+            b.shearArea = length(b.area);
+            b.wallPoint = b.centre;
             b.meshFace = f;
             fp.faces.push_back(std::int32_t(m.boundary.size()));
             m.boundary.push_back(b);

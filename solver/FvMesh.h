@@ -28,7 +28,10 @@ struct FvMesh {
         int patch;
         Vec3 area;       ///< outward
         Vec3 centre;
-        double distance; ///< centre-to-face distance along the normal (a wall's true distance when set)
+        double distance; ///< centre-to-wall distance along wallNormal (the face's own distance by default)
+        Vec3 wallNormal; ///< unit normal of the wall, into the fluid (-S/|S| by default; the surface's for immersed walls)
+        double shearArea; ///< area over which wall shear acts: |S| by default, |S| |n_f · n_wall| when immersed
+        Vec3 wallPoint;   ///< where the face's normal line meets the wall (the face centre by default): wall pressure is taken there
         std::int64_t meshFace;  ///< index in the VolumeMesh
     };
     struct Patch {

@@ -1,0 +1,23 @@
+// FlowSculpt solver — immersed walls: the castellated wall faces of the fluid mesh get the
+// true distance from their cell centre to the zero level set (along the face normal), so the
+// no-slip condition acts at the real surface (a linear, ghost-cell-like reconstruction,
+// second order in the wall position) instead of at the staircase.
+#pragma once
+
+#include "solver/FvMesh.h"
+
+#include <string>
+
+namespace flowsculpt {
+class LevelSet;
+}
+
+namespace flowsculpt::solver {
+
+/// Sets, on the faces of `patch`, the wall as the level set has it: the surface normal at the
+/// cell, the distance from the cell centre to the surface along it, and the part of the face
+/// area that projects onto the surface (|n_face · n_surface|), so shear acts tangentially to
+/// the real wall over its real area. @return the number of faces changed
+std::size_t applyImmersedWallDistances(FvMesh& mesh, const std::string& patch, const LevelSet& geometry);
+
+}  // namespace flowsculpt::solver
