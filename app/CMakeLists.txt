@@ -7,14 +7,16 @@ add_library(flowsculpt_app STATIC
   MeshCommand.cpp
   Report.cpp
   SculptCommand.cpp
+  SolveCommand.cpp
   gui/Camera.cpp
+  gui/FlowWorker.cpp
   gui/Project.cpp
   gui/Script.cpp
   gui/Viewer.cpp
   render/Png.cpp
 )
 target_include_directories(flowsculpt_app PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(flowsculpt_app PUBLIC solver engine nlohmann_json::nlohmann_json glm::glm PRIVATE flowsculpt_warnings)
+target_link_libraries(flowsculpt_app PUBLIC solver engine nlohmann_json::nlohmann_json glm::glm PRIVATE PkgConfig::MUPARSER flowsculpt_warnings)
 
 if(FLOWSCULPT_BUILD_GUI)
   # Shaders are embedded into the binary (a generated source), so the executable is relocatable.
@@ -24,7 +26,7 @@ if(FLOWSCULPT_BUILD_GUI)
     COMMAND ${CMAKE_COMMAND} -DSHADER_DIR=${PROJECT_SOURCE_DIR}/shaders -DOUTPUT=${shader_cpp} -P ${PROJECT_SOURCE_DIR}/cmake/EmbedShaders.cmake
     DEPENDS ${shader_files} ${PROJECT_SOURCE_DIR}/cmake/EmbedShaders.cmake
     COMMENT "Embedding shaders")
-  add_library(flowsculpt_gl STATIC render/GlRenderer.cpp render/Headless.cpp ${shader_cpp})
+  add_library(flowsculpt_gl STATIC render/GlRenderer.cpp render/Headless.cpp render/Pipeline.cpp ${shader_cpp})
   target_link_libraries(flowsculpt_gl PUBLIC flowsculpt_app PRIVATE OpenGL::OpenGL OpenGL::EGL flowsculpt_warnings)
 
   add_library(flowsculpt_gui STATIC gui/GuiApp.cpp gui/Panels.cpp gui/FileDialog.cpp)

@@ -8,6 +8,9 @@
 #include "engine/ToolFile.h"
 
 #include <filesystem>
+#include <memory>
+
+#include <muParser.h>
 
 namespace flowsculpt::app {
 
@@ -27,6 +30,48 @@ const toml::table* subTable(const TableReader& r, std::string_view key) {
     if (!n) return nullptr;
     if (!n->as_table()) r.fail(key, "must be a table");
     return n->as_table();
+}
+
+/// A velocity given as three numbers or three expressions of x, y, z (muparser).
+std::function<Vec3(const Vec3&)> velocityFunction(const TableReader& r, std::string_view key) {
+    const toml::node* n = r.node(key);
+    const toml::array* a = n ? n->as_array() : nullptr;
+    if (!a || a->size() != 3) r.fail(key, "must be three numbers or three expressions of x, y, z");
+    bool allNumbers = true;
+    for (std::size_t i = 0; i < 3; ++i) allNumbers = allNumbers && ((*a)[i].is_number());
+    if (allNumbers) {
+        const Vec3 v = *r.vec3(key);
+        return [v](const Vec3&) { return v; };
+    }
+    struct Expressions {
+        mu::Parser parser[3];
+        double x = 0, y = 0, z = 0;
+    };
+    auto e = std::make_shared<Expressions>();
+    for (std::size_t i = 0; i < 3; ++i) {
+        std::string text;
+        if (const auto* str = (*a)[i].as_string()) text = str->get();
+        else if ((*a)[i].is_number()) text = toml_support::formatNumber((*a)[i].value<double>().value_or(0.0));
+        else r.fail(key, "entries must be numbers or strings (expressions of x, y, z)");
+        try {
+            mu::Parser& p = e->parser[i];
+            p.DefineVar("x", &e->x);
+            p.DefineVar("y", &e->y);
+            p.DefineVar("z", &e->z);
+            p.DefineConst("pi", 3.14159265358979323846);
+            p.SetExpr(text);
+            e->x = e->y = e->z = 0.0;
+            p.Eval();  // syntax and unknown names are found here, before any solving
+        } catch (const mu::Parser::exception_type& err) {
+            r.fail(key, "component " + std::to_string(i + 1) + ": bad expression '" + text + "': " + err.GetMsg());
+        }
+    }
+    return [e](const Vec3& p) {
+        e->x = p.x;
+        e->y = p.y;
+        e->z = p.z;
+        return Vec3{e->parser[0].Eval(), e->parser[1].Eval(), e->parser[2].Eval()};
+    };
 }
 
 std::string resolve(const std::string& dir, const std::string& p) {
@@ -74,7 +119,7 @@ CaseFile readCase(const std::string& path) {
     if (domain) {
         c.hasDomain = true;
         const TableReader d(*domain, path, "domain");
-        d.allowOnly({"min", "max", "cells", "levels", "buffer", "seed", "patches", "periodic", "memory_budget"});
+        d.allowOnly({"min", "max", "cells", "levels", "buffer", "seed", "patches", "periodic", "memory_budget", "planar"});
         MesherSettings& m = c.mesher;
         m.domain.min = d.requireVec3("min");
         m.domain.max = d.requireVec3("max");
@@ -103,6 +148,11 @@ CaseFile readCase(const std::string& path) {
             if (!m.domain.contains(*s)) d.fail("seed", "lies outside the domain box");
             m.seed = *s;
             c.seedLine = toml_support::lineOf(d.node("seed"));
+        }
+        if (auto planar = d.string("planar")) {
+            if (*planar != "z") d.fail("planar", "must be \"z\" (a one-cell-thick slab refined only in x and y)");
+            if (m.cells[2] != 1) d.fail("planar", "needs cells = [nx, ny, 1]");
+            m.planarAxis = 2;
         }
         if (auto mb = d.number("memory_budget")) {
             if (!(*mb > 0)) d.fail("memory_budget", "must be positive (bytes)");
@@ -165,6 +215,123 @@ CaseFile readCase(const std::string& path) {
             d.fail("levels", "with these cells exceeds 2097151 finest cells per direction");
     } else if (top.has("refine")) {
         top.fail("refine", "needs a [domain] table");
+    }
+
+    // [flow]
+    if (const toml::table* flow = subTable(top, "flow")) {
+        c.hasFlow = true;
+        const TableReader f(*flow, path, "flow");
+        f.allowOnly({"model", "density", "viscosity", "reynolds", "boundary", "initial_velocity"});
+        c.model = f.string("model").value_or("laminar");
+        if (c.model != "laminar") {
+            if (c.model == "sa" || c.model == "sst") f.fail("model", "'" + c.model + "' is not available yet (laminar only)");
+            f.fail("model", "is '" + c.model + "'; expected laminar");
+        }
+        c.flow.density = f.number("density", 1.0);
+        if (!(c.flow.density > 0)) f.fail("density", "must be positive");
+        c.flow.viscosity = f.number("viscosity", 1e-3);
+        if (!(c.flow.viscosity > 0)) f.fail("viscosity", "must be positive (kinematic, m²/s)");
+        if (auto u = f.vec3("initial_velocity")) c.flow.initialVelocity = *u;
+        if (const toml::table* bt = subTable(f, "boundary")) {
+            for (const auto& [name, node] : *bt) {
+                const toml::table* t = node.as_table();
+                const std::string key = std::string(name.str());
+                if (!t) throw InputError(path, lineRef(toml_support::lineOf(&node)), "'flow.boundary." + key + "' must be a table");
+                const TableReader b(*t, path, "flow.boundary." + key);
+                b.allowOnly({"type", "value", "velocity"});
+                const std::string type = b.string("type").value_or("");
+                solver::BoundaryCondition bc;
+                if (type == "velocity") {
+                    bc.type = solver::BoundaryType::VelocityInlet;
+                    if (!b.has("value")) b.fail("value", "is required for a velocity inlet");
+                    bc.velocity = velocityFunction(b, "value");
+                } else if (type == "pressure") {
+                    bc.type = solver::BoundaryType::PressureOutlet;
+                    bc.pressure = b.number("value", 0.0);
+                } else if (type == "wall") {
+                    bc.type = solver::BoundaryType::Wall;
+                    if (b.has("velocity")) bc.velocity = velocityFunction(b, "velocity");
+                } else if (type == "symmetry" || type == "slip") {
+                    bc.type = solver::BoundaryType::Symmetry;
+                } else {
+                    b.fail("type", "is '" + type + "'; expected velocity, pressure, wall, symmetry or slip");
+                }
+                c.flow.boundary[key] = bc;
+                c.boundaryLines[key] = toml_support::lineOf(t);
+            }
+        }
+        // Reynolds number instead of viscosity: ν = U L / Re with the largest inlet speed and
+        // the domain's smallest extent... only when asked (keeps the physics explicit).
+        if (f.has("reynolds")) f.fail("reynolds", "is not supported in case files: give viscosity");
+    }
+    // [solver]
+    if (const toml::table* st = subTable(top, "solver")) {
+        const TableReader r(*st, path, "solver");
+        r.allowOnly({"max_iterations", "tolerance", "relax_u", "relax_p", "second_order"});
+        if (auto n = r.integer("max_iterations")) {
+            if (*n < 1 || *n > 10000000) r.fail("max_iterations", "must be between 1 and 10000000");
+            c.flow.maxIterations = int(*n);
+        }
+        if (auto t = r.number("tolerance")) {
+            if (!(*t > 0)) r.fail("tolerance", "must be positive");
+            c.flow.tolerance = *t;
+        }
+        if (auto a = r.number("relax_u")) {
+            if (!(*a > 0 && *a <= 1)) r.fail("relax_u", "must be in (0, 1]");
+            c.flow.relaxVelocity = *a;
+        }
+        if (auto a = r.number("relax_p")) {
+            if (!(*a > 0 && *a <= 1)) r.fail("relax_p", "must be in (0, 1]");
+            c.flow.relaxPressure = *a;
+        }
+        if (auto b = r.boolean("second_order")) c.flow.secondOrder = *b;
+    }
+    // [output]
+    c.meshFormats = {"vtu"};
+    if (const toml::table* out = subTable(top, "output")) {
+        const TableReader r(*out, path, "output");
+        r.allowOnly({"mesh", "surface", "screenshot"});
+        if (const toml::node* m = r.node("mesh")) {
+            const toml::array* a = m->as_array();
+            if (!a) r.fail("mesh", "must be a list of formats (vtu, openfoam, fluent)");
+            c.meshFormats.clear();
+            for (const auto& e : *a) {
+                const auto* str = e.as_string();
+                if (!str || (str->get() != "vtu" && str->get() != "openfoam" && str->get() != "fluent"))
+                    r.fail("mesh", "entries must be \"vtu\", \"openfoam\" or \"fluent\"");
+                c.meshFormats.push_back(str->get());
+            }
+        }
+        c.writeSurface = r.boolean("surface").value_or(true);
+        if (const toml::node* sh = r.node("screenshot")) {
+            const toml::array* a = sh->as_array();
+            if (!a) r.fail("screenshot", "must be an array of tables ([[output.screenshot]])");
+            for (std::size_t i = 0; i < a->size(); ++i) {
+                const toml::table* t = (*a)[i].as_table();
+                if (!t) r.fail("screenshot", "entries must be tables");
+                const TableReader q(*t, path, "output.screenshot[" + std::to_string(i + 1) + "]");
+                q.allowOnly({"file", "view", "size", "slice", "clip", "field"});
+                CaseFile::Screenshot shot;
+                const auto file = q.string("file");
+                if (!file || file->empty()) q.fail("file", "is required (a .png name)");
+                shot.file = *file;
+                shot.view = q.string("view").value_or("iso");
+                if (shot.view != "iso" && shot.view != "x" && shot.view != "y" && shot.view != "z") q.fail("view", "must be iso, x, y or z");
+                if (const toml::node* sz = q.node("size")) {
+                    const toml::array* sa = sz->as_array();
+                    if (!sa || sa->size() != 2 || !(*sa)[0].as_integer() || !(*sa)[1].as_integer()) q.fail("size", "must be [width, height]");
+                    shot.width = int((*sa)[0].as_integer()->get());
+                    shot.height = int((*sa)[1].as_integer()->get());
+                    if (shot.width < 16 || shot.height < 16 || shot.width > 16384 || shot.height > 16384) q.fail("size", "must be between 16 and 16384");
+                }
+                shot.slice = q.string("slice").value_or("");
+                shot.clip = q.boolean("clip").value_or(false);
+                shot.field = q.string("field").value_or("geometry");
+                if (shot.field != "geometry" && shot.field != "speed" && shot.field != "pressure" && shot.field != "ux" && shot.field != "uy" && shot.field != "uz")
+                    q.fail("field", "must be geometry, speed, pressure, ux, uy or uz");
+                c.screenshots.push_back(shot);
+            }
+        }
     }
     return c;
 }

@@ -4,8 +4,10 @@
 
 #include "engine/OctreeMesher.h"
 #include "engine/Tool.h"
+#include "solver/FlowSolver.h"
 
 #include <cstdint>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -26,6 +28,25 @@ struct CaseFile {
     MesherSettings mesher;
     std::int64_t seedLine = 0;  ///< for errors about the seed
     bool hasDomain = false;
+
+    /// [flow] and [solver]: boundary conditions by patch name (expressions evaluated per face).
+    solver::FlowSettings flow;
+    bool hasFlow = false;
+    std::map<std::string, std::int64_t> boundaryLines;  ///< for errors about unknown patches
+    std::string model = "laminar";
+
+    /// [output]: what `flowsculpt run` writes besides the fields.
+    struct Screenshot {
+        std::string file;
+        std::string view = "iso";
+        int width = 1280, height = 720;
+        std::string slice;  ///< "" or "z@0.5"
+        bool clip = false;
+        std::string field = "geometry";  ///< geometry, speed, pressure, ux, uy, uz
+    };
+    std::vector<std::string> meshFormats;  ///< vtu, openfoam, fluent
+    bool writeSurface = true;
+    std::vector<Screenshot> screenshots;
 };
 
 /// Reads and checks a case file.

@@ -3,6 +3,7 @@
 #include "app/ConsoleProgress.h"
 #include "app/MeshCommand.h"
 #include "app/SculptCommand.h"
+#include "app/SolveCommand.h"
 #include "engine/Error.h"
 
 #ifdef FLOWSCULPT_HAVE_GUI
@@ -62,6 +63,16 @@ int main(int argc, char** argv) {
     meshCmd->add_option("--format", formats, "comma-separated: vtu, openfoam, fluent");
     meshCmd->add_option("--region", meshOpts.region, "fluid (default; walls become patch 'wall') or all (fluid and solid zones)");
 
+    app::SolveOptions solveOpts;
+    CLI::App* solveCmd = cli.add_subcommand("solve", "mesh a case and solve the flow; fields.vtu, residuals.csv, report.json");
+    solveCmd->add_option("case", solveOpts.caseFile, "case file (TOML)")->required();
+    solveCmd->add_option("--out", solveOpts.outDir, "output folder")->required();
+    app::SolveOptions runOpts;
+    runOpts.fullPipeline = true;
+    CLI::App* runCmd = cli.add_subcommand("run", "the whole pipeline: sculpt, mesh, solve, exports and [output] screenshots");
+    runCmd->add_option("case", runOpts.caseFile, "case file (TOML)")->required();
+    runCmd->add_option("--out", runOpts.outDir, "output folder")->required();
+
     std::string convertIn, convertOut;
     CLI::App* convertCmd = cli.add_subcommand("convert", "convert a volume mesh between VTU, OpenFOAM polyMesh and Fluent .msh");
     convertCmd->add_option("in", convertIn, "input mesh (.vtu, .msh or a polyMesh/case folder)")->required();
@@ -115,6 +126,18 @@ int main(int argc, char** argv) {
             app::runMesh(meshOpts, &progress);
             progress.finish();
             if (!quiet) std::printf("wrote %s/report.json\n", meshOpts.outDir.c_str());
+            return 0;
+        }
+        if (solveCmd->parsed() || runCmd->parsed()) {
+            app::SolveOptions& so = solveCmd->parsed() ? solveOpts : runOpts;
+            so.quiet = quiet;
+#ifdef FLOWSCULPT_HAVE_GUI
+            if (so.fullPipeline) app::runPipeline(so, &progress);
+            else
+#endif
+                (void)app::runSolve(so, &progress);
+            progress.finish();
+            if (!quiet) std::printf("wrote %s/report.json\n", so.outDir.c_str());
             return 0;
         }
         if (convertCmd->parsed()) {

@@ -7,6 +7,7 @@ in float vScalar;
 uniform vec3 uEye;
 uniform int uColourByField;
 uniform vec2 uRange;
+uniform int uColourMap;    // 0 cool-warm, 1 viridis-like
 uniform vec4 uColour;      // alpha < 1 for translucent overlays
 uniform int uUseColour;    // 1: uColour instead of clay / field
 uniform int uWire;         // 1: flat dark lines
@@ -20,6 +21,16 @@ vec3 coolWarm(float t) {
     return t < 0.5 ? mix(cool, mid, t * 2.0) : mix(mid, warm, (t - 0.5) * 2.0);
 }
 
+vec3 viridis(float t) {
+    t = clamp(t, 0.0, 1.0);
+    vec3 c0 = vec3(0.267, 0.005, 0.329), c1 = vec3(0.229, 0.322, 0.546), c2 = vec3(0.128, 0.567, 0.551),
+         c3 = vec3(0.369, 0.789, 0.383), c4 = vec3(0.993, 0.906, 0.144);
+    if (t < 0.25) return mix(c0, c1, t * 4.0);
+    if (t < 0.5) return mix(c1, c2, (t - 0.25) * 4.0);
+    if (t < 0.75) return mix(c2, c3, (t - 0.5) * 4.0);
+    return mix(c3, c4, (t - 0.75) * 4.0);
+}
+
 void main() {
     if (uClip == 1 && dot(uClipPlane.xyz, vWorld) + uClipPlane.w > 0.0) discard;
     if (uWire == 1) { fragColour = vec4(0.05, 0.05, 0.07, 0.6); return; }
@@ -27,7 +38,10 @@ void main() {
     vec3 v = normalize(uEye - vWorld);
     if (dot(n, v) < 0.0) n = -n;  // back faces lit like front faces
     vec3 base = vec3(0.78, 0.74, 0.68);
-    if (uColourByField == 1) base = coolWarm((vScalar - uRange.x) / max(uRange.y - uRange.x, 1e-30));
+    if (uColourByField == 1) {
+        float t = (vScalar - uRange.x) / max(uRange.y - uRange.x, 1e-30);
+        base = uColourMap == 1 ? viridis(t) : coolWarm(t);
+    }
     if (uUseColour == 1) base = uColour.rgb;
     vec3 l = v;  // headlight
     vec3 h = normalize(l + v);

@@ -57,7 +57,8 @@ void menus(Viewer& v, PanelState& s) {
         if (ImGui::MenuItem("From above (z)", "Z")) v.camera.setView(Camera::AxisView::Z);
         ImGui::MenuItem("Orthographic", "P", &v.camera.orthographic);
         ImGui::MenuItem("Wireframe", "W", &v.wireframe);
-        ImGui::MenuItem("Colour by distance to original", nullptr, &v.colourByField);
+        if (ImGui::MenuItem("Colour by distance to original", nullptr, v.surfaceColour == SurfaceColour::Distance))
+            v.setSurfaceColour(v.surfaceColour == SurfaceColour::Distance ? SurfaceColour::Plain : SurfaceColour::Distance);
         if (ImGui::MenuItem("Slice plane", nullptr, &v.slice.visible)) v.markSliceChanged();
         ImGui::EndMenu();
     }
@@ -115,8 +116,15 @@ void sculptPanel(Viewer& v) {
         float pos = float(v.slice.position);
         if (ImGui::SliderFloat("position (Alt+drag)", &pos, 0.0f, 1.0f)) { v.slice.position = pos; v.markSliceChanged(); }
         ImGui::Checkbox("cut away beyond the plane", &v.slice.clip);
+        int field = int(v.slice.field);
+        const char* fields[] = {"signed distance", "|U|", "Ux", "Uy", "Uz", "p"};
+        if (ImGui::Combo("slice field", &field, fields, 6)) { v.slice.field = SliceField(field); v.markSliceChanged(); }
     }
-    ImGui::Checkbox("colour by distance to original", &v.colourByField);
+    {
+        int colour = int(v.surfaceColour);
+        const char* colours[] = {"plain", "distance to original", "pressure (flow)"};
+        if (ImGui::Combo("surface colour", &colour, colours, 3)) v.setSurfaceColour(SurfaceColour(colour));
+    }
     ImGui::Checkbox("wireframe", &v.wireframe);
     ImGui::End();
 }
@@ -142,6 +150,54 @@ void editPanel(Viewer& v) {
         if (!applied) ImGui::PopStyleColor();
     }
     ImGui::EndChild();
+    ImGui::End();
+}
+
+void flowPanel(Viewer& v) {
+    FlowWorker* flow = v.flow();
+    if (!flow) return;
+    const ImGuiIO& io = ImGui::GetIO();
+    ImGui::SetNextWindowPos(ImVec2(io.DisplaySize.x - 328, 336), ImGuiCond_FirstUseEver);
+    ImGui::SetNextWindowSize(ImVec2(320, 250), ImGuiCond_FirstUseEver);
+    ImGui::Begin("Flow");
+    bool running = flow->running();
+    if (ImGui::Checkbox("run", &running)) flow->setRunning(running);
+    ImGui::SameLine();
+    if (ImGui::Button("reset")) flow->reset();
+    solver::FlowSettings s = flow->flowSettings();
+    double nu = s.viscosity;
+    bool changed = ImGui::InputDouble("viscosity", &nu, 0, 0, "%.3g");
+    // Inlet speed: a factor on every velocity inlet.
+    static float inletScale = 1.0f;
+    bool scaleChanged = ImGui::SliderFloat("inlet x", &inletScale, 0.1f, 3.0f);
+    if (changed && nu > 0) {
+        s.viscosity = nu;
+        flow->setFlowSettings(s);
+    }
+    if (scaleChanged) {
+        static solver::FlowSettings original = s;
+        solver::FlowSettings scaled = original;
+        scaled.viscosity = s.viscosity;
+        for (auto& [name, bc] : scaled.boundary)
+            if (bc.type == solver::BoundaryType::VelocityInlet && bc.velocity) {
+                auto base = bc.velocity;
+                const double k = inletScale;
+                bc.velocity = [base, k](const Vec3& p) { return base(p) * k; };
+            }
+        flow->setFlowSettings(scaled);
+    }
+    ImGui::TextWrapped("%s", flow->status().c_str());
+    if (const FlowSnapshot* snap = v.flowSnapshot()) {
+        ImGui::Text("%d cells, iteration %d, %.1f it/s", snap->cellCount, snap->iteration, snap->iterationsPerSecond);
+        ImGui::Text("residuals Ux %.1e Uy %.1e Uz %.1e cont %.1e", snap->residuals.ux, snap->residuals.uy, snap->residuals.uz,
+                    snap->residuals.continuity);
+        if (!snap->residualHistory.empty())
+            ImGui::PlotLines("##res", snap->residualHistory.data(), int(snap->residualHistory.size()), 0, "log10 residual", -8.0f, 1.0f,
+                             ImVec2(-1, 70));
+        if (v.editToFirstField > 0) ImGui::Text("edit to first field %.2f s", v.editToFirstField);
+        if (v.editToConverged > 0) ImGui::SameLine(), ImGui::Text("to converged %.1f s", v.editToConverged);
+        if (!snap->message.empty()) ImGui::TextColored(ImVec4(1, 0.45f, 0.35f, 1), "%s", snap->message.c_str());
+    }
     ImGui::End();
 }
 
@@ -236,7 +292,7 @@ void overlays(Viewer& v) {
         dl->AddText(tip, colours[a], names[a]);
     }
     // Colour legend.
-    if (v.colourByField && v.hasGeometry()) {
+    if (v.surfaceColour != SurfaceColour::Plain && v.hasGeometry()) {
         const float x = float(cam.width) - 60, y0 = 360, y1 = std::max(400.0f, float(cam.height) - 190);
         for (int i = 0; i < 32; ++i) {
             const float t0 = float(i) / 32, t1 = float(i + 1) / 32;
@@ -248,12 +304,17 @@ void overlays(Viewer& v) {
             dl->AddRectFilled(ImVec2(x, y1 - (y1 - y0) * t1), ImVec2(x + 18, y1 - (y1 - y0) * t0), ImGui::ColorConvertFloat4ToU32(cw(0.5f * (t0 + t1))));
         }
         char buf[64];
-        std::snprintf(buf, sizeof buf, "%+.3g", v.fieldRange());
-        dl->AddText(ImVec2(x - 48, y0 - 6), IM_COL32(230, 230, 230, 255), buf);
-        std::snprintf(buf, sizeof buf, "%+.3g", -v.fieldRange());
-        dl->AddText(ImVec2(x - 48, y1 - 6), IM_COL32(230, 230, 230, 255), buf);
-        dl->AddText(ImVec2(x - 130, y1 + 8), IM_COL32(230, 230, 230, 255), "distance to original");
-        dl->AddText(ImVec2(x - 130, y1 + 22), IM_COL32(230, 230, 230, 255), "(+ added, - removed)");
+        const auto range = v.surfaceRange();
+        std::snprintf(buf, sizeof buf, "%+.3g", range.second);
+        dl->AddText(ImVec2(x - 56, y0 - 6), IM_COL32(230, 230, 230, 255), buf);
+        std::snprintf(buf, sizeof buf, "%+.3g", range.first);
+        dl->AddText(ImVec2(x - 56, y1 - 6), IM_COL32(230, 230, 230, 255), buf);
+        if (v.surfaceColour == SurfaceColour::Distance) {
+            dl->AddText(ImVec2(x - 130, y1 + 8), IM_COL32(230, 230, 230, 255), "distance to original");
+            dl->AddText(ImVec2(x - 130, y1 + 22), IM_COL32(230, 230, 230, 255), "(+ added, - removed)");
+        } else {
+            dl->AddText(ImVec2(x - 130, y1 + 8), IM_COL32(230, 230, 230, 255), "surface pressure [Pa]");
+        }
     }
 }
 
@@ -263,6 +324,7 @@ void drawPanels(Viewer& v, PanelState& s) {
     menus(v, s);
     sculptPanel(v);
     editPanel(v);
+    flowPanel(v);
     messagePanel(v);
     statusBar(v, s);
     progressPopup(v);

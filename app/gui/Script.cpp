@@ -22,7 +22,7 @@ const std::map<std::string, Arity>& commandTable() {
         {"tool", {2, 4}},   {"apply-tool", {0, 0}}, {"undo", {0, 0}},     {"redo", {0, 0}},      {"goto", {1, 1}},
         {"slice", {1, 2}},  {"wait", {1, 1}},       {"wait-idle", {0, 0}}, {"save-project", {1, 1}},
         {"screenshot", {1, 1}}, {"window-shot", {1, 1}}, {"record", {2, 2}}, {"measure-frames", {1, 1}}, {"expect", {1, 2}},
-        {"echo", {0, 100}}, {"quit", {0, 0}},       {"colour", {1, 1}},   {"wireframe", {1, 1}}, {"view", {1, 1}},
+        {"print", {1, 1}}, {"echo", {0, 100}}, {"quit", {0, 0}},       {"colour", {1, 1}}, {"slice-field", {1, 1}}, {"wait-flow", {1, 1}}, {"flow", {1, 1}},   {"wireframe", {1, 1}}, {"view", {1, 1}},
     };
     return table;
 }
@@ -123,6 +123,13 @@ bool ScriptRunner::step(Viewer& v, int& w, int& h, bool& resize) {
     if (waitFrames_ > 0) {
         --waitFrames_;
         return true;
+    }
+    if (waitFlow_ > 0) {
+        const FlowSnapshot* snap = v.flowSnapshot();
+        const bool ready = snap && snap->geometryVersion == v.doc.version() &&
+                           (snap->iteration >= waitFlow_ || snap->status != solver::SolverStatus::Running);
+        if (!ready) return true;
+        waitFlow_ = 0;
     }
     if (drag_.done >= 0) {  // one interpolated move per frame
         const double t = double(drag_.done + 1) / drag_.steps;
@@ -227,7 +234,34 @@ bool ScriptRunner::run(const ScriptCommand& c, Viewer& v, int& w, int& h, bool& 
         v.markSliceChanged();
         return true;
     }
-    if (cmd == "colour") { v.colourByField = c.words[1] == "field"; return true; }
+    if (cmd == "colour") {
+        if (c.words[1] == "plain") v.setSurfaceColour(SurfaceColour::Plain);
+        else if (c.words[1] == "distance" || c.words[1] == "field") v.setSurfaceColour(SurfaceColour::Distance);
+        else if (c.words[1] == "pressure") v.setSurfaceColour(SurfaceColour::Pressure);
+        else throw InputError(name_, lineRef(c.line), "colour takes plain, distance or pressure");
+        return true;
+    }
+    if (cmd == "slice-field") {
+        const std::map<std::string, SliceField> fields = {{"distance", SliceField::Distance}, {"speed", SliceField::Speed}, {"ux", SliceField::Ux},
+                                                          {"uy", SliceField::Uy}, {"uz", SliceField::Uz}, {"pressure", SliceField::Pressure}};
+        auto it = fields.find(c.words[1]);
+        if (it == fields.end()) throw InputError(name_, lineRef(c.line), "slice-field takes distance, speed, ux, uy, uz or pressure");
+        v.slice.field = it->second;
+        v.markSliceChanged();
+        return true;
+    }
+    if (cmd == "wait-flow") {
+        waitFlow_ = std::max(1, int(num(1)));
+        return false;
+    }
+    if (cmd == "flow") {
+        if (!v.flow()) throw InputError(name_, lineRef(c.line), "no flow: open a case with [flow]");
+        if (c.words[1] == "run") v.flow()->setRunning(true);
+        else if (c.words[1] == "pause") v.flow()->setRunning(false);
+        else if (c.words[1] == "reset") v.flow()->reset();
+        else throw InputError(name_, lineRef(c.line), "flow takes run, pause or reset");
+        return true;
+    }
     if (cmd == "wireframe") { v.wireframe = c.words[1] == "on"; return true; }
     if (cmd == "view") {
         const std::map<std::string, Camera::AxisView> views = {{"iso", Camera::AxisView::Iso}, {"x", Camera::AxisView::X},
@@ -250,6 +284,18 @@ bool ScriptRunner::run(const ScriptCommand& c, Viewer& v, int& w, int& h, bool& 
         return true;
     }
     if (cmd == "measure-frames") { measureLeft_ = std::max(1, int(num(1))); return false; }
+    if (cmd == "print") {
+        if (c.words[1] == "flow-timing") {
+            const FlowSnapshot* snap = v.flowSnapshot();
+            std::printf("flow: edit to first field %.3f s, edit to convergence %.3f s, %d iterations, %.1f it/s, %d cells\n",
+                        v.editToFirstField, v.editToConverged, snap ? snap->iteration : 0, snap ? snap->iterationsPerSecond : 0.0,
+                        snap ? snap->cellCount : 0);
+            std::fflush(stdout);
+        } else {
+            throw InputError(name_, lineRef(c.line), "print takes flow-timing");
+        }
+        return true;
+    }
     if (cmd == "echo") {
         std::string s;
         for (std::size_t i = 1; i < c.words.size(); ++i) s += (i > 1 ? " " : "") + c.words[i];
@@ -273,6 +319,9 @@ bool ScriptRunner::run(const ScriptCommand& c, Viewer& v, int& w, int& h, bool& 
             for (const Message& m : v.messages)
                 if (m.level == Message::Level::Error) { ++errors; last = m.text; }
             if (errors != std::size_t(num(2))) fail(c, "expected " + c.words[2] + " errors, found " + std::to_string(errors) + (last.empty() ? "" : " (last: " + last + ")"));
+        } else if (what == "flow-iterations") {
+            const FlowSnapshot* snap = v.flowSnapshot();
+            if (!snap || snap->iteration < int(num(2))) fail(c, "expected at least " + c.words[2] + " flow iterations, found " + std::to_string(snap ? snap->iteration : 0));
         } else if (what == "volume" || what == "volume-differs") {
             auto it = recorded_.find(c.words[2]);
             if (it == recorded_.end()) throw InputError(name_, lineRef(c.line), "no recorded volume '" + c.words[2] + "'");

@@ -12,7 +12,10 @@
 //   screenshot PATH (viewport)  window-shot PATH (whole window, panels too)
 //   record volume NAME    measure-frames N
 //   expect edits N | expect applied N | expect volume NAME | expect volume-differs NAME
-//   expect errors N | expect hit                     echo TEXT | quit
+//   expect errors N | expect hit | expect flow-iterations N    echo TEXT | quit
+//   colour plain|distance|pressure   slice-field distance|speed|ux|uy|uz|pressure
+//   flow run|pause|reset   wait-flow N (a field of the current geometry after N iterations)
+//   print flow-timing
 // A failed expect prints the line and makes the session exit with status 1.
 #pragma once
 
@@ -64,6 +67,7 @@ private:
         int steps = 0, done = -1;
     } drag_;
     int measureLeft_ = 0;
+    int waitFlow_ = 0;
     std::string windowShot_;
     std::vector<double> frameTimes_;
 };

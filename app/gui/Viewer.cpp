@@ -14,6 +14,18 @@ namespace flowsculpt::gui {
 
 namespace fs = std::filesystem;
 
+const char* toString(SliceField f) {
+    switch (f) {
+    case SliceField::Distance: return "signed distance";
+    case SliceField::Speed: return "|U|";
+    case SliceField::Ux: return "Ux";
+    case SliceField::Uy: return "Uy";
+    case SliceField::Uz: return "Uz";
+    case SliceField::Pressure: return "p";
+    }
+    return "?";
+}
+
 const char* toString(Mode m) {
     switch (m) {
     case Mode::Navigate: return "navigate";
@@ -106,6 +118,24 @@ void Viewer::update() {
         job.thread_.join();
         finishJob();
     }
+    if (!flow_) return;
+    auto snap = flow_->snapshot();
+    if (!snap || snap == flowShown_) return;
+    flowShown_ = snap;
+    if (!snap->pressure.empty()) {
+        auto [lo, hi] = std::minmax_element(snap->pressure.begin(), snap->pressure.end());
+        pressureRange_ = {*lo, *hi > *lo ? *hi : *lo + 1e-12};
+    }
+    if (slice.field != SliceField::Distance) sliceDirty_ = true;
+    if (surfaceColour == SurfaceColour::Pressure) recolourSurface();
+    if (waitingFirstField_ && snap->geometryVersion == editVersion_) {
+        editToFirstField = std::chrono::duration<double>(std::chrono::steady_clock::now() - editTime_).count();
+        waitingFirstField_ = false;
+    }
+    if (waitingConverged_ && snap->geometryVersion == editVersion_ && snap->status == solver::SolverStatus::Converged) {
+        editToConverged = std::chrono::duration<double>(std::chrono::steady_clock::now() - editTime_).count();
+        waitingConverged_ = false;
+    }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -132,6 +162,7 @@ void Viewer::open(const std::string& path, bool wait) {
     }
     auto loaded = std::make_shared<Document>();
     auto view = std::make_shared<std::optional<ProjectView>>();
+    auto caseFile = std::make_shared<std::optional<app::CaseFile>>();
     std::function<void(Progress&)> work;
     if (ext == ".toml" && isProjectFile(path)) {
         work = [loaded, view, path](Progress& p) {
@@ -144,9 +175,10 @@ void Viewer::open(const std::string& path, bool wait) {
         };
         projectPath = path;
     } else if (ext == ".toml") {
-        work = [loaded, path](Progress& p) {
-            const app::CaseFile c = app::readCase(path);
+        work = [loaded, caseFile, path](Progress& p) {
+            app::CaseFile c = app::readCase(path);
             app::buildGeometry(c, *loaded, &p);
+            *caseFile = std::move(c);
         };
     } else if (ext == ".vdb") {
         work = [loaded, path](Progress&) { loaded->setBase(LevelSet::readVdb(path), path); };
@@ -159,9 +191,13 @@ void Viewer::open(const std::string& path, bool wait) {
             loaded->setBase(surface, defaultVoxelSize(surface.bounds(), across), path, &p);
         };
     }
-    startJob("open " + fs::path(path).filename().string(), work, [this, loaded, view, path] {
+    startJob("open " + fs::path(path).filename().string(), work, [this, loaded, view, caseFile, path] {
+        flow_.reset();
+        flowShown_.reset();
+        vertexCells_.clear();
         doc = std::move(*loaded);
         afterLoad();
+        if (caseFile->has_value() && (*caseFile)->hasFlow && (*caseFile)->hasDomain) startFlow((*caseFile)->mesher, (*caseFile)->flow);
         if (view->has_value()) {
             const ProjectView& v = **view;
             camera.target = toGlm(v.target);
@@ -315,6 +351,12 @@ render::SurfaceBatch Viewer::batchOf(const TriMesh& mesh) const {
     // Colour field: the signed distance to the original surface (material added < 0 < removed
     // is reversed: positive where the surface now lies outside the original, i.e. added).
     doc.baseGeometry().signedDistances(mesh.vertices, b.scalars);
+    if (surfaceColour == SurfaceColour::Pressure && flowShown_ && flowShown_->cells) {
+        for (std::size_t i = 0; i < mesh.vertices.size(); ++i) {
+            const std::int32_t c = flowShown_->cells->nearest(mesh.vertices[i]);
+            b.scalars[i] = c >= 0 ? flowShown_->pressure[std::size_t(c)] : 0.0f;
+        }
+    }
     b.indices.reserve(mesh.triangles.size() * 3);
     for (const auto& t : mesh.triangles) b.indices.insert(b.indices.end(), {t[0], t[1], t[2]});
     return b;
@@ -353,6 +395,71 @@ void Viewer::uploadAll() {
 void Viewer::geometryChanged(const Aabb& region) {
     syncSurface(region);
     sliceDirty_ = true;
+    if (!doc.strokeActive()) pushGeometryToFlow();
+}
+
+void Viewer::pushGeometryToFlow() {
+    if (!flow_ || !hasGeometry()) return;
+    flow_->setGeometry(doc.geometry(), doc.version());
+    editTime_ = std::chrono::steady_clock::now();
+    editVersion_ = doc.version();
+    waitingFirstField_ = waitingConverged_ = true;
+}
+
+void Viewer::adoptDocument(Document&& d) {
+    flow_.reset();
+    flowShown_.reset();
+    vertexCells_.clear();
+    doc = std::move(d);
+    afterLoad();
+}
+
+void Viewer::showFlowSnapshot(std::shared_ptr<const FlowSnapshot> snap) {
+    flowShown_ = std::move(snap);
+    vertexCells_.clear();
+    if (flowShown_ && !flowShown_->pressure.empty()) {
+        auto [lo, hi] = std::minmax_element(flowShown_->pressure.begin(), flowShown_->pressure.end());
+        pressureRange_ = {*lo, *hi > *lo ? *hi : *lo + 1e-12};
+    }
+    sliceDirty_ = true;
+    recolourSurface();
+}
+
+void Viewer::startFlow(const MesherSettings& mesher, const solver::FlowSettings& settings) {
+    flow_ = std::make_unique<FlowWorker>(mesher, settings);
+    flowShown_.reset();
+    vertexCells_.clear();
+    pushGeometryToFlow();
+    if (slice.field == SliceField::Distance) slice.field = SliceField::Speed;
+    info("flow: meshing and solving in the background");
+}
+
+std::pair<double, double> Viewer::surfaceRange() const {
+    if (surfaceColour == SurfaceColour::Pressure) return pressureRange_;
+    return {-fieldRange(), fieldRange()};
+}
+
+void Viewer::recolourSurface() {
+    if (!renderer_) return;
+    for (const auto& [key, mesh] : chunks_.chunks()) {
+        std::vector<float> scalars;
+        if (surfaceColour == SurfaceColour::Pressure && flowShown_ && flowShown_->cells) {
+            VertexCells& vc = vertexCells_[key];
+            if (vc.locator != flowShown_->cells.get() || vc.cell.size() != mesh.vertices.size()) {
+                vc.locator = flowShown_->cells.get();
+                vc.cell.resize(mesh.vertices.size());
+                for (std::size_t i = 0; i < mesh.vertices.size(); ++i) vc.cell[i] = vc.locator->nearest(mesh.vertices[i]);
+            }
+            scalars.resize(mesh.vertices.size());
+            for (std::size_t i = 0; i < mesh.vertices.size(); ++i) {
+                const std::int32_t c = vc.cell[i];
+                scalars[i] = c >= 0 && std::size_t(c) < flowShown_->pressure.size() ? flowShown_->pressure[std::size_t(c)] : 0.0f;
+            }
+        } else {
+            doc.baseGeometry().signedDistances(mesh.vertices, scalars);
+        }
+        renderer_->setChunkScalars(key, scalars);
+    }
 }
 
 void Viewer::refreshSlice() {
@@ -383,6 +490,61 @@ void Viewer::refreshSlice() {
     doc.geometry().signedDistances(pts, d);
     const double band = doc.geometry().halfWidth(), h = doc.voxelSize();
     img.rgba.resize(pts.size() * 4);
+    const FlowSnapshot* snap = flowShown_.get();
+    if (slice.field != SliceField::Distance && snap && snap->cells) {
+        // A flow field on the fluid side; the solid grey; viridis for speeds, cool-warm else.
+        std::vector<double> value(pts.size(), 0.0);
+        std::vector<char> fluid(pts.size(), 0);
+        double lo = 1e300, hi = -1e300;
+        for (std::size_t k = 0; k < pts.size(); ++k) {
+            if (d[k] < 0) continue;
+            const std::int32_t c = snap->cells->nearest(pts[k]);
+            if (c < 0) continue;
+            const Vec3 u = snap->velocity[std::size_t(c)];
+            double v = 0;
+            switch (slice.field) {
+            case SliceField::Speed: v = length(u); break;
+            case SliceField::Ux: v = u.x; break;
+            case SliceField::Uy: v = u.y; break;
+            case SliceField::Uz: v = u.z; break;
+            case SliceField::Pressure: v = snap->pressure[std::size_t(c)]; break;
+            case SliceField::Distance: break;
+            }
+            value[k] = v;
+            fluid[k] = 1;
+            lo = std::min(lo, v);
+            hi = std::max(hi, v);
+        }
+        if (hi <= lo) hi = lo + 1e-12;
+        sliceRange_ = {lo, hi};
+        for (std::size_t k = 0; k < pts.size(); ++k) {
+            double r = 0.45, g = 0.47, b = 0.50, alpha = 0.9;
+            if (fluid[k]) {
+                const double t = (value[k] - lo) / (hi - lo);
+                if (slice.field == SliceField::Speed) {
+                    const double c0[3] = {0.267, 0.005, 0.329}, c1[3] = {0.229, 0.322, 0.546}, c2[3] = {0.128, 0.567, 0.551},
+                                 c3[3] = {0.369, 0.789, 0.383}, c4[3] = {0.993, 0.906, 0.144};
+                    const double* lo4[4] = {c0, c1, c2, c3};
+                    const double* hi4[4] = {c1, c2, c3, c4};
+                    const int seg = std::min(3, int(t * 4));
+                    const double f = std::clamp(t * 4 - seg, 0.0, 1.0);
+                    r = lo4[seg][0] + f * (hi4[seg][0] - lo4[seg][0]);
+                    g = lo4[seg][1] + f * (hi4[seg][1] - lo4[seg][1]);
+                    b = lo4[seg][2] + f * (hi4[seg][2] - lo4[seg][2]);
+                } else if (t < 0.5) {
+                    r = 0.230 + (0.865 - 0.230) * 2 * t; g = 0.299 + (0.865 - 0.299) * 2 * t; b = 0.754 + (0.865 - 0.754) * 2 * t;
+                } else {
+                    r = 0.865 + (0.706 - 0.865) * (2 * t - 1); g = 0.865 + (0.016 - 0.865) * (2 * t - 1); b = 0.865 + (0.150 - 0.865) * (2 * t - 1);
+                }
+            }
+            if (std::fabs(d[k]) < 0.6 * h) { r = g = b = 0.05; alpha = 1.0; }
+            img.rgba[4 * k] = std::uint8_t(std::clamp(r, 0.0, 1.0) * 255);
+            img.rgba[4 * k + 1] = std::uint8_t(std::clamp(g, 0.0, 1.0) * 255);
+            img.rgba[4 * k + 2] = std::uint8_t(std::clamp(b, 0.0, 1.0) * 255);
+            img.rgba[4 * k + 3] = std::uint8_t(alpha * 255);
+        }
+    } else {
+    sliceRange_ = {-band, band};
     for (std::size_t k = 0; k < pts.size(); ++k) {
         // Blue inside the solid, warm near the surface outside fading to grey, the zero
         // contour dark; translucent away from the surface so the geometry stays visible.
@@ -395,6 +557,7 @@ void Viewer::refreshSlice() {
         img.rgba[4 * k + 1] = std::uint8_t(std::clamp(g, 0.0, 1.0) * 255);
         img.rgba[4 * k + 2] = std::uint8_t(std::clamp(b, 0.0, 1.0) * 255);
         img.rgba[4 * k + 3] = std::uint8_t(std::clamp(alpha, 0.0, 1.0) * 255);
+    }
     }
     auto corner = [&](double cu, double cv) {
         Vec3 p;
@@ -464,9 +627,11 @@ void Viewer::render() {
     p.projection = glm::mat4(camera.projection());
     p.eye = glm::vec3(camera.eye());
     p.wireframe = wireframe;
-    p.colour = colourByField ? render::ColourMode::Field : render::ColourMode::Plain;
-    p.fieldMin = float(-fieldRange());
-    p.fieldMax = float(fieldRange());
+    p.colour = surfaceColour != SurfaceColour::Plain ? render::ColourMode::Field : render::ColourMode::Plain;
+    const auto range = surfaceRange();
+    p.fieldMin = float(range.first);
+    p.fieldMax = float(range.second);
+    p.colourMap = 0;
     if (slice.visible && slice.clip && hasGeometry()) {
         const Aabb box = doc.geometry().bounds().padded(0.1 * doc.geometry().bounds().largestExtent());
         const int a = std::clamp(slice.axis, 0, 2);
@@ -525,6 +690,7 @@ void Viewer::mouseButton(MouseButton b, bool pressed, Modifiers mods) {
                 guarded("brush", [&] { doc.endStroke(); });
                 stroking_ = false;
                 lastDab_.reset();
+                pushGeometryToFlow();
             }
             movingTool_ = movingSlice_ = false;
         }
@@ -649,6 +815,12 @@ void Viewer::key(Key k, Modifiers mods) {
     }
     default: break;
     }
+}
+
+void Viewer::setSurfaceColour(SurfaceColour c) {
+    if (c == surfaceColour) return;
+    surfaceColour = c;
+    recolourSurface();
 }
 
 void Viewer::markToolChanged() { overlayDirty_ = true; }

@@ -5,6 +5,7 @@
 #pragma once
 
 #include "app/gui/Camera.h"
+#include "app/gui/FlowWorker.h"
 #include "app/gui/Project.h"
 #include "app/render/Renderer.h"
 
@@ -15,6 +16,8 @@
 #include "engine/SurfaceChunks.h"
 
 #include <atomic>
+#include <chrono>
+#include <map>
 #include <functional>
 #include <memory>
 #include <mutex>
@@ -45,8 +48,15 @@ struct BrushSettings {
     double spacing = 0.3;  ///< dab spacing as a fraction of the radius
 };
 
+/// What the slice plane shows.
+enum class SliceField { Distance, Speed, Ux, Uy, Uz, Pressure };
+const char* toString(SliceField f);
+/// What colours the surface.
+enum class SurfaceColour { Plain, Distance, Pressure };
+
 struct SliceSettings {
     bool visible = false;
+    SliceField field = SliceField::Distance;
     int axis = 2;            ///< 0 x, 1 y, 2 z
     double position = 0.5;   ///< 0..1 across the geometry's box
     int resolution = 256;
@@ -126,7 +136,7 @@ public:
     Tool placedTool;
     SliceSettings slice;
     bool wireframe = false;
-    bool colourByField = false;  ///< colour by the distance to the original surface
+    SurfaceColour surfaceColour = SurfaceColour::Plain;
     std::vector<Message> messages;
     Job job;
     std::optional<RayHit> cursorHit;  ///< surface point under the mouse (brush cursor)
@@ -136,6 +146,21 @@ public:
     int voxelsAcross = 256;  ///< voxel size for opened surfaces: largest extent / this
 
     bool hasGeometry() const { return !doc.geometry().empty(); }
+
+    // ---- flow ----------------------------------------------------------------------------------
+    /// Takes a document built elsewhere (batch runs) as the current geometry.
+    void adoptDocument(Document&& d);
+    /// Shows fixed flow fields (a finished solve) without a worker.
+    void showFlowSnapshot(std::shared_ptr<const FlowSnapshot> snapshot);
+    /// Starts the background flow worker for the current geometry (cases with [flow] do it on open).
+    void startFlow(const MesherSettings& mesher, const solver::FlowSettings& flow);
+    FlowWorker* flow() { return flow_.get(); }
+    const FlowSnapshot* flowSnapshot() const { return flowShown_.get(); }
+    /// Range of the field the slice / surface shows (for the legend).
+    std::pair<double, double> sliceRange() const { return sliceRange_; }
+    std::pair<double, double> surfaceRange() const;
+    /// Seconds from the last edit to the first flow snapshot on screen for it (0 until then).
+    double editToFirstField = 0, editToConverged = 0;
     bool busy() const { return job.running(); }
     const SurfaceChunks& surface() const { return chunks_; }
     double fieldRange() const;
@@ -145,6 +170,8 @@ public:
     std::optional<glm::dvec2> toolHandle() const;
     /// Re-creates the renderer's copy of everything (after a renderer change).
     void uploadAll();
+    /// Changes what colours the surface (re-colours the uploaded chunks).
+    void setSurfaceColour(SurfaceColour c);
     /// Call after changing placedTool / slice settings directly (the panels do).
     void markToolChanged();
     void markSliceChanged();
@@ -155,6 +182,8 @@ private:
     void geometryChanged(const Aabb& region);
     void syncSurface(const Aabb& region);
     void refreshSlice();
+    void recolourSurface();
+    void pushGeometryToFlow();
     void refreshOverlay();
     render::SurfaceBatch batchOf(const TriMesh& mesh) const;
     std::optional<RayHit> pick(double x, double y) const;
@@ -174,6 +203,18 @@ private:
     std::uint64_t shownVersion_ = ~0ull;
     std::string screenshotPath_;
     std::unique_ptr<render::OverlayMesh> overlay_;
+    std::unique_ptr<FlowWorker> flow_;
+    std::shared_ptr<const FlowSnapshot> flowShown_;
+    std::pair<double, double> sliceRange_{0, 0}, pressureRange_{0, 0};
+    /// Per chunk: the fluid cell nearest each vertex, for the locator it was computed with.
+    struct VertexCells {
+        const CellLocator* locator = nullptr;
+        std::vector<std::int32_t> cell;
+    };
+    std::map<SurfaceChunks::Key, VertexCells> vertexCells_;
+    std::chrono::steady_clock::time_point editTime_{};
+    std::uint64_t editVersion_ = 0;
+    bool waitingFirstField_ = false, waitingConverged_ = false;
 };
 
 }  // namespace flowsculpt::gui

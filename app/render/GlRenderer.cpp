@@ -148,6 +148,7 @@ struct GlRenderer::Impl {
         glUniform3fv(glGetUniformLocation(surfaceProgram, "uEye"), 1, glm::value_ptr(p.eye));
         glUniform1i(glGetUniformLocation(surfaceProgram, "uColourByField"), p.colour == ColourMode::Field ? 1 : 0);
         glUniform2f(glGetUniformLocation(surfaceProgram, "uRange"), p.fieldMin, p.fieldMax);
+        glUniform1i(glGetUniformLocation(surfaceProgram, "uColourMap"), p.colourMap);
         glUniform1i(glGetUniformLocation(surfaceProgram, "uUseColour"), 0);
         glUniform1i(glGetUniformLocation(surfaceProgram, "uWire"), 0);
         glUniform1i(glGetUniformLocation(surfaceProgram, "uClip"), p.clip ? 1 : 0);
@@ -239,6 +240,13 @@ GlRenderer::~GlRenderer() {
 
 void GlRenderer::setChunk(std::int64_t key, const SurfaceBatch& b) {
     impl_->chunks[key].upload(b.positions, b.normals, &b.scalars, b.indices);
+}
+
+void GlRenderer::setChunkScalars(std::int64_t key, const std::vector<float>& scalars) {
+    auto it = impl_->chunks.find(key);
+    if (it == impl_->chunks.end() || !it->second.vao) return;
+    glBindBuffer(GL_ARRAY_BUFFER, it->second.vbo[2]);
+    glBufferData(GL_ARRAY_BUFFER, GLsizeiptr(scalars.size() * sizeof(float)), scalars.data(), GL_STATIC_DRAW);
 }
 
 void GlRenderer::removeChunk(std::int64_t key) {

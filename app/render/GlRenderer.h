@@ -15,6 +15,7 @@ public:
     ~GlRenderer() override;
     void setChunk(std::int64_t key, const SurfaceBatch& batch) override;
     void removeChunk(std::int64_t key) override;
+    void setChunkScalars(std::int64_t key, const std::vector<float>& scalars) override;
     void clearChunks() override;
     void setOverlay(const OverlayMesh* overlay) override;
     void setSlice(const SliceImage& slice) override;

@@ -56,7 +56,7 @@ void renderHeadless(const RenderOptions& o) {
     else if (o.view == "z") viewer.camera.setView(V::Z);
     else throw ConfigError("--view must be iso, x, y or z");
     viewer.camera.frame(viewer.doc.geometry().bounds());
-    viewer.colourByField = o.colourByField;
+    if (o.colourByField) viewer.setSurfaceColour(gui::SurfaceColour::Distance);
     viewer.wireframe = o.wireframe;
     if (!o.slice.empty()) {
         const char axis = o.slice[0];

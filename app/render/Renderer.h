@@ -43,6 +43,7 @@ struct FrameParams {
     int width = 1280, height = 720;
     bool wireframe = false;
     ColourMode colour = ColourMode::Plain;
+    int colourMap = 0;  ///< 0 cool-warm (diverging), 1 viridis-like (sequential)
     float fieldMin = -1, fieldMax = 1;
     glm::vec3 background{0.16f, 0.17f, 0.20f};
     bool clip = false;             ///< cut the surface away on the positive side of clipPlane
@@ -54,6 +55,8 @@ public:
     virtual ~Renderer() = default;
     virtual void setChunk(std::int64_t key, const SurfaceBatch& batch) = 0;
     virtual void removeChunk(std::int64_t key) = 0;
+    /// New colour values for an uploaded chunk (same vertices).
+    virtual void setChunkScalars(std::int64_t key, const std::vector<float>& scalars) = 0;
     virtual void clearChunks() = 0;
     virtual void setOverlay(const OverlayMesh* overlay) = 0;  ///< null hides it
     virtual void setSlice(const SliceImage& slice) = 0;
@@ -77,6 +80,8 @@ public:
 
     void setChunk(std::int64_t key, const SurfaceBatch& b) override { chunkTriangles[key] = b.indices.size() / 3; ++uploads; }
     void removeChunk(std::int64_t key) override { chunkTriangles.erase(key); ++removals; }
+    std::size_t scalarUpdates = 0;
+    void setChunkScalars(std::int64_t, const std::vector<float>&) override { ++scalarUpdates; }
     void clearChunks() override { chunkTriangles.clear(); }
     void setOverlay(const OverlayMesh* o) override { overlayVisible = o != nullptr; }
     void setSlice(const SliceImage& s) override { slice = s; }

@@ -1,0 +1,227 @@
+#include "app/gui/FlowWorker.h"
+
+#include "engine/Error.h"
+#include "solver/ImmersedWall.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+namespace flowsculpt::gui {
+
+using Clock = std::chrono::steady_clock;
+
+// ---------------------------------------------------------------------------------------------
+// CellLocator
+// ---------------------------------------------------------------------------------------------
+
+CellLocator::CellLocator(const std::vector<Vec3>& centres) : centres_(centres) {
+    for (const Vec3& c : centres_) box_.expand(c);
+    if (centres_.empty()) return;
+    box_ = box_.padded(1e-9 * std::max(1.0, box_.largestExtent()));
+    const Vec3 e = box_.extent();
+    const double volume = std::max(e.x, 1e-30) * std::max(e.y, 1e-30) * std::max(e.z, 1e-30);
+    cell_ = std::cbrt(volume / double(centres_.size()) * 2.0);
+    for (int a = 0; a < 3; ++a) dims_[std::size_t(a)] = std::max<std::int64_t>(1, std::int64_t(std::ceil(e[a] / cell_)));
+    const std::size_t buckets = std::size_t(dims_[0] * dims_[1] * dims_[2]);
+    start_.assign(buckets + 1, 0);
+    auto bucketOf = [&](const Vec3& p) {
+        std::int64_t i[3];
+        for (int a = 0; a < 3; ++a) i[a] = std::clamp<std::int64_t>(std::int64_t((p[a] - box_.min[a]) / cell_), 0, dims_[std::size_t(a)] - 1);
+        return std::size_t((i[2] * dims_[1] + i[1]) * dims_[0] + i[0]);
+    };
+    for (const Vec3& c : centres_) ++start_[bucketOf(c) + 1];
+    for (std::size_t b = 0; b < buckets; ++b) start_[b + 1] += start_[b];
+    items_.resize(centres_.size());
+    std::vector<std::int32_t> fill(start_.begin(), start_.end() - 1);
+    for (std::size_t k = 0; k < centres_.size(); ++k) items_[std::size_t(fill[bucketOf(centres_[k])]++)] = std::int32_t(k);
+}
+
+std::int32_t CellLocator::nearest(const Vec3& p) const {
+    if (centres_.empty()) return -1;
+    std::int64_t c[3];
+    for (int a = 0; a < 3; ++a) c[a] = std::clamp<std::int64_t>(std::int64_t((p[a] - box_.min[a]) / cell_), 0, dims_[std::size_t(a)] - 1);
+    std::int32_t best = -1;
+    double bestD = 1e300;
+    for (int r = 0; r < 64; ++r) {  // grow the search shell until a candidate is closer than the shell
+        for (std::int64_t k = std::max<std::int64_t>(0, c[2] - r); k <= std::min(dims_[2] - 1, c[2] + r); ++k)
+            for (std::int64_t j = std::max<std::int64_t>(0, c[1] - r); j <= std::min(dims_[1] - 1, c[1] + r); ++j)
+                for (std::int64_t i = std::max<std::int64_t>(0, c[0] - r); i <= std::min(dims_[0] - 1, c[0] + r); ++i) {
+                    if (std::max({std::llabs(i - c[0]), std::llabs(j - c[1]), std::llabs(k - c[2])}) != r) continue;
+                    const std::size_t b = std::size_t((k * dims_[1] + j) * dims_[0] + i);
+                    for (std::int32_t s = start_[b]; s < start_[b + 1]; ++s) {
+                        const Vec3 d = centres_[std::size_t(items_[std::size_t(s)])] - p;
+                        const double dd = dot(d, d);
+                        if (dd < bestD) { bestD = dd; best = items_[std::size_t(s)]; }
+                    }
+                }
+        if (best >= 0 && std::sqrt(bestD) <= r * cell_) break;
+    }
+    return best;
+}
+
+// ---------------------------------------------------------------------------------------------
+// FlowWorker
+// ---------------------------------------------------------------------------------------------
+
+FlowWorker::FlowWorker(MesherSettings mesher, solver::FlowSettings flow) : mesher_(std::move(mesher)), flow_(std::move(flow)) {
+    thread_ = std::thread([this] { loop(); });
+}
+
+FlowWorker::~FlowWorker() {
+    stop_ = true;
+    wake_.notify_all();
+    if (thread_.joinable()) thread_.join();
+}
+
+void FlowWorker::setGeometry(const LevelSet& geometry, std::uint64_t version) {
+    auto copy = std::make_unique<LevelSet>(geometry);
+    {
+        std::lock_guard<std::mutex> lock(mutex_);
+        pendingGeometry_ = std::move(copy);
+        pendingVersion_ = version;
+    }
+    wake_.notify_all();
+}
+
+void FlowWorker::setRunning(bool running) {
+    running_ = running;
+    wake_.notify_all();
+}
+
+void FlowWorker::reset() {
+    {
+        std::lock_guard<std::mutex> lock(mutex_);
+        pendingReset_ = true;
+    }
+    wake_.notify_all();
+}
+
+void FlowWorker::setFlowSettings(const solver::FlowSettings& flow) {
+    {
+        std::lock_guard<std::mutex> lock(mutex_);
+        flow_ = flow;
+        pendingSettings_ = true;
+    }
+    wake_.notify_all();
+}
+
+solver::FlowSettings FlowWorker::flowSettings() const {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return flow_;
+}
+
+std::string FlowWorker::status() const {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return status_;
+}
+
+void FlowWorker::publish(const solver::FlowSolver& s, const std::shared_ptr<const CellLocator>& cells, std::uint64_t version,
+                         double sinceGeometry, double iterationsPerSecond) {
+    auto snap = std::make_shared<FlowSnapshot>();
+    snap->cells = cells;
+    snap->velocity = s.velocity();
+    const std::vector<double> p = s.pressure();
+    snap->pressure.assign(p.begin(), p.end());
+    snap->iteration = s.iteration();
+    snap->residuals = s.residuals();
+    for (const solver::Residuals& r : s.history()) snap->residualHistory.push_back(float(std::log10(std::max(r.max(), 1e-30))));
+    snap->status = s.status();
+    snap->message = s.message();
+    snap->geometryVersion = version;
+    snap->cellCount = s.mesh().cellCount;
+    snap->secondsSinceGeometry = sinceGeometry;
+    snap->iterationsPerSecond = iterationsPerSecond;
+    std::atomic_store(&snapshot_, std::shared_ptr<const FlowSnapshot>(std::move(snap)));
+}
+
+void FlowWorker::loop() {
+    std::unique_ptr<solver::FlowSolver> solver;
+    std::shared_ptr<const CellLocator> cells;
+    std::uint64_t version = 0;
+    auto geometryTime = Clock::now();
+    auto lastPublish = Clock::now();
+    int iterationsAtPublish = 0;
+    auto setStatus = [&](const std::string& s) {
+        std::lock_guard<std::mutex> lock(mutex_);
+        status_ = s;
+    };
+    while (!stop_) {
+        std::unique_ptr<LevelSet> geometry;
+        bool reset = false, settings = false;
+        solver::FlowSettings flow;
+        {
+            std::unique_lock<std::mutex> lock(mutex_);
+            const bool idle = !pendingGeometry_ && !pendingReset_ && !pendingSettings_ &&
+                              (!solver || !running_ || solver->status() != solver::SolverStatus::Running);
+            if (idle) wake_.wait_for(lock, std::chrono::milliseconds(100));
+            geometry = std::move(pendingGeometry_);
+            reset = pendingReset_;
+            settings = pendingSettings_;
+            pendingReset_ = pendingSettings_ = false;
+            flow = flow_;
+            if (geometry) version = pendingVersion_;
+        }
+        if (stop_) break;
+        try {
+            if (geometry) {
+                geometryTime = Clock::now();
+                setStatus("meshing");
+                const OctreeMesh octree = buildOctreeMesh(*geometry, mesher_);
+                solver::FvMesh fv = solver::buildFvMesh(fluidRegion(octree));
+                solver::applyImmersedWallDistances(fv, "wall", *geometry);
+                auto newCells = std::make_shared<CellLocator>(fv.centre);
+                auto next = std::make_unique<solver::FlowSolver>(std::move(fv), flow);
+                if (solver && cells) {
+                    // Carry the solution over: each new cell takes its nearest old cell's values.
+                    std::vector<Vec3> u(std::size_t(next->mesh().cellCount));
+                    std::vector<double> p(u.size());
+                    const std::vector<double> oldP = solver->pressure();
+                    for (std::size_t c = 0; c < u.size(); ++c) {
+                        const std::int32_t o = cells->nearest(next->mesh().centre[c]);
+                        u[c] = solver->velocity()[std::size_t(o)];
+                        p[c] = oldP[std::size_t(o)];
+                    }
+                    next->setFields(u, p);
+                }
+                solver = std::move(next);
+                cells = newCells;
+                iterationsAtPublish = 0;
+                lastPublish = Clock::now() - std::chrono::seconds(10);  // publish after the first iteration
+                setStatus("solving");
+            } else if ((reset || settings) && solver) {
+                // Same mesh, new start (reset) or new physics (keeping the fields).
+                const std::vector<Vec3> u = solver->velocity();
+                const std::vector<double> p = solver->pressure();
+                solver::FvMesh fv = solver->mesh();
+                auto next = std::make_unique<solver::FlowSolver>(std::move(fv), flow);
+                if (!reset) next->setFields(u, p);
+                solver = std::move(next);
+                iterationsAtPublish = 0;
+                lastPublish = Clock::now() - std::chrono::seconds(10);
+                setStatus("solving");
+            }
+            if (!solver || !running_ || solver->status() != solver::SolverStatus::Running) {
+                if (solver && solver->status() == solver::SolverStatus::Converged) setStatus("converged");
+                continue;
+            }
+            if (solver->iteration() >= solver->settings().maxIterations) continue;
+            solver->iterate();
+            const auto now = Clock::now();
+            const double since = std::chrono::duration<double>(now - lastPublish).count();
+            if (since >= publishInterval || solver->status() != solver::SolverStatus::Running) {
+                const double rate = since < 5.0 ? (solver->iteration() - iterationsAtPublish) / since : 0.0;
+                publish(*solver, cells, version, std::chrono::duration<double>(now - geometryTime).count(), rate);
+                iterationsAtPublish = solver->iteration();
+                lastPublish = now;
+                if (solver->status() == solver::SolverStatus::Diverged) setStatus(solver->message());
+            }
+        } catch (const std::exception& e) {
+            setStatus(std::string("flow: ") + e.what());
+            solver.reset();
+            cells.reset();
+        }
+    }
+}
+
+}  // namespace flowsculpt::gui

@@ -1,0 +1,96 @@
+// FlowSculpt viewer — the background worker that owns the mesh and the flow solver. When the
+// geometry changes it remeshes, maps the previous solution onto the new mesh and goes on
+// iterating; a few times a second it publishes an immutable snapshot (atomic pointer swap)
+// that the UI thread draws without ever waiting for the solver.
+#pragma once
+
+#include "engine/LevelSet.h"
+#include "engine/OctreeMesher.h"
+#include "solver/FlowSolver.h"
+
+#include <atomic>
+#include <condition_variable>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace flowsculpt::gui {
+
+/// Cell centres on a uniform hash grid, for nearest-cell lookups (mapping and sampling).
+class CellLocator {
+public:
+    CellLocator() = default;
+    explicit CellLocator(const std::vector<Vec3>& centres);
+    /// Nearest cell centre to p (-1 when there are no cells).
+    std::int32_t nearest(const Vec3& p) const;
+    const std::vector<Vec3>& centres() const { return centres_; }
+
+private:
+    std::vector<Vec3> centres_;
+    Aabb box_;
+    double cell_ = 1;
+    std::array<std::int64_t, 3> dims_{};
+    std::vector<std::int32_t> start_, items_;
+};
+
+/// What the UI draws: fields on the fluid cells of one mesh, at one iteration.
+struct FlowSnapshot {
+    std::shared_ptr<const CellLocator> cells;
+    std::vector<Vec3> velocity;
+    std::vector<float> pressure;
+    int iteration = 0;
+    solver::Residuals residuals;
+    std::vector<float> residualHistory;  ///< log10 of the largest residual per iteration
+    solver::SolverStatus status = solver::SolverStatus::Running;
+    std::string message;
+    std::uint64_t geometryVersion = 0;
+    double iterationsPerSecond = 0;
+    std::int32_t cellCount = 0;
+    double secondsSinceGeometry = 0;  ///< from the geometry change to this snapshot
+};
+
+class FlowWorker {
+public:
+    FlowWorker(MesherSettings mesher, solver::FlowSettings flow);
+    ~FlowWorker();
+
+    /// A new geometry (copied); the worker remeshes and carries the old solution over.
+    void setGeometry(const LevelSet& geometry, std::uint64_t version);
+    void setRunning(bool running);
+    bool running() const { return running_.load(); }
+    /// Starts again from the initial fields on the current mesh.
+    void reset();
+    /// New physical settings (viscosity, boundary conditions): the solver restarts from the
+    /// current fields.
+    void setFlowSettings(const solver::FlowSettings& flow);
+    solver::FlowSettings flowSettings() const;
+
+    /// The latest snapshot (never blocks on the solver); null before the first one.
+    std::shared_ptr<const FlowSnapshot> snapshot() const { return std::atomic_load(&snapshot_); }
+    /// Latest status text (meshing, solving, errors).
+    std::string status() const;
+
+    /// How often snapshots are published while iterating.
+    double publishInterval = 0.25;
+
+private:
+    void loop();
+    void publish(const solver::FlowSolver& s, const std::shared_ptr<const CellLocator>& cells, std::uint64_t version, double sinceGeometry,
+                 double iterationsPerSecond);
+
+    MesherSettings mesher_;
+    solver::FlowSettings flow_;
+    mutable std::mutex mutex_;
+    std::condition_variable wake_;
+    std::unique_ptr<LevelSet> pendingGeometry_;
+    std::uint64_t pendingVersion_ = 0;
+    bool pendingReset_ = false, pendingSettings_ = false;
+    std::atomic<bool> running_{true}, stop_{false};
+    std::shared_ptr<const FlowSnapshot> snapshot_;
+    std::string status_;
+    std::thread thread_;
+};
+
+}  // namespace flowsculpt::gui
