@@ -17,18 +17,17 @@ build: deps
 	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release
 	cmake --build $(BUILD) -j $(JOBS)
 
-# The GUI where there is a display; a headless demo run where there is none (the demo
-# cascade meshed, and a picture of the sculpted blade rendered through EGL).
+# The GUI where there is a display (the demo cascade: the blade with its pin fins, the flow
+# solving in the background while you sculpt); a headless demo run where there is none (the
+# same case meshed, solved and exported, with a picture of the flow rendered through EGL).
 run: build
 	@if [ -n "$$DISPLAY$$WAYLAND_DISPLAY" ]; then \
-	  $(BUILD)/app/flowsculpt gui assets/blade/blade.stl; \
+	  $(BUILD)/app/flowsculpt gui assets/cascade/cascade.toml; \
 	else \
 	  echo "no display: headless demo run into $(DEMO_OUT)"; \
 	  mkdir -p $(DEMO_OUT) && \
-	  $(BUILD)/app/flowsculpt sculpt --geometry assets/blade/blade.stl --tools assets/blade/pinfins.cfg --out $(DEMO_OUT)/sculpt && \
-	  $(BUILD)/app/flowsculpt mesh assets/cascade/cascade.toml --out $(DEMO_OUT)/mesh && \
-	  $(BUILD)/app/flowsculpt render assets/cascade/cascade.toml --view iso --slice z@0.45 --clip -o $(DEMO_OUT)/cascade.png && \
-	  echo "demo outputs in $(DEMO_OUT): sculpt/, mesh/ (VTU, OpenFOAM, Fluent, report.json), cascade.png"; \
+	  $(BUILD)/app/flowsculpt run assets/cascade/cascade.toml --out $(DEMO_OUT) && \
+	  echo "demo outputs in $(DEMO_OUT): mesh.vtu, surface.stl, fields.vtu/.pvd (U, p), residuals.csv, report.json, cascade_speed.png"; \
 	fi
 
 test: build

@@ -48,8 +48,9 @@ SolveResult runSolve(const SolveOptions& o, Progress* progress) {
 
     timer.start("mesh");
     OctreeMesh octree;
+    const LevelSet walls = periodicGeometry(doc.geometry(), c.mesher);
     try {
-        octree = buildOctreeMesh(doc.geometry(), c.mesher, progress);
+        octree = buildOctreeMesh(walls, c.mesher, progress);
     } catch (const ConfigError& e) {
         const std::string msg = e.what();
         if (msg.find("seed") != std::string::npos && c.seedLine > 0) throw InputError(c.path, lineRef(c.seedLine), msg);
@@ -61,7 +62,7 @@ SolveResult runSolve(const SolveOptions& o, Progress* progress) {
 
     timer.start("setup");
     solver::FvMesh fv = solver::buildFvMesh(fluid);
-    const std::size_t immersed = solver::applyImmersedWallDistances(fv, "wall", doc.geometry());
+    const std::size_t immersed = solver::applyImmersedWallDistances(fv, "wall", walls);
     std::unique_ptr<solver::FlowSolver> flow;
     try {
         flow = std::make_unique<solver::FlowSolver>(std::move(fv), c.flow);

@@ -31,7 +31,7 @@ flowsculpt_test(test_solver
 
 if(FLOWSCULPT_BUILD_GUI)
   flowsculpt_test(test_app
-    SOURCES app/test_viewer.cpp app/test_gui.cpp
+    SOURCES app/test_viewer.cpp app/test_gui.cpp app/test_flow.cpp
     LIBS flowsculpt_app)
 endif()
 

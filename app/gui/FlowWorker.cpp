@@ -19,9 +19,15 @@ CellLocator::CellLocator(const std::vector<Vec3>& centres) : centres_(centres) {
     for (const Vec3& c : centres_) box_.expand(c);
     if (centres_.empty()) return;
     box_ = box_.padded(1e-9 * std::max(1.0, box_.largestExtent()));
+    // About two centres per bucket over the axes the centres spread along (a planar mesh's
+    // centres all share one z, and a flat axis must not shrink the buckets).
     const Vec3 e = box_.extent();
-    const double volume = std::max(e.x, 1e-30) * std::max(e.y, 1e-30) * std::max(e.z, 1e-30);
-    cell_ = std::cbrt(volume / double(centres_.size()) * 2.0);
+    const double largest = std::max({e.x, e.y, e.z});
+    double measure = 1;
+    int dimensions = 0;
+    for (int a = 0; a < 3; ++a)
+        if (e[a] > 1e-6 * largest) { measure *= e[a]; ++dimensions; }
+    cell_ = dimensions == 0 ? std::max(largest, 1e-30) : std::pow(measure / double(centres_.size()) * 2.0, 1.0 / dimensions);
     for (int a = 0; a < 3; ++a) dims_[std::size_t(a)] = std::max<std::int64_t>(1, std::int64_t(std::ceil(e[a] / cell_)));
     const std::size_t buckets = std::size_t(dims_[0] * dims_[1] * dims_[2]);
     start_.assign(buckets + 1, 0);
@@ -43,7 +49,8 @@ std::int32_t CellLocator::nearest(const Vec3& p) const {
     for (int a = 0; a < 3; ++a) c[a] = std::clamp<std::int64_t>(std::int64_t((p[a] - box_.min[a]) / cell_), 0, dims_[std::size_t(a)] - 1);
     std::int32_t best = -1;
     double bestD = 1e300;
-    for (int r = 0; r < 64; ++r) {  // grow the search shell until a candidate is closer than the shell
+    const std::int64_t shells = std::max({dims_[0], dims_[1], dims_[2]});
+    for (std::int64_t r = 0; r <= shells; ++r) {  // grow the search shell until a candidate is closer than the shell
         for (std::int64_t k = std::max<std::int64_t>(0, c[2] - r); k <= std::min(dims_[2] - 1, c[2] + r); ++k)
             for (std::int64_t j = std::max<std::int64_t>(0, c[1] - r); j <= std::min(dims_[1] - 1, c[1] + r); ++j)
                 for (std::int64_t i = std::max<std::int64_t>(0, c[0] - r); i <= std::min(dims_[0] - 1, c[0] + r); ++i) {
@@ -55,7 +62,7 @@ std::int32_t CellLocator::nearest(const Vec3& p) const {
                         if (dd < bestD) { bestD = dd; best = items_[std::size_t(s)]; }
                     }
                 }
-        if (best >= 0 && std::sqrt(bestD) <= r * cell_) break;
+        if (best >= 0 && std::sqrt(bestD) <= double(r) * cell_) break;
     }
     return best;
 }
@@ -132,6 +139,8 @@ void FlowWorker::publish(const solver::FlowSolver& s, const std::shared_ptr<cons
     snap->cellCount = s.mesh().cellCount;
     snap->secondsSinceGeometry = sinceGeometry;
     snap->iterationsPerSecond = iterationsPerSecond;
+    snap->domain = mesher_.domain;
+    for (const auto& pair : mesher_.periodic) snap->periodic[std::size_t(pair[0] / 2)] = true;
     std::atomic_store(&snapshot_, std::shared_ptr<const FlowSnapshot>(std::move(snap)));
 }
 
@@ -167,6 +176,7 @@ void FlowWorker::loop() {
             if (geometry) {
                 geometryTime = Clock::now();
                 setStatus("meshing");
+                *geometry = periodicGeometry(*geometry, mesher_);
                 const OctreeMesh octree = buildOctreeMesh(*geometry, mesher_);
                 solver::FvMesh fv = solver::buildFvMesh(fluidRegion(octree));
                 solver::applyImmersedWallDistances(fv, "wall", *geometry);

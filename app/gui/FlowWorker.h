@@ -8,6 +8,7 @@
 #include "engine/OctreeMesher.h"
 #include "solver/FlowSolver.h"
 
+#include <array>
 #include <atomic>
 #include <condition_variable>
 #include <memory>
@@ -49,6 +50,8 @@ struct FlowSnapshot {
     double iterationsPerSecond = 0;
     std::int32_t cellCount = 0;
     double secondsSinceGeometry = 0;  ///< from the geometry change to this snapshot
+    Aabb domain;  ///< the flow domain's box (the slice spans it)
+    std::array<bool, 3> periodic{};  ///< periodic axes of the domain (the solid repeats along them)
 };
 
 class FlowWorker {

@@ -119,6 +119,14 @@ void sculptPanel(Viewer& v) {
         int field = int(v.slice.field);
         const char* fields[] = {"signed distance", "|U|", "Ux", "Uy", "Uz", "p"};
         if (ImGui::Combo("slice field", &field, fields, 6)) { v.slice.field = SliceField(field); v.markSliceChanged(); }
+        if (v.slice.field != SliceField::Distance) {
+            if (ImGui::Checkbox("streamlines", &v.slice.streamlines)) v.markSliceChanged();
+            if (v.slice.streamlines) {
+                float seed = float(v.slice.seedAt);
+                if (ImGui::SliderFloat("seed line", &seed, 0.0f, 1.0f)) { v.slice.seedAt = seed; v.markSliceChanged(); }
+                if (ImGui::SliderInt("seeds", &v.slice.seeds, 2, 96)) v.markSliceChanged();
+            }
+        }
     }
     {
         int colour = int(v.surfaceColour);

@@ -230,7 +230,9 @@ bool ScriptRunner::run(const ScriptCommand& c, Viewer& v, int& w, int& h, bool& 
         else if (c.words[1] == "axis" && c.words.size() == 3) v.slice.axis = c.words[2] == "x" ? 0 : c.words[2] == "y" ? 1 : 2;
         else if (c.words[1] == "position" && c.words.size() == 3) v.slice.position = num(2);
         else if (c.words[1] == "clip" && c.words.size() == 3) v.slice.clip = c.words[2] == "on";
-        else throw InputError(name_, lineRef(c.line), "slice takes on, off, axis x|y|z or position P");
+        else if (c.words[1] == "streamlines" && c.words.size() == 3) v.slice.streamlines = c.words[2] == "on";
+        else if (c.words[1] == "seed" && c.words.size() == 3) v.slice.seedAt = num(2);
+        else throw InputError(name_, lineRef(c.line), "slice takes on, off, axis x|y|z, position P, clip on|off, streamlines on|off or seed F");
         v.markSliceChanged();
         return true;
     }

@@ -6,6 +6,7 @@
 #include "engine/ToolFile.h"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -13,6 +14,84 @@
 namespace flowsculpt::gui {
 
 namespace fs = std::filesystem;
+
+namespace {
+
+/// Streamlines of a pixel-sampled in-plane velocity field, traced both ways from each seed
+/// (pixel coordinates, pixel centres at +0.5) with midpoint steps of half a pixel along the
+/// direction of the bilinearly interpolated velocity. A line stops at the image edge (or
+/// re-enters on the opposite edge along a periodic axis, as a new polyline), in the solid,
+/// where the flow stalls, or after a length of a few image sizes.
+std::vector<std::vector<glm::vec2>> traceStreamlines(int width, int height, const std::vector<glm::vec2>& velocity, const std::vector<char>& fluid,
+                                                     const std::vector<glm::vec2>& seeds, std::array<bool, 2> periodic = {false, false}) {
+    float peak = 0;
+    for (const glm::vec2& w : velocity) peak = std::max(peak, glm::length(w));
+    const float stall = 1e-4f * peak;
+    const float size[2] = {float(width), float(height)};
+    auto sample = [&](glm::vec2 p, glm::vec2& out) {
+        const float x = p.x - 0.5f, y = p.y - 0.5f;
+        const int i0 = int(std::floor(x)), j0 = int(std::floor(y));
+        const float fx = x - float(i0), fy = y - float(j0);
+        glm::vec2 sum(0.0f);
+        float weight = 0;
+        for (int dj = 0; dj < 2; ++dj)
+            for (int di = 0; di < 2; ++di) {
+                int i = i0 + di, j = j0 + dj;
+                i = periodic[0] ? (i % width + width) % width : std::clamp(i, 0, width - 1);
+                j = periodic[1] ? (j % height + height) % height : std::clamp(j, 0, height - 1);
+                const std::size_t k = std::size_t(j) * std::size_t(width) + std::size_t(i);
+                if (!fluid[k]) continue;
+                const float w = (di ? fx : 1 - fx) * (dj ? fy : 1 - fy);
+                sum += w * velocity[k];
+                weight += w;
+            }
+        if (weight < 0.5f) return false;
+        out = sum / weight;
+        return glm::length(out) > stall;
+    };
+    const int maxSteps = 3 * (width + height);
+    std::vector<std::vector<glm::vec2>> lines;
+    for (const glm::vec2& seed : seeds)
+        for (const float sign : {1.0f, -1.0f}) {
+            std::vector<glm::vec2> line;
+            glm::vec2 p = seed, w;
+            for (int step = 0; step < maxSteps; ++step) {
+                bool wrapped = false;
+                for (int a = 0; a < 2; ++a) {
+                    if (p[a] >= 0 && p[a] <= size[a]) continue;
+                    if (!periodic[std::size_t(a)]) { step = maxSteps; break; }
+                    p[a] += p[a] < 0 ? size[a] : -size[a];
+                    wrapped = true;
+                }
+                if (step == maxSteps || !sample(p, w)) break;
+                if (wrapped && line.size() > 1) lines.push_back(std::move(line));
+                if (wrapped) line.clear();
+                line.push_back(p);
+                glm::vec2 mid = p + 0.25f * sign * glm::normalize(w), wm;
+                if (!sample(mid, wm)) break;
+                p += 0.5f * sign * glm::normalize(wm);
+            }
+            if (line.size() > 1) lines.push_back(std::move(line));
+        }
+    return lines;
+}
+
+/// Draws a one-pixel segment into an RGBA image; returns the pixels written.
+std::size_t drawLine(render::SliceImage& img, glm::vec2 from, glm::vec2 to, const std::array<std::uint8_t, 4>& rgba) {
+    const int n = std::max(1, int(std::ceil(std::max(std::fabs(to.x - from.x), std::fabs(to.y - from.y)))));
+    std::size_t written = 0;
+    for (int s = 0; s <= n; ++s) {
+        const glm::vec2 p = from + (to - from) * (float(s) / float(n));
+        const int i = int(p.x), j = int(p.y);
+        if (i < 0 || j < 0 || i >= img.width || j >= img.height) continue;
+        std::uint8_t* px = &img.rgba[4 * (std::size_t(j) * std::size_t(img.width) + std::size_t(i))];
+        for (int c = 0; c < 4; ++c) px[c] = rgba[std::size_t(c)];
+        ++written;
+    }
+    return written;
+}
+
+}  // namespace
 
 const char* toString(SliceField f) {
     switch (f) {
@@ -464,13 +543,18 @@ void Viewer::recolourSurface() {
 
 void Viewer::refreshSlice() {
     sliceDirty_ = false;
+    streamlinePixels_ = 0;
     render::SliceImage img;
     img.visible = slice.visible && hasGeometry();
     if (!img.visible) {
         if (renderer_) renderer_->setSlice(img);
         return;
     }
-    const Aabb box = doc.geometry().bounds().padded(0.1 * doc.geometry().bounds().largestExtent());
+    const FlowSnapshot* snap = flowShown_.get();
+    const bool showFlow = slice.field != SliceField::Distance && snap && snap->cells;
+    // Over a flow field the slice spans the flow domain, else the geometry with a margin.
+    const Aabb box = showFlow && !snap->domain.empty() ? snap->domain
+                                                       : doc.geometry().bounds().padded(0.1 * doc.geometry().bounds().largestExtent());
     const int a = std::clamp(slice.axis, 0, 2), u = (a + 1) % 3, v = (a + 2) % 3;
     const Vec3 e = box.extent();
     const double plane = box.min[a] + std::clamp(slice.position, 0.0, 1.0) * e[a];
@@ -488,28 +572,44 @@ void Viewer::refreshSlice() {
         }
     std::vector<float> d;
     doc.geometry().signedDistances(pts, d);
+    if (showFlow) {
+        // The solid repeats along periodic axes (the blade's images in the neighbouring pitches).
+        for (int axis = 0; axis < 3; ++axis) {
+            if (!snap->periodic[std::size_t(axis)]) continue;
+            const double period = snap->domain.max[axis] - snap->domain.min[axis];
+            for (double shift : {-period, period}) {
+                std::vector<Vec3> moved = pts;
+                for (Vec3& p : moved) p[axis] += shift;
+                std::vector<float> e;
+                doc.geometry().signedDistances(moved, e);
+                for (std::size_t k = 0; k < d.size(); ++k) d[k] = std::min(d[k], e[k]);
+            }
+        }
+    }
     const double band = doc.geometry().halfWidth(), h = doc.voxelSize();
     img.rgba.resize(pts.size() * 4);
-    const FlowSnapshot* snap = flowShown_.get();
-    if (slice.field != SliceField::Distance && snap && snap->cells) {
+    if (showFlow) {
         // A flow field on the fluid side; the solid grey; viridis for speeds, cool-warm else.
         std::vector<double> value(pts.size(), 0.0);
         std::vector<char> fluid(pts.size(), 0);
+        std::vector<glm::vec2> inPlane(pts.size(), glm::vec2(0.0f));
         double lo = 1e300, hi = -1e300;
         for (std::size_t k = 0; k < pts.size(); ++k) {
             if (d[k] < 0) continue;
             const std::int32_t c = snap->cells->nearest(pts[k]);
             if (c < 0) continue;
-            const Vec3 u = snap->velocity[std::size_t(c)];
-            double v = 0;
+            const Vec3 vel = snap->velocity[std::size_t(c)];
+            double val = 0;
             switch (slice.field) {
-            case SliceField::Speed: v = length(u); break;
-            case SliceField::Ux: v = u.x; break;
-            case SliceField::Uy: v = u.y; break;
-            case SliceField::Uz: v = u.z; break;
-            case SliceField::Pressure: v = snap->pressure[std::size_t(c)]; break;
+            case SliceField::Speed: val = length(vel); break;
+            case SliceField::Ux: val = vel.x; break;
+            case SliceField::Uy: val = vel.y; break;
+            case SliceField::Uz: val = vel.z; break;
+            case SliceField::Pressure: val = snap->pressure[std::size_t(c)]; break;
             case SliceField::Distance: break;
             }
+            inPlane[k] = glm::vec2(float(vel[u]), float(vel[v]));
+            const double v = val;
             value[k] = v;
             fluid[k] = 1;
             lo = std::min(lo, v);
@@ -542,6 +642,16 @@ void Viewer::refreshSlice() {
             img.rgba[4 * k + 1] = std::uint8_t(std::clamp(g, 0.0, 1.0) * 255);
             img.rgba[4 * k + 2] = std::uint8_t(std::clamp(b, 0.0, 1.0) * 255);
             img.rgba[4 * k + 3] = std::uint8_t(alpha * 255);
+        }
+        if (slice.streamlines) {
+            const double seedU = std::clamp(slice.seedAt, 0.0, 1.0) * (img.width - 1);
+            std::vector<glm::vec2> seeds;
+            for (int s = 0; s < std::max(1, slice.seeds); ++s) seeds.emplace_back(float(seedU), float((s + 0.5) / std::max(1, slice.seeds) * img.height));
+            streamlinePixels_ = 0;
+            // Periodic along an in-plane axis only where the slice spans exactly the domain.
+            const std::array<bool, 2> wrap{snap->periodic[std::size_t(u)], snap->periodic[std::size_t(v)]};
+            for (const auto& line : traceStreamlines(img.width, img.height, inPlane, fluid, seeds, wrap))
+                for (std::size_t i = 1; i < line.size(); ++i) streamlinePixels_ += drawLine(img, line[i - 1], line[i], {245, 245, 245, 255});
         }
     } else {
     sliceRange_ = {-band, band};

@@ -61,6 +61,11 @@ struct SliceSettings {
     double position = 0.5;   ///< 0..1 across the geometry's box
     int resolution = 256;
     bool clip = false;       ///< cut the surface away beyond the plane (looks inside)
+    /// Streamlines of the in-plane velocity over a flow field, seeded evenly along a line
+    /// across the slice at `seedAt` (0..1) of its first in-plane axis (x for a z slice).
+    bool streamlines = true;
+    int seeds = 12;
+    double seedAt = 0.02;
 };
 
 /// A long operation on a worker thread, with progress and cancel.
@@ -158,6 +163,8 @@ public:
     const FlowSnapshot* flowSnapshot() const { return flowShown_.get(); }
     /// Range of the field the slice / surface shows (for the legend).
     std::pair<double, double> sliceRange() const { return sliceRange_; }
+    /// Pixels of the slice image covered by streamlines (0 when none are drawn).
+    std::size_t streamlinePixels() const { return streamlinePixels_; }
     std::pair<double, double> surfaceRange() const;
     /// Seconds from the last edit to the first flow snapshot on screen for it (0 until then).
     double editToFirstField = 0, editToConverged = 0;
@@ -203,6 +210,7 @@ private:
     std::uint64_t shownVersion_ = ~0ull;
     std::string screenshotPath_;
     std::unique_ptr<render::OverlayMesh> overlay_;
+    std::size_t streamlinePixels_ = 0;
     std::unique_ptr<FlowWorker> flow_;
     std::shared_ptr<const FlowSnapshot> flowShown_;
     std::pair<double, double> sliceRange_{0, 0}, pressureRange_{0, 0};

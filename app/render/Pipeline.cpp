@@ -25,12 +25,16 @@ void runPipeline(const SolveOptions& options, Progress* progress) {
     snap->velocity = result.velocity;
     snap->pressure.assign(result.pressure.begin(), result.pressure.end());
     snap->cellCount = std::int32_t(result.velocity.size());
+    snap->domain = c.mesher.domain;
+    for (const auto& pair : c.mesher.periodic) snap->periodic[std::size_t(pair[0] / 2)] = true;
     viewer.showFlowSnapshot(snap);
     for (const CaseFile::Screenshot& shot : c.screenshots) {
         viewer.resize(shot.width, shot.height);
         using V = gui::Camera::AxisView;
         viewer.camera.setView(shot.view == "x" ? V::X : shot.view == "y" ? V::Y : shot.view == "z" ? V::Z : V::Iso);
-        viewer.camera.frame(viewer.doc.geometry().bounds());
+        Aabb framed = viewer.doc.geometry().bounds();
+        if (!shot.slice.empty()) framed.expand(c.mesher.domain);
+        viewer.camera.frame(framed);
         viewer.slice.visible = !shot.slice.empty();
         if (viewer.slice.visible) {
             double at = 0.5;

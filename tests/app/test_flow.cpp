@@ -1,0 +1,379 @@
+// Flow in the application: `flowsculpt solve` and `run` end to end with their outputs and
+// their errors, the slice's flow colouring and streamlines, the cell locator, and the
+// background flow worker (remesh, carry the solution over, keep iterating) behind the viewer.
+#include "support/TestSupport.h"
+
+#include "app/gui/FlowWorker.h"
+#include "app/gui/Viewer.h"
+#include "engine/LevelSet.h"
+
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <filesystem>
+#include <random>
+#include <thread>
+
+using namespace flowsculpt;
+using namespace flowsculpt::gui;
+namespace fs = std::filesystem;
+
+namespace {
+
+const std::string kExe = FLOWSCULPT_EXE;
+
+/// A closed axis-aligned box as an ASCII STL (the obstacle of the test channel).
+std::string boxStl(const Vec3& lo, const Vec3& hi) {
+    const Vec3 c[8] = {{lo.x, lo.y, lo.z}, {hi.x, lo.y, lo.z}, {hi.x, hi.y, lo.z}, {lo.x, hi.y, lo.z},
+                       {lo.x, lo.y, hi.z}, {hi.x, lo.y, hi.z}, {hi.x, hi.y, hi.z}, {lo.x, hi.y, hi.z}};
+    const int quads[6][4] = {{0, 3, 2, 1}, {4, 5, 6, 7}, {0, 1, 5, 4}, {2, 3, 7, 6}, {1, 2, 6, 5}, {0, 4, 7, 3}};
+    std::ostringstream s;
+    s << "solid box\n";
+    for (const auto& q : quads) {
+        const int tris[2][3] = {{q[0], q[1], q[2]}, {q[0], q[2], q[3]}};
+        for (const auto& t : tris) {
+            s << " facet normal 0 0 0\n  outer loop\n";
+            for (int k = 0; k < 3; ++k) s << "   vertex " << c[t[k]].x << " " << c[t[k]].y << " " << c[t[k]].z << "\n";
+            s << "  endloop\n endfacet\n";
+        }
+    }
+    s << "endsolid box\n";
+    return s.str();
+}
+
+/// A planar channel 1.0 x 0.4 with a square obstacle: parabolic inlet, pressure outlet,
+/// no-slip top and bottom, symmetry on the slab faces. `flow` replaces the [flow] boundary
+/// part when given (for the error cases).
+std::string channelCase(const std::string& extraFlow = "", const std::string& solver = "max_iterations = 150\ntolerance = 1.0e-5\n") {
+    return "[geometry]\nsurface = \"box.stl\"\n\n"
+           "[domain]\nmin = [0.0, 0.0, 0.0]\nmax = [1.0, 0.4, 0.05]\ncells = [20, 8, 1]\nlevels = 2\nbuffer = 2\nplanar = \"z\"\n"
+           "seed = [0.05, 0.05, 0.025]\n\n"
+           "[domain.patches]\nxmin = \"inlet\"\nxmax = \"outlet\"\nymin = \"bottom_wall\"\nymax = \"top_wall\"\nzmin = \"front\"\nzmax = \"back\"\n\n"
+           "[flow]\nmodel = \"laminar\"\nviscosity = 0.01\n\n"
+           "[flow.boundary.inlet]\ntype = \"velocity\"\nvalue = [\"6*y*(0.4-y)/0.4^2\", \"0\", \"0\"]\n\n"
+           "[flow.boundary.outlet]\ntype = \"pressure\"\nvalue = 0.0\n\n"
+           "[flow.boundary.front]\ntype = \"symmetry\"\n\n[flow.boundary.back]\ntype = \"symmetry\"\n" +
+           extraFlow + "\n[solver]\n" + solver;
+}
+
+void writeChannel(const test::TempDir& dir, const std::string& caseText, const std::string& name = "case.toml") {
+    test::writeText(dir.file("box.stl"), boxStl({0.2, 0.15, -1.0}, {0.3, 0.25, 1.0}));
+    test::writeText(dir.file(name), caseText);
+}
+
+std::vector<std::string> lines(const std::string& text) {
+    std::vector<std::string> out;
+    std::istringstream in(text);
+    for (std::string l; std::getline(in, l);)
+        if (!l.empty()) out.push_back(l);
+    return out;
+}
+
+}  // namespace
+
+TEST_CASE("solve: a channel with an obstacle writes fields, residuals and a report", "[cli][solve]") {
+    test::TempDir dir;
+    writeChannel(dir, channelCase());
+    const std::string out = dir.file("out");
+    std::string log;
+    const int status = test::run(kExe + " solve " + dir.file("case.toml") + " --out " + out, &log);
+    INFO(log);
+    REQUIRE(status == 0);
+    CHECK(log.find("iteration") != std::string::npos);  // the live line
+    const auto report = nlohmann::json::parse(test::readText(out + "/report.json"));
+    for (const char* key : {"iterations", "converged", "residuals", "forces", "patches", "seconds", "cells", "status"}) CHECK(report.contains(key));
+    for (const char* key : {"Ux", "Uy", "Uz", "continuity"}) CHECK(report["residuals"].contains(key));
+    for (const char* key : {"geometry", "mesh", "setup", "solve", "write"}) CHECK(report["seconds"].contains(key));
+    const int iterations = report["iterations"];
+    CHECK(iterations > 10);
+    CHECK(iterations <= 150);
+    // Forces: the obstacle is pushed downstream; the total is the sum of its parts.
+    REQUIRE(report["forces"]["total"].size() == 3);
+    CHECK(report["forces"]["total"][0].get<double>() > 0);
+    const auto& wall = report["forces"]["wall"];
+    CHECK_THAT(wall["total"][0].get<double>(), test::NearRel(wall["pressure"][0].get<double>() + wall["viscous"][0].get<double>(), 1e-12));
+    // Mass: what enters leaves (continuity residual is small), inflow = ∫ 6 y (0.4 - y) / 0.16 dy × 0.05.
+    const double in = report["patches"]["inlet"]["mass_flow"], outFlow = report["patches"]["outlet"]["mass_flow"];
+    CHECK_THAT(-in, test::NearRel(0.4 * 0.05, 0.03));  // the mean of the parabola is 1, sampled at face centres
+    CHECK_THAT(outFlow, test::NearRel(-in, 2e-3));
+    CHECK(report["patches"]["inlet"]["mean_pressure"].get<double>() > report["patches"]["outlet"]["mean_pressure"].get<double>());
+    // residuals.csv: a header and one row per iteration.
+    const auto csv = lines(test::readText(out + "/residuals.csv"));
+    REQUIRE(csv.size() == std::size_t(iterations) + 1);
+    CHECK(csv[0] == "iteration,Ux,Uy,Uz,continuity");
+    CHECK(csv[1].rfind("1,", 0) == 0);
+    // fields.vtu with cell data U and p, and a .pvd that points at it.
+    const std::string vtu = test::readText(out + "/fields.vtu");
+    CHECK(vtu.find("Name=\"U\"") != std::string::npos);
+    CHECK(vtu.find("Name=\"p\"") != std::string::npos);
+    CHECK(test::readText(out + "/fields.pvd").find("fields.vtu") != std::string::npos);
+    if (test::haveTool("python3")) {
+        // VTK reads it back with the same cell count (python3-vtk9 is installed by CI).
+        const std::string py = "/usr/bin/python3 -c \"import vtk; r = vtk.vtkXMLUnstructuredGridReader(); r.SetFileName('" + out +
+                               "/fields.vtu'); r.Update(); g = r.GetOutput(); print(g.GetNumberOfCells(), g.GetCellData().GetArray('U').GetNumberOfComponents())\"";
+        std::string vtk;
+        if (test::run(py, &vtk) == 0) CHECK(vtk.find(std::to_string(report["cells"].get<std::int64_t>()) + " 3") != std::string::npos);
+        else if (test::inCi()) FAIL("python3-vtk9 cannot read fields.vtu: " << vtk);
+    }
+}
+
+TEST_CASE("run: the pipeline writes the mesh, the fields and the [output] screenshots", "[cli][solve][render]") {
+    test::TempDir dir;
+    writeChannel(dir, channelCase("", "max_iterations = 20\n") +
+                          "\n[output]\nmesh = [\"vtu\", \"openfoam\"]\n\n[[output.screenshot]]\nfile = \"speed.png\"\nview = \"z\"\n"
+                          "slice = \"z@0.5\"\nclip = true\nfield = \"speed\"\nsize = [320, 200]\n");
+    const std::string out = dir.file("out");
+    std::string log;
+    const int status = test::run(kExe + " -q run " + dir.file("case.toml") + " --out " + out, &log);
+    INFO(log);
+    if (status != 0 && log.find("EGL") != std::string::npos && !test::inCi()) {
+        WARN("skipping: no EGL here");
+        return;
+    }
+    REQUIRE(status == 0);
+    for (const char* f : {"mesh.vtu", "fields.vtu", "report.json", "residuals.csv", "speed.png", "surface.stl", "openfoam/constant/polyMesh/owner"})
+        CHECK(fs::exists(out + "/" + f));
+}
+
+TEST_CASE("solve: bad flow input names the file, the key and the line; nothing is written", "[cli][solve][errors]") {
+    test::TempDir dir;
+    struct Bad { std::string text, fragments[2]; };
+    const std::string base = channelCase();
+    auto replace = [&](const std::string& from, const std::string& to) {
+        std::string s = base;
+        const std::size_t at = s.find(from);
+        REQUIRE(at != std::string::npos);
+        return s.replace(at, from.size(), to);
+    };
+    // The line of the first occurrence of `what` in `text`, as the error must name it.
+    auto lineOf = [](const std::string& text, const std::string& what) {
+        const std::size_t at = text.find(what);
+        REQUIRE(at != std::string::npos);
+        return "line " + std::to_string(1 + std::count(text.begin(), text.begin() + std::ptrdiff_t(at), '\n'));
+    };
+    std::vector<Bad> cases;
+    auto add = [&](const std::string& text, const std::string& key, const std::string& lineText) {
+        cases.push_back({text, {key, lineText.empty() ? std::string("line") : lineOf(text, lineText)}});
+    };
+    add(replace("type = \"velocity\"", "type = \"velocty\""), "flow.boundary.inlet.type", "velocty");
+    add(replace("\"6*y*(0.4-y)/0.4^2\"", "\"6*y*(0.4-y\""), "flow.boundary.inlet.value", "6*y*(0.4-y\"");
+    add(replace("\"6*y*(0.4-y)/0.4^2\"", "\"6*q\""), "flow.boundary.inlet.value", "6*q");
+    add(replace("viscosity = 0.01", "viscosity = \"thin\""), "flow.viscosity", "thin");
+    add(replace("viscosity = 0.01", "viscosity = nan"), "flow.viscosity", "nan");
+    add(replace("viscosity = 0.01", "viscosity = -1.0"), "flow.viscosity", "-1.0");
+    add(replace("model = \"laminar\"", "model = \"k-omega\""), "flow.model", "k-omega");
+    add(replace("value = 0.0", "value = [0.0]"), "flow.boundary.outlet.value", "[0.0]");
+    add(base + "\n[flow.boundary.nosuch]\ntype = \"wall\"\n", "nosuch", "[flow.boundary.nosuch]");
+    add(replace("max_iterations = 150", "max_iterations = 99999999999"), "solver.max_iterations", "99999999999");
+    add(replace("tolerance = 1.0e-5", "tolerance = \"small\""), "solver.tolerance", "small");
+    add(replace("[flow]\nmodel", "[flow]\nmodle = 1\nmodel"), "flow.modle", "modle");
+    add(replace("[flow.boundary.outlet]\ntype = \"pressure\"\nvalue = 0.0", "[flow.boundary.outlet]\ntype = \"pressure\"\nvalue = 0.0\nvalue = 1.0"),
+        "", "");  // a duplicate key: the TOML parser's own error, with its line
+    add(base.substr(0, base.size() / 2), "", "");  // truncated in the middle of a table
+    for (std::size_t i = 0; i < cases.size(); ++i) {
+        const std::string name = "bad" + std::to_string(i) + ".toml";
+        writeChannel(dir, cases[i].text, name);
+        std::string log;
+        const std::string out = dir.file("o" + std::to_string(i));
+        const int status = test::run(kExe + " -q solve " + dir.file(name) + " --out " + out, &log);
+        INFO("case " << i << " --> " << log);
+        CHECK(status != 0);
+        CHECK(log.find(name) != std::string::npos);
+        for (const std::string& f : cases[i].fragments) CHECK(log.find(f) != std::string::npos);
+        CHECK(log.find("line") != std::string::npos);
+        CHECK_FALSE(fs::exists(out + "/report.json"));
+        CHECK_FALSE(fs::exists(out + "/fields.vtu"));
+    }
+}
+
+TEST_CASE("cell locator: the nearest cell centre, as a brute-force search finds it", "[flow][locator]") {
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    std::vector<Vec3> centres;
+    for (int i = 0; i < 3000; ++i) centres.push_back({u(rng), 0.3 * u(rng), u(rng) * u(rng)});  // uneven density
+    const CellLocator locator(centres);
+    for (int q = 0; q < 500; ++q) {
+        const Vec3 p{1.4 * u(rng) - 0.2, 0.5 * u(rng) - 0.1, 1.2 * u(rng) - 0.1};  // some outside the box
+        double best = 1e300;
+        for (const Vec3& c : centres) best = std::min(best, length(c - p));
+        const std::int32_t found = locator.nearest(p);
+        REQUIRE(found >= 0);
+        CHECK_THAT(length(centres[std::size_t(found)] - p), test::Near(best, 1e-15, 0));
+    }
+    CHECK(CellLocator(std::vector<Vec3>{}).nearest({0, 0, 0}) == -1);
+    // Centres in one plane (a planar mesh) and on one line: still exact.
+    for (const double spreadY : {1.0, 0.0}) {
+        std::vector<Vec3> flat;
+        for (int i = 0; i < 2000; ++i) flat.push_back({u(rng), spreadY * 0.4 * u(rng), 0.025});
+        const CellLocator planar(flat);
+        for (int q = 0; q < 200; ++q) {
+            const Vec3 p{u(rng), 0.4 * u(rng), 0.025 + 0.01 * (u(rng) - 0.5)};
+            double best = 1e300;
+            for (const Vec3& c : flat) best = std::min(best, length(c - p));
+            const std::int32_t found = planar.nearest(p);
+            REQUIRE(found >= 0);
+            CHECK_THAT(length(flat[std::size_t(found)] - p), test::Near(best, 1e-15, 0));
+        }
+    }
+}
+
+namespace {
+
+/// A uniform flow on a lattice of cell centres filling `box` (a synthetic snapshot).
+std::shared_ptr<FlowSnapshot> uniformFlow(const Aabb& box, const Vec3& velocity, int n) {
+    std::vector<Vec3> centres;
+    for (int k = 0; k < n; ++k)
+        for (int j = 0; j < n; ++j)
+            for (int i = 0; i < n; ++i) {
+                Vec3 p;
+                for (int a = 0; a < 3; ++a) p[a] = box.min[a] + ((a == 0 ? i : a == 1 ? j : k) + 0.5) / n * box.extent()[a];
+                centres.push_back(p);
+            }
+    auto snap = std::make_shared<FlowSnapshot>();
+    snap->cells = std::make_shared<CellLocator>(centres);
+    snap->velocity.assign(centres.size(), velocity);
+    snap->pressure.resize(centres.size());
+    for (std::size_t c = 0; c < centres.size(); ++c) snap->pressure[c] = float(centres[c].x);
+    snap->cellCount = std::int32_t(centres.size());
+    snap->domain = box;
+    return snap;
+}
+
+/// Rows of the slice image that are mostly streamline white.
+int whiteRows(const render::SliceImage& img) {
+    int rows = 0;
+    for (int j = 0; j < img.height; ++j) {
+        int white = 0;
+        for (int i = 0; i < img.width; ++i) {
+            const std::uint8_t* px = &img.rgba[4 * (std::size_t(j) * std::size_t(img.width) + std::size_t(i))];
+            white += px[0] == 245 && px[1] == 245 && px[2] == 245;
+        }
+        rows += white > img.width / 3;
+    }
+    return rows;
+}
+
+}  // namespace
+
+TEST_CASE("viewer: flow fields on the slice, streamlines along the flow, periodic wrap", "[viewer][flow]") {
+    test::TempDir dir;
+    Tool t;
+    t.shape = ToolShape::Sphere;
+    t.radius = 0.1;
+    t.center = {0.5, 0.5, 0.5};
+    render::MockRenderer mock;
+    Viewer v(&mock);
+    v.resize(400, 300);
+    v.adoptDocument([&] {
+        Document d;
+        d.setBase(LevelSet::fromTool(t, 1.0 / 64), "sphere");
+        return d;
+    }());
+    const Aabb box{{0, 0, 0}, {1, 1, 1}};
+    v.showFlowSnapshot(uniformFlow(box, {1, 0, 0}, 24));
+    v.slice.visible = true;
+    v.slice.axis = 2;
+    v.slice.field = SliceField::Speed;
+    v.slice.seeds = 8;
+    v.markSliceChanged();
+    v.render();
+    REQUIRE(mock.slice.visible);
+    // The slice spans the flow domain, not the geometry's box.
+    CHECK_THAT(double(mock.slice.corners[0].x), test::Near(0.0, 1e-6, 0));
+    CHECK_THAT(double(mock.slice.corners[2].y), test::Near(1.0, 1e-6, 0));
+    CHECK_THAT(v.sliceRange().first, test::Near(1.0, 1e-12, 0));
+    // Uniform flow along x: each seed gives a straight horizontal line (the one through the
+    // sphere stops at it and goes on behind it only if seeded there, so 7 or 8 full rows).
+    CHECK(v.streamlinePixels() > 0);
+    const int rows = whiteRows(mock.slice);
+    CHECK(rows >= 6);
+    CHECK(rows <= 8);
+    v.slice.streamlines = false;
+    v.markSliceChanged();
+    v.render();
+    CHECK(v.streamlinePixels() == 0);
+    CHECK(whiteRows(mock.slice) == 0);
+
+    // Diagonal flow: lines leave through the top; along a periodic y they come back in at
+    // the bottom and cover more of the picture.
+    v.slice.streamlines = true;
+    v.showFlowSnapshot(uniformFlow(box, {1, 1, 0}, 24));
+    v.render();
+    const std::size_t open = v.streamlinePixels();
+    auto periodic = uniformFlow(box, {1, 1, 0}, 24);
+    periodic->periodic = {false, true, false};
+    v.showFlowSnapshot(periodic);
+    v.render();
+    CHECK(v.streamlinePixels() > open + open / 2);
+    // Pressure colours the surface through the nearest cells.
+    const std::size_t before = mock.scalarUpdates;
+    v.setSurfaceColour(SurfaceColour::Pressure);
+    CHECK(mock.scalarUpdates > before);
+}
+
+namespace {
+
+/// Updates and renders until `done` or the timeout; returns whether it got there.
+template <class Done>
+bool pump(Viewer& v, double seconds, Done done) {
+    const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+    while (std::chrono::steady_clock::now() < until) {
+        v.update();
+        v.render();
+        if (done()) return true;
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    return false;
+}
+
+}  // namespace
+
+TEST_CASE("viewer: the background worker meshes, iterates, follows edits and carries the solution over", "[viewer][flow][worker]") {
+    test::TempDir dir;
+    writeChannel(dir, channelCase("", "max_iterations = 100000\ntolerance = 1.0e-30\n"));  // runs until stopped
+    render::MockRenderer mock;
+    Viewer v(&mock);
+    v.resize(400, 300);
+    v.open(dir.file("case.toml"), true);
+    REQUIRE(v.hasGeometry());
+    REQUIRE(v.flow() != nullptr);
+    REQUIRE(pump(v, 60, [&] { return v.flowSnapshot() && v.flowSnapshot()->iteration >= 10; }));
+    const FlowSnapshot first = *v.flowSnapshot();
+    CHECK(first.cellCount > 300);
+    CHECK(first.status == solver::SolverStatus::Running);
+    CHECK(first.iterationsPerSecond > 0);
+    CHECK(v.editToFirstField > 0);
+    // The channel flow is there: positive streamwise velocity at the channel's middle.
+    const std::int32_t mid = first.cells->nearest({0.8, 0.2, 0.025});
+    CHECK(first.velocity[std::size_t(mid)].x > 0.5);
+
+    // Pause: the iteration count stops.
+    v.flow()->setRunning(false);
+    REQUIRE(pump(v, 5, [&] { return false; }) == false);
+    const int paused = v.flowSnapshot()->iteration;
+    REQUIRE(pump(v, 1, [&] { return false; }) == false);
+    CHECK(v.flowSnapshot()->iteration == paused);
+    v.flow()->setRunning(true);
+
+    // An edit: a box tool widens the obstacle. The worker remeshes and carries the old
+    // solution over, so the first field of the new geometry is already a channel flow.
+    Tool grow;
+    grow.shape = ToolShape::Box;
+    grow.center = {0.25, 0.2, 0.025};
+    grow.radius = 0.05;  // half-widths in x and z (the slab is 0.05 thick), y from the length
+    grow.length = 0.2;
+    grow.operation = ToolOperation::Add;
+    const std::uint64_t before = v.doc.version();
+    v.pushEdit(grow);
+    REQUIRE(pump(v, 60, [&] { return v.flowSnapshot() && v.flowSnapshot()->geometryVersion > before; }));
+    const FlowSnapshot& after = *v.flowSnapshot();
+    CHECK(after.cellCount != first.cellCount);
+    CHECK(after.iteration <= 5);  // a new solver, started from the mapped fields
+    CHECK(after.velocity[std::size_t(after.cells->nearest({0.8, 0.2, 0.025}))].x > 0.5);
+    CHECK(v.editToFirstField > 0);
+    CHECK(v.editToFirstField < 30);
+    // Reset: back to the initial fields on the same mesh.
+    v.flow()->reset();
+    REQUIRE(pump(v, 30, [&] { return v.flowSnapshot()->iteration < after.iteration || v.flowSnapshot()->iteration <= 2; }));
+}
