@@ -7,6 +7,7 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <sstream>
 
@@ -33,7 +34,38 @@ void forCells(std::int32_t n, F&& f) {
     });
 }
 
+template <typename F>
+void forFaces(std::size_t n, F&& f) {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
+        for (std::size_t i = r.begin(); i != r.end(); ++i) f(i);
+    });
+}
+
+/// Calls internal(face, isOwner) for the internal faces of cell c in the mesh's fixed order
+/// (the gather half of a face loop: each cell sums its own faces, so the loop over cells
+/// runs in parallel without races and gives the same bits on any number of threads).
+template <typename Internal>
+void forInternalFacesOf(const FvMesh& m, std::size_t c, Internal&& internal) {
+    for (std::int64_t k = m.cellFaceStart[c]; k < m.cellFaceStart[c + 1]; ++k) {
+        const std::int64_t ref = m.cellFaces[std::size_t(k)];
+        if (ref >= 0) internal(std::size_t(ref), m.internal[std::size_t(ref)].owner == std::int32_t(c));
+    }
+}
+
 double component(const Vec3& v, int c) { return c == 0 ? v.x : (c == 1 ? v.y : v.z); }
+
+/// Adds the seconds since the last call (or construction) to a counter.
+class StageClock {
+public:
+    void charge(double& counter) {
+        const auto now = std::chrono::steady_clock::now();
+        counter += std::chrono::duration<double>(now - last_).count();
+        last_ = now;
+    }
+
+private:
+    std::chrono::steady_clock::time_point last_ = std::chrono::steady_clock::now();
+};
 
 /// Pattern of a face-based matrix: each internal face couples owner and neighbour both ways.
 SparseMatrix facePattern(const FvMesh& m) {
@@ -145,23 +177,30 @@ Vec3 FlowSolver::boundaryVelocity(std::int32_t b) const {
 }
 
 double FlowSolver::normalisedResidual(const SparseMatrix& A, const std::vector<double>& b, const std::vector<double>& x) const {
-    // OpenFOAM's normalisation: Σ|b - Ax| / (Σ|Ax - A x̄| + Σ|b - A x̄| + tiny), x̄ = mean(x).
-    std::vector<double> Ax;
+    // OpenFOAM's normalisation: Σ|b - Ax| / (Σ|Ax - A x̄| + Σ|b - A x̄| + tiny), x̄ = mean(x);
+    // A x̄ is x̄ times the row sums. Sums in fixed order (deterministic).
+    const std::size_t n = x.size();
+    // Work vectors kept per calling thread; the lambdas below must see the caller's through
+    // references (a thread_local named inside a TBB task would be the worker's own).
+    static thread_local std::vector<double> workAx, workResidual, workScale;
+    std::vector<double>&Ax = workAx, &residual = workResidual, &scale = workScale;
     A.multiply(x, Ax);
-    double mean = 0;
-    for (double v : x) mean += v;
-    mean /= double(std::max<std::size_t>(x.size(), 1));
-    std::vector<double> ones(x.size(), mean), Am;
-    A.multiply(ones, Am);
-    double r = 0, n = 0;
-    for (std::size_t i = 0; i < x.size(); ++i) {
-        r += std::fabs(b[i] - Ax[i]);
-        n += std::fabs(Ax[i] - Am[i]) + std::fabs(b[i] - Am[i]);
-    }
-    return r / (n + 1e-300);
+    residual.resize(n);
+    scale.resize(n);
+    const double mean = solver::sum(x) / double(std::max<std::size_t>(n, 1));
+    forCells(std::int32_t(n), [&](std::int32_t i) {
+        const std::size_t c = std::size_t(i);
+        double rowSum = A.diagonal[c];
+        for (std::int64_t k = A.start[c]; k < A.start[c + 1]; ++k) rowSum += A.value[std::size_t(k)];
+        const double Am = mean * rowSum;
+        residual[c] = b[c] - Ax[c];
+        scale[c] = std::fabs(Ax[c] - Am) + std::fabs(b[c] - Am);
+    });
+    return norm1(residual) / (norm1(scale) + 1e-300);
 }
 
 void FlowSolver::assembleMomentum() {
+    StageClock clock;
     const std::size_t n = std::size_t(mesh_.cellCount);
     const double nu = settings_.viscosity;
     // Gradients of U (for deferred correction and non-orthogonal diffusion) and of p.
@@ -179,40 +218,48 @@ void FlowSolver::assembleMomentum() {
     leastSquaresGradient(mesh_, p_.data(), 1, 0, [&](std::int32_t b, int) {
         return boundaryType_[std::size_t(b)] == BoundaryType::PressureOutlet ? boundaryPressure_[std::size_t(b)] : p_[std::size_t(mesh_.boundary[std::size_t(b)].owner)];
     }, gradP_);
+    clock.charge(profile_.gradients);
 
     std::fill(A_.value.begin(), A_.value.end(), 0.0);
-    std::fill(A_.diagonal.begin(), A_.diagonal.end(), 0.0);
-    for (int c = 0; c < 3; ++c) {
-        std::fill(diag_[c].begin(), diag_[c].end(), 0.0);
-        std::fill(source_[c].begin(), source_[c].end(), 0.0);
-    }
-    // Internal faces (serial: scattered writes; the cost is small next to the solves).
-    for (std::size_t fi = 0; fi < mesh_.internal.size(); ++fi) {
+    for (int c = 0; c < 3; ++c) std::fill(diag_[c].begin(), diag_[c].end(), 0.0);
+    // Internal faces in two parallel passes: per face the coefficients and the explicit
+    // fluxes (non-orthogonal diffusion, deferred high-order convection), then per cell the
+    // sums over its faces.
+    const std::size_t nf = mesh_.internal.size();
+    faceDiffusion_.resize(nf);
+    for (auto& t : faceSource_) t.resize(nf);
+    forFaces(nf, [&](std::size_t fi) {
         const auto& f = mesh_.internal[fi];
         const std::size_t P = std::size_t(f.owner), N = std::size_t(f.neighbour);
         const double F = flux_[fi];
-        const double D = nu * f.coefficient;
-        A_.value[std::size_t(entryPN_[fi])] += -D - std::max(-F, 0.0);
-        A_.value[std::size_t(entryNP_[fi])] += -D - std::max(F, 0.0);
-        A_.diagonal[P] += D + std::max(F, 0.0);
-        A_.diagonal[N] += D + std::max(-F, 0.0);
+        faceDiffusion_[fi] = nu * f.coefficient;
         for (int c = 0; c < 3; ++c) {
             const Vec3 gf = f.weight * gradU[c][P] + (1 - f.weight) * gradU[c][N];
-            const double nonOrth = nu * dot(f.correction, gf);
-            source_[c][P] += nonOrth;
-            source_[c][N] -= nonOrth;
+            double explicitFlux = nu * dot(f.correction, gf);  // into the owner
             if (settings_.secondOrder && F != 0) {
                 const bool fromOwner = F > 0;
                 const std::size_t up = fromOwner ? P : N;
                 const double uU = component(U_[up], c), uD = component(U_[fromOwner ? N : P], c);
                 const Vec3 r = fromOwner ? (f.centre - mesh_.centre[P]) : (f.centre - (mesh_.centre[P] + f.delta));
                 const double ho = std::clamp(uU + dot(gradU[c][up], r), std::min(uU, uD), std::max(uU, uD));
-                const double corr = F * (ho - uU);
-                source_[c][P] -= corr;
-                source_[c][N] += corr;
+                explicitFlux -= F * (ho - uU);
             }
+            faceSource_[std::size_t(c)][fi] = explicitFlux;
         }
-    }
+    });
+    forCells(mesh_.cellCount, [&](std::int32_t i) {
+        const std::size_t c = std::size_t(i);
+        double diagonal = 0, src[3] = {0, 0, 0};
+        forInternalFacesOf(mesh_, c, [&](std::size_t fi, bool own) {
+            const double F = flux_[fi], D = faceDiffusion_[fi];
+            const double sign = own ? 1.0 : -1.0;
+            diagonal += D + std::max(sign * F, 0.0);
+            A_.value[std::size_t(own ? entryPN_[fi] : entryNP_[fi])] += -D - std::max(-sign * F, 0.0);
+            for (int k = 0; k < 3; ++k) src[k] += sign * faceSource_[std::size_t(k)][fi];
+        });
+        A_.diagonal[c] = diagonal;
+        for (int k = 0; k < 3; ++k) source_[k][c] = src[k];
+    });
     // Boundary faces.
     for (std::size_t b = 0; b < mesh_.boundary.size(); ++b) {
         const auto& bf = mesh_.boundary[b];
@@ -264,9 +311,11 @@ void FlowSolver::assembleMomentum() {
         const double aP = A_.diagonal[c] / alpha;
         rAU_[c] = V / std::max(aP - h1, 1e-12 * aP);
     });
+    clock.charge(profile_.assembly);
 }
 
 void FlowSolver::solveMomentum() {
+    StageClock clock;
     const std::size_t n = std::size_t(mesh_.cellCount);
     double* residual[3] = {&residuals_.ux, &residuals_.uy, &residuals_.uz};
     SparseMatrix Ak = A_;
@@ -275,23 +324,27 @@ void FlowSolver::solveMomentum() {
         std::vector<double> x(n);
         for (std::size_t i = 0; i < n; ++i) x[i] = component(U_[i], c);
         *residual[c] = normalisedResidual(Ak, source_[c], x);
-        solveBiCGStab(Ak, source_[c], x, 0.05, 50);
+        profile_.momentumIterations += solveBiCGStab(Ak, source_[c], x, 0.05, 50).iterations;
         for (std::size_t i = 0; i < n; ++i) (c == 0 ? U_[i].x : c == 1 ? U_[i].y : U_[i].z) = x[i];
     }
+    clock.charge(profile_.momentum);
 }
 
 void FlowSolver::pressureCorrection() {
+    StageClock clock;
     const std::size_t n = std::size_t(mesh_.cellCount);
     // Rhie–Chow face fluxes from the momentum predictor.
     std::vector<Vec3> gradP;
     leastSquaresGradient(mesh_, p_.data(), 1, 0, [&](std::int32_t b, int) {
         return boundaryType_[std::size_t(b)] == BoundaryType::PressureOutlet ? boundaryPressure_[std::size_t(b)] : p_[std::size_t(mesh_.boundary[std::size_t(b)].owner)];
     }, gradP);
-    std::vector<double> faceD(mesh_.internal.size());
+    const std::size_t nf = mesh_.internal.size();
+    std::vector<double>& faceD = faceD_;
+    std::vector<double>& rhs = rhs_;
+    faceD.resize(nf);
+    rhs.resize(n);
     std::fill(P_.value.begin(), P_.value.end(), 0.0);
-    std::fill(P_.diagonal.begin(), P_.diagonal.end(), 0.0);
-    std::vector<double> rhs(n, 0.0);
-    for (std::size_t fi = 0; fi < mesh_.internal.size(); ++fi) {
+    forFaces(nf, [&](std::size_t fi) {
         const auto& f = mesh_.internal[fi];
         const std::size_t P = std::size_t(f.owner), N = std::size_t(f.neighbour);
         const double d = f.weight * rAU_[P] + (1 - f.weight) * rAU_[N];
@@ -300,18 +353,22 @@ void FlowSolver::pressureCorrection() {
         const Vec3 ortho = f.delta * f.coefficient;
         // Rhie–Chow, with the under-relaxation made consistent (Majumdar 1988): the converged
         // fluxes do not depend on the relaxation factor.
-        const double F = dot(uf, f.area) - d * (f.coefficient * (p_[N] - p_[P]) - dot(gpf, ortho)) +
-                         (1 - settings_.relaxVelocity) * (flux_[fi] - interpolatedFlux_[fi]);
-        flux_[fi] = F;
-        const double a = d * f.coefficient;
-        faceD[fi] = a;
-        P_.value[std::size_t(entryPN_[fi])] -= a;
-        P_.value[std::size_t(entryNP_[fi])] -= a;
-        P_.diagonal[P] += a;
-        P_.diagonal[N] += a;
-        rhs[P] -= F;
-        rhs[N] += F;
-    }
+        flux_[fi] = dot(uf, f.area) - d * (f.coefficient * (p_[N] - p_[P]) - dot(gpf, ortho)) +
+                    (1 - settings_.relaxVelocity) * (flux_[fi] - interpolatedFlux_[fi]);
+        faceD[fi] = d * f.coefficient;
+    });
+    forCells(mesh_.cellCount, [&](std::int32_t i) {
+        const std::size_t c = std::size_t(i);
+        double diagonal = 0, r = 0;
+        forInternalFacesOf(mesh_, c, [&](std::size_t fi, bool own) {
+            const double a = faceD[fi];
+            P_.value[std::size_t(own ? entryPN_[fi] : entryNP_[fi])] -= a;
+            diagonal += a;
+            r += own ? -flux_[fi] : flux_[fi];
+        });
+        P_.diagonal[c] = diagonal;
+        rhs[c] = r;
+    });
     std::vector<double> outletD(mesh_.boundary.size(), 0.0);
     for (std::size_t b = 0; b < mesh_.boundary.size(); ++b) {
         const auto& bf = mesh_.boundary[b];
@@ -331,22 +388,18 @@ void FlowSolver::pressureCorrection() {
         }
     }
     // Continuity residual: the imbalance the correction has to remove, normalised.
-    std::vector<double> zero(n, 0.0);
-    double imbalance = 0, scale = 0;
-    for (std::size_t i = 0; i < n; ++i) imbalance += std::fabs(rhs[i]);
-    for (double F : flux_) scale += std::fabs(F);
-    for (double F : bflux_) scale += std::fabs(F);
-    residuals_.continuity = imbalance / (scale + 1e-300);
+    residuals_.continuity = norm1(rhs) / (norm1(flux_) + norm1(bflux_) + 1e-300);
 
     if (!amg_) amg_ = std::make_unique<AmgPreconditioner>(P_, closed_);
     else amg_->update(P_);
-    std::vector<double> pc(n, 0.0);
-    solveCg(P_, *amg_, rhs, pc, 0.02, 100, closed_);
+    std::vector<double>& pc = pc_;
+    pc.assign(n, 0.0);
+    profile_.pressureIterations += solveCg(P_, *amg_, rhs, pc, 0.02, 100, closed_).iterations;
     // Correct fluxes, pressure, velocity.
-    for (std::size_t fi = 0; fi < mesh_.internal.size(); ++fi) {
+    forFaces(nf, [&](std::size_t fi) {
         const auto& f = mesh_.internal[fi];
         flux_[fi] -= faceD[fi] * (pc[std::size_t(f.neighbour)] - pc[std::size_t(f.owner)]);
-    }
+    });
     for (std::size_t b = 0; b < mesh_.boundary.size(); ++b)
         if (boundaryType_[b] == BoundaryType::PressureOutlet) bflux_[b] -= outletD[b] * (0.0 - pc[std::size_t(mesh_.boundary[b].owner)]);
     std::vector<Vec3> gradPc;
@@ -359,17 +412,20 @@ void FlowSolver::pressureCorrection() {
         p_[c] += ap * pc[c];
         U_[c] -= rAU_[c] * gradPc[c];
     });
-    for (std::size_t fi = 0; fi < mesh_.internal.size(); ++fi) {
+    forFaces(nf, [&](std::size_t fi) {
         const auto& f = mesh_.internal[fi];
         interpolatedFlux_[fi] = dot(f.weight * U_[std::size_t(f.owner)] + (1 - f.weight) * U_[std::size_t(f.neighbour)], f.area);
-    }
+    });
+    clock.charge(profile_.pressure);
 }
 
 bool FlowSolver::iterate() {
     if (status_ == SolverStatus::Diverged) return false;
+    const auto start = std::chrono::steady_clock::now();
     assembleMomentum();
     solveMomentum();
     pressureCorrection();
+    profile_.total += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     ++iteration_;
     history_.push_back(residuals_);
     // Divergence guard: NaN anywhere, or speeds far beyond anything prescribed.

@@ -33,7 +33,7 @@ struct FlowSettings {
     double viscosity = 1e-3;  ///< kinematic
     int maxIterations = 2000;
     double tolerance = 1e-6;  ///< on the normalised residuals
-    double relaxVelocity = 0.8;
+    double relaxVelocity = 0.9;
     double relaxPressure = 1.0;  ///< SIMPLEC
     bool secondOrder = true;
     Vec3 initialVelocity;
@@ -55,6 +55,12 @@ struct PatchFlow {
 };
 
 enum class SolverStatus { Running, Converged, MaxIterations, Diverged };
+
+/// Where the time of the iterations so far went (seconds, and linear-solver iterations).
+struct SolverProfile {
+    double gradients = 0, assembly = 0, momentum = 0, pressure = 0, total = 0;
+    std::int64_t momentumIterations = 0, pressureIterations = 0;
+};
 
 class FlowSolver {
 public:
@@ -79,6 +85,7 @@ public:
     std::vector<double> pressure() const;
     const FvMesh& mesh() const { return mesh_; }
     const FlowSettings& settings() const { return settings_; }
+    const SolverProfile& profile() const { return profile_; }
 
     std::vector<PatchFlow> patchFlows() const;
     /// Forces on all patches of wall type whose name is `patch` (pressure + viscous), N.
@@ -104,6 +111,8 @@ private:
     SparseMatrix A_;               ///< momentum (shared off-diagonals)
     std::vector<double> diag_[3], source_[3];
     std::vector<double> rAU_;      ///< V / (a_P - H1): SIMPLEC
+    std::vector<double> faceDiffusion_, faceSource_[3];  ///< per internal face, assembly work arrays
+    std::vector<double> faceD_, rhs_, pc_;               ///< pressure correction work arrays
     std::vector<Vec3> gradP_;
     SparseMatrix P_;               ///< pressure correction pattern
     std::vector<std::int64_t> entryPN_, entryNP_;  ///< per internal face: where (P,N) and (N,P) sit in A_ and P_
@@ -115,6 +124,7 @@ private:
     SolverStatus status_ = SolverStatus::Running;
     std::string message_;
     double referenceVelocity_ = 1;
+    SolverProfile profile_;
 };
 
 }  // namespace flowsculpt::solver

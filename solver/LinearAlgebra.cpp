@@ -70,6 +70,10 @@ double dot(const std::vector<double>& a, const std::vector<double>& b) {
     return deterministicSum(std::int64_t(a.size()), [&](std::int64_t i) { return a[std::size_t(i)] * b[std::size_t(i)]; });
 }
 
+double sum(const std::vector<double>& a) {
+    return deterministicSum(std::int64_t(a.size()), [&](std::int64_t i) { return a[std::size_t(i)]; });
+}
+
 double norm1(const std::vector<double>& a) {
     return deterministicSum(std::int64_t(a.size()), [&](std::int64_t i) { return std::fabs(a[std::size_t(i)]); });
 }
@@ -78,10 +82,19 @@ SolveStats solveBiCGStab(const SparseMatrix& A, const std::vector<double>& b, st
     const std::size_t n = std::size_t(A.rows);
     SolveStats st;
     x.resize(n, 0.0);
-    std::vector<double> r(n), rhat, p(n, 0.0), v(n, 0.0), s(n), t(n), y(n), z(n), Ax(n);
+    // Work vectors kept between calls (the solver calls this three times per iteration):
+    // no allocation, no page zeroing; p and v must start at zero.
+    // (References to the caller's thread_local vectors: inside TBB tasks a thread_local
+    // named directly would be the worker thread's own.)
+    static thread_local std::vector<double> work[9];
+    std::vector<double>&r = work[0], &rhat = work[1], &p = work[2], &v = work[3], &s = work[4], &t = work[5], &y = work[6], &z = work[7],
+                        &Ax = work[8];
+    for (auto* w : {&r, &rhat, &s, &t, &y, &z, &Ax}) w->resize(n);
+    p.assign(n, 0.0);
+    v.assign(n, 0.0);
     A.multiply(x, Ax);
     forRows(std::int64_t(n), [&](std::int64_t i) { r[std::size_t(i)] = b[std::size_t(i)] - Ax[std::size_t(i)]; });
-    rhat = r;
+    std::copy(r.begin(), r.end(), rhat.begin());
     const double r0 = std::sqrt(dot(r, r));
     const double bn = std::sqrt(dot(b, b));
     st.initialResidual = bn > 0 ? r0 / bn : 0;
@@ -130,6 +143,10 @@ struct AmgPreconditioner::Level {
     std::vector<std::int64_t> offMap, diagMap;
     std::vector<std::int32_t> aggregate;  ///< fine row -> coarse row (to the next level)
     std::int32_t coarseRows = 0;
+    /// The fine rows of each coarse row, ascending (restriction as a parallel gather).
+    std::vector<std::int32_t> memberStart, members;
+    /// Work vectors of the V-cycle on this level (the cycle allocates nothing).
+    mutable std::vector<double> x, b, Ax;
     std::vector<double> invDiagonal;
     // Coarsest level: dense LU (row-major) with pivots.
     std::vector<double> lu;
@@ -233,12 +250,20 @@ AmgPreconditioner::AmgPreconditioner(const SparseMatrix& A, bool singular) : sin
     auto level = std::make_unique<Level>();
     level->A = A;
     levels_.push_back(std::move(level));
-    while (levels_.back()->A.rows > 400 && levels_.size() < 25) {
+    while (levels_.back()->A.rows > 64 && levels_.size() < 25) {
         Level& L = *levels_.back();
         std::int32_t nc = 0;
         L.aggregate = aggregateRows(L.A, nc);
         if (nc >= L.A.rows * 0.9) break;  // no longer coarsening
         L.coarseRows = nc;
+        L.memberStart.assign(std::size_t(nc) + 1, 0);
+        for (std::int32_t a : L.aggregate) ++L.memberStart[std::size_t(a) + 1];
+        for (std::size_t I = 0; I < std::size_t(nc); ++I) L.memberStart[I + 1] += L.memberStart[I];
+        L.members.resize(L.aggregate.size());
+        {
+            std::vector<std::int32_t> fill(L.memberStart.begin(), L.memberStart.end() - 1);
+            for (std::int32_t i = 0; i < L.A.rows; ++i) L.members[std::size_t(fill[std::size_t(L.aggregate[std::size_t(i)])]++)] = i;
+        }
         auto next = std::make_unique<Level>();
         next->A = galerkin(L.A, L.aggregate, nc, L.offMap, L.diagMap);
         galerkinValues(L.A, L.offMap, L.diagMap, next->A);
@@ -304,9 +329,11 @@ std::int64_t AmgPreconditioner::operatorComplexityCells() const {
 void AmgPreconditioner::cycle(std::size_t l, const std::vector<double>& b, std::vector<double>& x) const {
     const Level& L = *levels_[l];
     const std::size_t n = std::size_t(L.A.rows);
+    x.resize(n);
     if (l + 1 == levels_.size()) {
         // Direct solve on the coarsest level.
-        std::vector<double> y = b;
+        std::vector<double>& y = x;
+        y.assign(b.begin(), b.end());
         if (singular_ && n > 0) y[0] = 0.0;
         for (std::size_t k = 0; k < n; ++k) std::swap(y[k], y[std::size_t(L.pivot[k])]);
         for (std::size_t i = 0; i < n; ++i)
@@ -315,27 +342,36 @@ void AmgPreconditioner::cycle(std::size_t l, const std::vector<double>& b, std::
             for (std::size_t j = i + 1; j < n; ++j) y[i] -= L.lu[i * n + j] * y[j];
             y[i] /= L.lu[i * n + i];
         }
-        x = y;
         return;
     }
     const double omega = 0.67;
-    std::vector<double> r(n), Ax(n);
-    x.assign(n, 0.0);
-    auto smooth = [&](int sweeps) {
-        for (int s = 0; s < sweeps; ++s) {
-            L.A.multiply(x, Ax);
-            forRows(std::int64_t(n), [&](std::int64_t i) { x[std::size_t(i)] += omega * L.invDiagonal[std::size_t(i)] * (b[std::size_t(i)] - Ax[std::size_t(i)]); });
-        }
+    const int pre = 2, post = 2;  // damped Jacobi sweeps
+    std::vector<double>& Ax = L.Ax;
+    Ax.resize(n);
+    // Damped Jacobi from x = 0: the first sweep needs no product.
+    forRows(std::int64_t(n), [&](std::int64_t i) { x[std::size_t(i)] = omega * L.invDiagonal[std::size_t(i)] * b[std::size_t(i)]; });
+    auto sweep = [&] {
+        L.A.multiply(x, Ax);
+        forRows(std::int64_t(n), [&](std::int64_t i) { x[std::size_t(i)] += omega * L.invDiagonal[std::size_t(i)] * (b[std::size_t(i)] - Ax[std::size_t(i)]); });
     };
-    smooth(2);
+    for (int k = 1; k < pre; ++k) sweep();
     L.A.multiply(x, Ax);
-    std::vector<double> rc(std::size_t(L.coarseRows), 0.0), xc;
-    for (std::size_t i = 0; i < n; ++i) rc[std::size_t(L.aggregate[i])] += b[i] - Ax[i];  // serial: fixed order
-    cycle(l + 1, rc, xc);
+    // Restriction: each coarse row sums its members' residuals in ascending order.
+    const Level& C = *levels_[l + 1];
+    C.b.resize(std::size_t(L.coarseRows));
+    forRows(std::int64_t(L.coarseRows), [&](std::int64_t I) {
+        double sum = 0;
+        for (std::int32_t k = L.memberStart[std::size_t(I)]; k < L.memberStart[std::size_t(I) + 1]; ++k) {
+            const std::size_t i = std::size_t(L.members[std::size_t(k)]);
+            sum += b[i] - Ax[i];
+        }
+        C.b[std::size_t(I)] = sum;
+    });
+    cycle(l + 1, C.b, C.x);
     // Unsmoothed aggregation under-corrects smooth errors; a scaled correction helps.
     const double scale = 1.5;
-    forRows(std::int64_t(n), [&](std::int64_t i) { x[std::size_t(i)] += scale * xc[std::size_t(L.aggregate[std::size_t(i)])]; });
-    smooth(2);
+    forRows(std::int64_t(n), [&](std::int64_t i) { x[std::size_t(i)] += scale * C.x[std::size_t(L.aggregate[std::size_t(i)])]; });
+    for (int k = 0; k < post; ++k) sweep();
 }
 
 void AmgPreconditioner::apply(const std::vector<double>& r, std::vector<double>& z) const { cycle(0, r, z); }
@@ -345,13 +381,15 @@ SolveStats solveCg(const SparseMatrix& A, const AmgPreconditioner& M, const std:
     const std::size_t n = std::size_t(A.rows);
     SolveStats st;
     x.resize(n, 0.0);
-    std::vector<double> b = bIn;
+    static thread_local std::vector<double> work[5];  // see solveBiCGStab
+    std::vector<double>&b = work[0], &r = work[1], &z = work[2], &p = work[3], &Ap = work[4];
+    b.assign(bIn.begin(), bIn.end());
+    for (auto* w : {&r, &z, &p, &Ap}) w->resize(n);
     auto removeMean = [&](std::vector<double>& v) {
         const double mean = deterministicSum(std::int64_t(n), [&](std::int64_t i) { return v[std::size_t(i)]; }) / double(std::max<std::size_t>(n, 1));
         forRows(std::int64_t(n), [&](std::int64_t i) { v[std::size_t(i)] -= mean; });
     };
     if (singular) removeMean(b);
-    std::vector<double> r(n), z, p, Ap(n);
     A.multiply(x, Ap);
     forRows(std::int64_t(n), [&](std::int64_t i) { r[std::size_t(i)] = b[std::size_t(i)] - Ap[std::size_t(i)]; });
     const double r0 = std::sqrt(dot(r, r));
@@ -360,7 +398,7 @@ SolveStats solveCg(const SparseMatrix& A, const AmgPreconditioner& M, const std:
     if (r0 == 0 || bn == 0) return st;
     M.apply(r, z);
     if (singular) removeMean(z);
-    p = z;
+    std::copy(z.begin(), z.end(), p.begin());
     double rz = dot(r, z);
     double res = r0;
     for (int it = 0; it < maxIter && res > relTol * r0; ++it) {

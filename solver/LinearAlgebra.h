@@ -27,6 +27,7 @@ struct SparseMatrix {
 
 double dot(const std::vector<double>& a, const std::vector<double>& b);
 double norm1(const std::vector<double>& a);
+double sum(const std::vector<double>& a);  ///< in a fixed order
 
 struct SolveStats {
     int iterations = 0;
@@ -45,7 +46,7 @@ public:
     /// New values on the same sparsity pattern: keeps the aggregates, recomputes the coarse
     /// operators (cheaper than a new hierarchy; the pressure matrix changes every iteration).
     void update(const SparseMatrix& A);
-    /// One V-cycle: z ≈ A⁻¹ r.
+    /// One V-cycle: z ≈ A⁻¹ r. Uses work vectors of the hierarchy: one caller at a time.
     void apply(const std::vector<double>& r, std::vector<double>& z) const;
     int levels() const;
     std::int64_t operatorComplexityCells() const;  ///< unknowns summed over levels

@@ -2,6 +2,10 @@
 add_executable(bench_engine bench_engine.cpp)
 target_link_libraries(bench_engine PRIVATE engine flowsculpt_warnings)
 target_compile_definitions(bench_engine PRIVATE FLOWSCULPT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_executable(bench_solver bench_solver.cpp)
+target_include_directories(bench_solver PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_link_libraries(bench_solver PRIVATE solver engine flowsculpt_warnings)
+target_compile_definitions(bench_solver PRIVATE FLOWSCULPT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 if(FLOWSCULPT_BUILD_GUI)
   add_executable(bench_viewer bench_viewer.cpp)
   target_link_libraries(bench_viewer PRIVATE flowsculpt_app flowsculpt_warnings)
@@ -13,6 +17,7 @@ add_custom_target(bench
   COMMAND ${CMAKE_COMMAND} -E env GLIBC_TUNABLES=glibc.malloc.hugetlb=1 $<TARGET_FILE:bench_engine>
   ${viewer_bench}
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bench_mesher.sh $<TARGET_FILE:flowsculpt>
-  DEPENDS bench_engine flowsculpt $<$<BOOL:${FLOWSCULPT_BUILD_GUI}>:bench_viewer>
+  COMMAND ${CMAKE_COMMAND} -E env GLIBC_TUNABLES=glibc.malloc.hugetlb=1 $<TARGET_FILE:bench_solver>
+  DEPENDS bench_engine bench_solver flowsculpt $<$<BOOL:${FLOWSCULPT_BUILD_GUI}>:bench_viewer>
   WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
   USES_TERMINAL)

@@ -6,7 +6,12 @@
 #include "engine/OctreeMesher.h"
 #include "solver/FlowSolver.h"
 
+#include <algorithm>
 #include <cmath>
+#include <fstream>
+#include <functional>
+#include <sstream>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -79,6 +84,50 @@ double bilinear(int nx, int ny, double x, double y, const solver::FvMesh& m, Get
     const double tx = fx - i, ty = fy - j;
     auto at = [&](int a, int b) { return get(index[std::size_t(b * nx + a)]); };
     return (1 - tx) * (1 - ty) * at(i, j) + tx * (1 - ty) * at(i + 1, j) + (1 - tx) * ty * at(i, j + 1) + tx * ty * at(i + 1, j + 1);
+}
+
+/// Rows of a CSV file below its header line ('#' lines are comments).
+inline std::vector<std::vector<std::string>> readCsvRows(const std::string& path) {
+    std::ifstream in(path);
+    if (!in) throw std::runtime_error("cannot read " + path);
+    std::vector<std::vector<std::string>> rows;
+    std::string line;
+    bool header = true;
+    while (std::getline(in, line)) {
+        if (line.empty() || line[0] == '#') continue;
+        if (header) { header = false; continue; }
+        std::vector<std::string> cells;
+        std::stringstream s(line);
+        for (std::string c; std::getline(s, c, ',');) cells.push_back(c);
+        rows.push_back(cells);
+    }
+    return rows;
+}
+
+/// RMS deviation from Ghia et al. (1982) on the cavity's two centrelines, Re 100 or 400:
+/// `velocity(x, y, component)` samples the solution (component 0: u, 1: v). The table's end
+/// points are boundary values and are left out, as is the point the data file marks as a
+/// probable misprint (Re 400, x = 0.9063).
+inline double ghiaRms(const std::string& validationDir, double Re, const std::function<double(double, double, int)>& velocity) {
+    const int col = Re == 100 ? 2 : 3;
+    double sum = 0;
+    int count = 0;
+    for (const auto& row : readCsvRows(validationDir + "ghia1982_u_vertical_centerline.csv")) {
+        const double y = std::stod(row[1]), ref = std::stod(row[std::size_t(col)]);
+        if (y <= 0.0 || y >= 1.0) continue;
+        const double d = velocity(0.5, y, 0) - ref;
+        sum += d * d;
+        ++count;
+    }
+    for (const auto& row : readCsvRows(validationDir + "ghia1982_v_horizontal_centerline.csv")) {
+        const double x = std::stod(row[1]), ref = std::stod(row[std::size_t(col)]);
+        if (x <= 0.0 || x >= 1.0) continue;
+        if (Re == 400 && std::fabs(x - 0.9063) < 1e-6) continue;
+        const double d = velocity(x, 0.5, 1) - ref;
+        sum += d * d;
+        ++count;
+    }
+    return std::sqrt(sum / count);
 }
 
 }  // namespace flowsculpt::test

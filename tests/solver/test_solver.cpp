@@ -17,24 +17,6 @@ using namespace flowsculpt::solver;
 
 namespace {
 
-/// Reads a validation CSV (comments '#', header row) into rows of strings.
-std::vector<std::vector<std::string>> readCsv(const std::string& path) {
-    std::ifstream in(path);
-    REQUIRE(in.good());
-    std::vector<std::vector<std::string>> rows;
-    std::string line;
-    bool header = true;
-    while (std::getline(in, line)) {
-        if (line.empty() || line[0] == '#') continue;
-        if (header) { header = false; continue; }
-        std::vector<std::string> cells;
-        std::stringstream s(line);
-        for (std::string c; std::getline(s, c, ',');) cells.push_back(c);
-        rows.push_back(cells);
-    }
-    return rows;
-}
-
 const std::string kValidation = std::string(FLOWSCULPT_SOURCE_DIR) + "/tests/data/validation/";
 
 struct PoiseuilleResult {
@@ -124,27 +106,9 @@ double cavityRms(int n, double Re, int* iterations = nullptr) {
     REQUIRE(st == SolverStatus::Converged);
     if (iterations) *iterations = solver.iteration();
     const auto& U = solver.velocity();
-    const int col = Re == 100 ? 2 : 3;
-    double sum = 0;
-    int count = 0;
-    // The table's end points are the boundary conditions (lid and walls), not solution values.
-    for (const auto& row : readCsv(kValidation + "ghia1982_u_vertical_centerline.csv")) {
-        const double y = std::stod(row[1]), ref = std::stod(row[std::size_t(col)]);
-        if (y <= 0.0 || y >= 1.0) continue;
-        const double u = test::bilinear(n, n, 0.5, y, solver.mesh(), [&](std::int32_t c) { return U[std::size_t(c)].x; });
-        sum += (u - ref) * (u - ref);
-        ++count;
-    }
-    for (const auto& row : readCsv(kValidation + "ghia1982_v_horizontal_centerline.csv")) {
-        const double x = std::stod(row[1]), ref = std::stod(row[std::size_t(col)]);
-        if (x <= 0.0 || x >= 1.0) continue;
-        // The data file marks Re = 400, x = 0.9063 as a probable misprint in the paper: left out.
-        if (Re == 400 && std::fabs(x - 0.9063) < 1e-6) continue;
-        const double v = test::bilinear(n, n, x, 0.5, solver.mesh(), [&](std::int32_t c) { return U[std::size_t(c)].y; });
-        sum += (v - ref) * (v - ref);
-        ++count;
-    }
-    return std::sqrt(sum / count);
+    return test::ghiaRms(kValidation, Re, [&](double x, double y, int component) {
+        return test::bilinear(n, n, x, y, solver.mesh(), [&](std::int32_t c) { return component == 0 ? U[std::size_t(c)].x : U[std::size_t(c)].y; });
+    });
 }
 
 }  // namespace
@@ -237,7 +201,7 @@ CylinderForces schaeferTurek(int levels, int channel) {
 
 TEST_CASE("Schäfer–Turek 2D-1 (Re = 20): drag, lift and pressure drop on the CI grid", "[solver][cylinder]") {
     double cD = 0, cL = 0, dp = 0;
-    for (const auto& row : readCsv(kValidation + "schaefer_turek_1996_cylinder_2d.csv")) {
+    for (const auto& row : test::readCsvRows(kValidation + "schaefer_turek_1996_cylinder_2d.csv")) {
         if (row[0] != "2D-1") continue;
         if (row[1] == "cD") cD = std::stod(row[4]);
         if (row[1] == "cL") cL = std::stod(row[4]);

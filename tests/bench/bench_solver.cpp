@@ -1,0 +1,302 @@
+// Flow-solver benchmark (prints figures; asserts nothing).
+//
+//   bench_solver scaling [N ...]   3-D lid-driven cube on uniform N³ meshes (default 46, 80, 128:
+//                                  about 100k, 500k and 2.1M cells): seconds per SIMPLEC
+//                                  iteration (min over the timed ones), where the time goes,
+//                                  and the memory traffic per cell it implies at the bandwidth
+//                                  a triad measures in the same run.
+//   bench_solver simplefoam [N]    the Re = 400 cavity (Ghia et al. 1982) on an N x N slab
+//                                  (default 128), FlowSolver and OpenFOAM's simpleFoam on the
+//                                  same mesh (our OpenFOAM export): seconds until each reaches
+//                                  the same centreline accuracy, and the ratio.
+//   bench_solver                   both.
+#include "engine/MeshIO.h"
+#include "engine/OctreeMesher.h"
+#include "solver/FlowSolver.h"
+#include "solver/FvMesh.h"
+#include "solver/SolverCases.h"
+
+#include <tbb/global_control.h>
+#include <tbb/parallel_for.h>
+
+#include <malloc.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <string>
+#include <vector>
+
+using namespace flowsculpt;
+using namespace flowsculpt::solver;
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+const std::string kValidation = std::string(FLOWSCULPT_SOURCE_DIR) + "/tests/data/validation/";
+
+double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+/// STREAM-style triad a = b + s c over arrays far larger than the caches, with the threads
+/// TBB has; bytes counted as 3 × 8 per element (no write-allocate), best of 5.
+double triadBandwidth() {
+    const std::size_t n = std::size_t(1) << 25;  // 256 MiB per array
+    std::vector<double> a(n), b(n, 1.0), c(n, 2.0);
+    double best = 1e300;
+    for (int rep = 0; rep < 5; ++rep) {
+        const auto t = Clock::now();
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1 << 16), [&](const tbb::blocked_range<std::size_t>& r) {
+            for (std::size_t i = r.begin(); i != r.end(); ++i) a[i] = b[i] + 3.0 * c[i];
+        });
+        best = std::min(best, since(t));
+    }
+    return 24.0 * double(n) / best;
+}
+
+/// Heap bytes in use (the allocator keeps freed memory, so resident size would not tell).
+std::size_t heapBytes() { return mallinfo2().uordblks; }
+
+FvMesh cubeMesh(int n) {
+    MesherSettings s;
+    s.domain.min = {0, 0, 0};
+    s.domain.max = {1, 1, 1};
+    s.cells = {n, n, n};
+    s.levels = 0;
+    s.patchNames = {"left", "right", "bottom", "lid", "front", "back"};
+    return buildFvMesh(fluidRegion(buildOctreeMesh(test::emptyGeometry(), s)));
+}
+
+void scaling(const std::vector<int>& sizes) {
+    const double bandwidth = triadBandwidth();
+    std::printf("bench_solver scaling: 3-D lid-driven cube, Re = 100, SIMPLEC, %d threads\n",
+                int(tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism)));
+    std::printf("  triad bandwidth        %.1f GB/s\n", bandwidth * 1e-9);
+    std::printf("  %9s %10s %10s %9s %9s %9s %9s %8s %8s %10s\n", "cells", "s/iter", "ns/cell", "grad", "assemble", "momentum", "pressure",
+                "U its", "p its", "bytes/cell");
+    for (int n : sizes) {
+        const std::size_t before = heapBytes();
+        FvMesh mesh = cubeMesh(n);
+        const std::int32_t cells = mesh.cellCount;
+        FlowSettings fs;
+        fs.viscosity = 1.0 / 100;
+        fs.maxIterations = 1000000;
+        fs.tolerance = 1e-30;
+        fs.boundary["lid"] = test::bc(BoundaryType::Wall, {1, 0, 0});
+        FlowSolver solver(std::move(mesh), fs);
+        for (int i = 0; i < 3; ++i) solver.iterate();  // warm up: hierarchy, first touches
+        const SolverProfile start = solver.profile();
+        double best = 1e300;
+        const int timed = n >= 100 ? 5 : 10;
+        for (int i = 0; i < timed; ++i) {
+            const auto t = Clock::now();
+            solver.iterate();
+            best = std::min(best, since(t));
+        }
+        const SolverProfile& end = solver.profile();
+        const double total = end.total - start.total;
+        auto share = [&](double a, double b) { return 100.0 * (a - b) / total; };
+        std::printf("  %9d %10.4f %10.1f %8.1f%% %8.1f%% %8.1f%% %8.1f%% %8.1f %8.1f %10.0f\n", cells, best, best / cells * 1e9,
+                    share(end.gradients, start.gradients), share(end.assembly, start.assembly), share(end.momentum, start.momentum),
+                    share(end.pressure, start.pressure), double(end.momentumIterations - start.momentumIterations) / timed / 3,
+                    double(end.pressureIterations - start.pressureIterations) / timed, best * bandwidth / cells);
+        std::printf("  %9s heap held by mesh + solver: %.0f bytes/cell\n", "", double(heapBytes() - before) / cells);
+        std::fflush(stdout);
+    }
+    std::printf("  (bytes/cell: the traffic one iteration would move if it ran at the triad bandwidth throughout;\n"
+                "   U its per component and p its are the linear-solver iterations per SIMPLEC iteration)\n");
+}
+
+// ---- simpleFoam side by side ---------------------------------------------------------------
+
+std::string foamHeader(const std::string& cls, const std::string& object, const std::string& location = "") {
+    return "FoamFile\n{\n    version 2.0;\n    format ascii;\n    class " + cls + ";\n" + (location.empty() ? "" : "    location \"" + location + "\";\n") +
+           "    object " + object + ";\n}\n\n";
+}
+
+void writeText(const fs::path& p, const std::string& text) {
+    fs::create_directories(p.parent_path());
+    std::ofstream(p) << text;
+}
+
+/// Cell velocities of an ASCII OpenFOAM volVectorField (internalField nonuniform List<vector>).
+std::vector<Vec3> readFoamVectors(const fs::path& file) {
+    std::ifstream in(file);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    const std::string s = ss.str();
+    std::size_t at = s.find("internalField");
+    if (at == std::string::npos) return {};
+    at = s.find("List<vector>", at);
+    if (at == std::string::npos) return {};
+    char* p = const_cast<char*>(s.c_str()) + at + 12;
+    const long count = std::strtol(p, &p, 10);
+    std::vector<Vec3> out;
+    out.reserve(std::size_t(count));
+    while (*p && *p != '(') ++p;
+    ++p;
+    for (long i = 0; i < count; ++i) {
+        while (*p && *p != '(') ++p;
+        ++p;
+        Vec3 v;
+        v.x = std::strtod(p, &p);
+        v.y = std::strtod(p, &p);
+        v.z = std::strtod(p, &p);
+        out.push_back(v);
+    }
+    return out;
+}
+
+struct AccuracyTrace {
+    std::vector<double> seconds, rms;
+    double finalRms() const { return rms.empty() ? 1e300 : rms.back(); }
+    /// Seconds until the RMS first falls to `target` (and stays within 1% above it after).
+    double timeTo(double target) const {
+        for (std::size_t i = 0; i < rms.size(); ++i) {
+            bool stays = true;
+            for (std::size_t j = i; j < rms.size() && stays; ++j) stays = rms[j] <= target * 1.01;
+            if (rms[i] <= target && stays) return seconds[i];
+        }
+        return std::nan("");
+    }
+};
+
+void simpleFoamComparison(int n) {
+    const double Re = 400;
+    std::printf("bench_solver simplefoam: Re = %.0f lid-driven cavity, %d x %d slab, same mesh\n", Re, n, n);
+    MesherSettings s = test::slab(0, 1, 0, 1, n, n, {"left", "right", "bottom", "lid"});
+    const VolumeMesh volume = fluidRegion(buildOctreeMesh(test::emptyGeometry(), s));
+    auto rmsOf = [&](const FvMesh& m, const std::vector<Vec3>& U) {
+        return test::ghiaRms(kValidation, Re, [&](double x, double y, int component) {
+            return test::bilinear(n, n, x, y, m, [&](std::int32_t c) { return component == 0 ? U[std::size_t(c)].x : U[std::size_t(c)].y; });
+        });
+    };
+
+    // FlowSolver: the RMS after every iteration (sampling is not timed); on all threads and,
+    // for a like-for-like figure against serial simpleFoam, on one.
+    auto runOurs = [&](int threads) {
+        tbb::global_control limit(tbb::global_control::max_allowed_parallelism, std::size_t(threads));
+        AccuracyTrace trace;
+        FlowSettings fs;
+        fs.viscosity = 1.0 / Re;
+        fs.maxIterations = 6000;
+        fs.tolerance = 1e-6;
+        fs.boundary["lid"] = test::bc(BoundaryType::Wall, {1, 0, 0});
+        fs.boundary["front"] = test::bc(BoundaryType::Symmetry);
+        fs.boundary["back"] = test::bc(BoundaryType::Symmetry);
+        const auto t0 = Clock::now();
+        FlowSolver solver(buildFvMesh(volume), fs);
+        double clock = since(t0);
+        while (solver.status() == SolverStatus::Running && solver.iteration() < fs.maxIterations) {
+            const auto t = Clock::now();
+            solver.iterate();
+            clock += since(t);
+            trace.seconds.push_back(clock);
+            trace.rms.push_back(rmsOf(solver.mesh(), solver.velocity()));
+        }
+        std::printf("  FlowSolver (%d thread%s): %s after %d iterations, %.2f s, %.2f ms/iteration, final RMS %.5f\n", threads, threads > 1 ? "s" : "",
+                    solver.status() == SolverStatus::Converged ? "converged" : "stopped", solver.iteration(), clock, 1e3 * clock / solver.iteration(),
+                    trace.finalRms());
+        return trace;
+    };
+    const int threads = int(tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism));
+    const AccuracyTrace ours = runOurs(threads);
+    const AccuracyTrace ours1 = threads > 1 ? runOurs(1) : ours;
+
+    if (std::system("command -v simpleFoam >/dev/null 2>&1") != 0) {
+        std::printf("  simpleFoam not installed: no comparison\n");
+        return;
+    }
+    const fs::path work = fs::temp_directory_path() / ("flowsculpt-bench-simplefoam-" + std::to_string(getpid()));
+    fs::remove_all(work);
+    writeOpenFoam((work / "constant" / "polyMesh").string(), volume);
+    const int writeEvery = 10;
+    writeText(work / "system" / "controlDict",
+              foamHeader("dictionary", "controlDict", "system") +
+                  "application simpleFoam;\nstartFrom startTime;\nstartTime 0;\nstopAt endTime;\nendTime 6000;\ndeltaT 1;\n"
+                  "writeControl timeStep;\nwriteInterval " + std::to_string(writeEvery) + ";\npurgeWrite 0;\nwriteFormat ascii;\nwritePrecision 10;\n"
+                  "writeCompression off;\ntimeFormat general;\nrunTimeModifiable false;\n");
+    // Second order like ours: bounded linear upwind, corrected Laplacian, least squares.
+    writeText(work / "system" / "fvSchemes",
+              foamHeader("dictionary", "fvSchemes", "system") +
+                  "ddtSchemes { default steadyState; }\ngradSchemes { default leastSquares; }\n"
+                  "divSchemes { default none; div(phi,U) bounded Gauss linearUpwind grad(U); div((nuEff*dev2(T(grad(U))))) Gauss linear; }\n"
+                  "laplacianSchemes { default Gauss linear corrected; }\ninterpolationSchemes { default linear; }\nsnGradSchemes { default corrected; }\n");
+    // simpleFoam's recommended SIMPLEC set-up (consistent yes, U relaxed 0.9, p not),
+    // GAMG for p; converged on residuals 1e-6 like ours.
+    writeText(work / "system" / "fvSolution",
+              foamHeader("dictionary", "fvSolution", "system") +
+                  "solvers\n{\n    p { solver GAMG; smoother GaussSeidel; tolerance 1e-8; relTol 0.05; }\n"
+                  "    U { solver smoothSolver; smoother symGaussSeidel; tolerance 1e-10; relTol 0.1; }\n}\n"
+                  "SIMPLE\n{\n    consistent yes;\n    nNonOrthogonalCorrectors 0;\n    pRefCell 0;\n    pRefValue 0;\n"
+                  "    residualControl { p 1e-6; U 1e-6; }\n}\nrelaxationFactors { equations { U 0.9; } }\n");
+    char nu[64];
+    std::snprintf(nu, sizeof nu, "%.10g", 1.0 / Re);
+    writeText(work / "constant" / "transportProperties", foamHeader("dictionary", "transportProperties", "constant") +
+                                                             "transportModel Newtonian;\nnu " + nu + ";\n");
+    writeText(work / "constant" / "turbulenceProperties", foamHeader("dictionary", "turbulenceProperties", "constant") + "simulationType laminar;\n");
+    writeText(work / "0" / "U", foamHeader("volVectorField", "U", "0") +
+                                    "dimensions [0 1 -1 0 0 0 0];\ninternalField uniform (0 0 0);\nboundaryField\n{\n"
+                                    "    lid { type fixedValue; value uniform (1 0 0); }\n"
+                                    "    \"(left|right|bottom)\" { type noSlip; }\n    \"(front|back)\" { type symmetryPlane; }\n}\n");
+    writeText(work / "0" / "p", foamHeader("volScalarField", "p", "0") +
+                                    "dimensions [0 2 -2 0 0 0 0];\ninternalField uniform 0;\nboundaryField\n{\n"
+                                    "    \"(lid|left|right|bottom)\" { type zeroGradient; }\n    \"(front|back)\" { type symmetryPlane; }\n}\n");
+    const std::string log = (work / "log.simpleFoam").string();
+    const int status = std::system(("cd " + work.string() + " && WM_PROJECT_DIR=/usr/share/openfoam simpleFoam > " + log + " 2>&1").c_str());
+    if (status != 0) {
+        std::printf("  simpleFoam failed (status %d); log in %s\n", status, log.c_str());
+        return;
+    }
+    // ExecutionTime per iteration from the log; the written fields every writeEvery iterations.
+    std::map<int, double> executionTime;
+    {
+        std::ifstream in(log);
+        int iteration = 0;
+        for (std::string line; std::getline(in, line);) {
+            if (line.rfind("Time = ", 0) == 0) iteration = std::atoi(line.c_str() + 7);
+            const auto at = line.find("ExecutionTime = ");
+            if (at != std::string::npos) executionTime[iteration] = std::atof(line.c_str() + at + 16);
+        }
+    }
+    const FvMesh foamMesh = buildFvMesh(readOpenFoam(work.string()));  // centres in the export's cell order
+    AccuracyTrace foam;
+    int last = 0;
+    for (const auto& [iteration, seconds] : executionTime) {
+        const fs::path U = work / std::to_string(iteration) / "U";
+        if (!fs::exists(U)) continue;
+        const std::vector<Vec3> u = readFoamVectors(U);
+        if (std::int32_t(u.size()) != foamMesh.cellCount) continue;
+        foam.seconds.push_back(seconds);
+        foam.rms.push_back(rmsOf(foamMesh, u));
+        last = iteration;
+    }
+    std::printf("  simpleFoam: %d iterations, %.2f s (ExecutionTime, serial, writing every %d iterations), final RMS %.5f\n", last,
+                executionTime.empty() ? 0.0 : executionTime.rbegin()->second, writeEvery, foam.finalRms());
+    const double target = std::max(ours.finalRms(), foam.finalRms()) * 1.02;
+    const double tOurs = ours.timeTo(target), tOurs1 = ours1.timeTo(target), tFoam = foam.timeTo(target);
+    std::printf("  same accuracy: RMS <= %.5f (2%% above the less accurate final RMS)\n", target);
+    std::printf("  time to it: FlowSolver %.2f s (%d threads), %.2f s (1 thread); simpleFoam %.2f s (1 process)\n", tOurs, threads, tOurs1, tFoam);
+    std::printf("  ratio simpleFoam / FlowSolver: %.2fx (%d threads), %.2fx (1 thread each)\n", tFoam / tOurs, threads, tFoam / tOurs1);
+    if (!std::getenv("KEEP")) fs::remove_all(work);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    mallopt(M_MMAP_MAX, 0);
+    mallopt(M_TRIM_THRESHOLD, -1);
+    const std::string mode = argc > 1 ? argv[1] : "all";
+    std::vector<int> numbers;
+    for (int i = 2; i < argc; ++i) numbers.push_back(std::atoi(argv[i]));
+    if (mode == "scaling" || mode == "all") scaling(mode == "scaling" && !numbers.empty() ? numbers : std::vector<int>{46, 80, 128});
+    if (mode == "simplefoam" || mode == "all") simpleFoamComparison(mode == "simplefoam" && !numbers.empty() ? numbers[0] : 128);
+    return 0;
+}
