@@ -20,19 +20,6 @@ namespace flowsculpt::app {
 
 namespace fs = std::filesystem;
 
-namespace {
-
-const char* statusName(solver::SolverStatus s) {
-    switch (s) {
-    case solver::SolverStatus::Running: return "running";
-    case solver::SolverStatus::Converged: return "converged";
-    case solver::SolverStatus::MaxIterations: return "max_iterations";
-    case solver::SolverStatus::Diverged: return "diverged";
-    }
-    return "?";
-}
-
-}  // namespace
 
 SolveResult runSolve(const SolveOptions& o, Progress* progress) {
     StageTimer timer;
@@ -48,9 +35,8 @@ SolveResult runSolve(const SolveOptions& o, Progress* progress) {
 
     timer.start("mesh");
     OctreeMesh octree;
-    const LevelSet walls = periodicGeometry(doc.geometry(), c.mesher);
     try {
-        octree = buildOctreeMesh(walls, c.mesher, progress);
+        octree = buildOctreeMesh(doc.geometry(), c.mesher, progress);
     } catch (const ConfigError& e) {
         const std::string msg = e.what();
         if (msg.find("seed") != std::string::npos && c.seedLine > 0) throw InputError(c.path, lineRef(c.seedLine), msg);
@@ -62,7 +48,7 @@ SolveResult runSolve(const SolveOptions& o, Progress* progress) {
 
     timer.start("setup");
     solver::FvMesh fv = solver::buildFvMesh(fluid);
-    const std::size_t immersed = solver::applyImmersedWallDistances(fv, "wall", walls);
+    const std::size_t immersed = solver::applyImmersedWallDistances(fv, "wall", doc.geometry(), periodicShifts(c.mesher));
     std::unique_ptr<solver::FlowSolver> flow;
     try {
         flow = std::make_unique<solver::FlowSolver>(std::move(fv), c.flow);
@@ -128,7 +114,7 @@ SolveResult runSolve(const SolveOptions& o, Progress* progress) {
     nlohmann::json report;
     report["case"] = o.caseFile;
     report["iterations"] = flow->iteration();
-    report["status"] = statusName(flow->status());
+    report["status"] = solver::statusName(flow->status());
     report["converged"] = flow->status() == solver::SolverStatus::Converged;
     if (!flow->message().empty()) report["message"] = flow->message();
     const solver::Residuals& r = flow->residuals();

@@ -14,7 +14,6 @@
 #include <openvdb/tools/Clip.h>
 #include <openvdb/tools/Composite.h>
 #include <openvdb/tools/FastSweeping.h>
-#include <openvdb/tools/GridTransformer.h>
 #include <openvdb/tools/Interpolation.h>
 #include <openvdb/tools/LevelSetFilter.h>
 #include <openvdb/tools/LevelSetMeasure.h>
@@ -733,21 +732,6 @@ void LevelSet::offset(double distance) {
     if (!impl_->grid || distance == 0) return;
     openvdb::tools::LevelSetFilter<FloatGrid> filter(*impl_->grid);
     filter.offset(float(-distance));  // OpenVDB adds to φ: a positive value shrinks
-}
-
-LevelSet LevelSet::translated(const Vec3& shift) const {
-    LevelSet out;
-    out.impl_->voxel = impl_->voxel;
-    if (!impl_->grid) return out;
-    // Move the index-to-world map, then rebuild the narrow band on the original lattice
-    // (OpenVDB resamples level sets through a polygon round trip, so the sign stays right).
-    FloatGrid::Ptr moved = impl_->grid->deepCopy();
-    moved->setTransform(impl_->grid->transform().copy());
-    moved->transform().postTranslate(toVdb(shift));
-    FloatGrid::Ptr target = makeGrid(impl_->voxel, impl_->background());
-    openvdb::tools::resampleToMatch<openvdb::tools::BoxSampler>(*moved, *target);
-    out.impl_->grid = target;
-    return out;
 }
 
 void LevelSet::smooth(int iterations, const Vec3& center, double radius) {

@@ -87,8 +87,6 @@ public:
     void apply(const Tool& tool);
     /// Grows (distance > 0) or shrinks the solid.
     void offset(double distance);
-    /// A copy moved by `shift` (world units), resampled onto this lattice (periodic copies).
-    LevelSet translated(const Vec3& shift) const;
     /// Smooths the surface; only inside the sphere (center, radius) when radius > 0.
     void smooth(int iterations, const Vec3& center = {}, double radius = 0.0);
 

@@ -426,31 +426,18 @@ std::uint64_t estimateMeshMemory(const LevelSet& geometry, const MesherSettings&
     return std::uint64_t(cells * kBytesPerCell);
 }
 
-LevelSet periodicGeometry(const LevelSet& geometry, const MesherSettings& s) {
-    if (s.periodic.empty() || geometry.empty()) return geometry;
-    const Aabb reach = s.domain.padded(geometry.halfWidth());
-    LevelSet out = geometry;
+std::vector<Vec3> periodicShifts(const MesherSettings& s) {
+    std::vector<Vec3> shifts;
     for (const auto& pair : s.periodic) {
-        // Copies of what the earlier pairs made, so two periodic axes also fill the corners.
-        const LevelSet source = out;
-        const Aabb body = source.bounds();
         const int axis = pair[0] / 2;
         const double period = s.domain.max[axis] - s.domain.min[axis];
-        if (!(period > 0)) continue;
-        // Copies k periods away whose box still overlaps the domain.
-        const int most = int(std::ceil((body.extent()[axis] + reach.extent()[axis]) / period)) + 1;
-        for (int k = -most; k <= most; ++k) {
-            if (k == 0) continue;
+        for (double sign : {-1.0, 1.0}) {
             Vec3 shift{0, 0, 0};
-            shift[axis] = k * period;
-            Aabb moved = body;
-            moved.min += shift;
-            moved.max += shift;
-            if (!moved.overlaps(reach)) continue;
-            out.combine(source.translated(shift), ToolOperation::Add);
+            shift[axis] = sign * period;
+            shifts.push_back(shift);
         }
     }
-    return out;
+    return shifts;
 }
 
 OctreeMesh buildOctreeMesh(const LevelSet& geometry, const MesherSettings& s, Progress* progress) {

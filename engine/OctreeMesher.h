@@ -79,12 +79,11 @@ struct OctreeMesh {
 /// refinement; made before any meshing work).
 std::uint64_t estimateMeshMemory(const LevelSet& geometry, const MesherSettings& settings);
 
-/// The geometry as a periodic domain sees it: the union with its copies shifted by whole
-/// periods along each periodic pair's axis, as far as they reach into the domain (a staggered
-/// cascade blade is wider than its pitch and crosses the periodic faces). Returns the
-/// geometry unchanged when there are no periodic pairs. The mesher samples periodic images on
-/// its own; this is for the immersed-wall distances and normals of the solver.
-LevelSet periodicGeometry(const LevelSet& geometry, const MesherSettings& settings);
+/// The translations between periodic images: ± the period along each periodic pair's axis.
+/// The mesher takes the solid as the union of the geometry and its images under these (a
+/// staggered cascade blade is wider than its pitch and crosses the periodic faces); whatever
+/// else samples the geometry (immersed walls, pictures) must do the same.
+std::vector<Vec3> periodicShifts(const MesherSettings& settings);
 
 /// Builds the mesh. @throws BudgetError when the estimate exceeds the budget (before any
 /// large allocation), ConfigError for impossible settings (seed inside solid ...),

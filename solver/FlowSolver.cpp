@@ -13,6 +13,16 @@
 
 namespace flowsculpt::solver {
 
+const char* statusName(SolverStatus s) {
+    switch (s) {
+    case SolverStatus::Running: return "running";
+    case SolverStatus::Converged: return "converged";
+    case SolverStatus::MaxIterations: return "max_iterations";
+    case SolverStatus::Diverged: return "diverged";
+    }
+    return "?";
+}
+
 const char* toString(BoundaryType t) {
     switch (t) {
     case BoundaryType::VelocityInlet: return "velocity";

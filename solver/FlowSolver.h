@@ -55,6 +55,8 @@ struct PatchFlow {
 };
 
 enum class SolverStatus { Running, Converged, MaxIterations, Diverged };
+/// "running", "converged", "max_iterations" or "diverged" (the report's words).
+const char* statusName(SolverStatus s);
 
 /// Where the time of the iterations so far went (seconds, and linear-solver iterations).
 struct SolverProfile {

@@ -7,18 +7,37 @@
 
 namespace flowsculpt::solver {
 
-std::size_t applyImmersedWallDistances(FvMesh& mesh, const std::string& patch, const LevelSet& geometry) {
+std::size_t applyImmersedWallDistances(FvMesh& mesh, const std::string& patch, const LevelSet& geometry, const std::vector<Vec3>& periodicShifts) {
     const int p = mesh.findPatch(patch);
     if (p < 0) return 0;
     const auto& faces = mesh.patches[std::size_t(p)].faces;
-    std::vector<Vec3> centres(faces.size());
-    for (std::size_t k = 0; k < faces.size(); ++k) centres[k] = mesh.centre[std::size_t(mesh.boundary[std::size_t(faces[k])].owner)];
+    std::vector<Vec3> centres(faces.size()), faceCentres(faces.size());
+    for (std::size_t k = 0; k < faces.size(); ++k) {
+        centres[k] = mesh.centre[std::size_t(mesh.boundary[std::size_t(faces[k])].owner)];
+        faceCentres[k] = mesh.boundary[std::size_t(faces[k])].centre;
+    }
+    // The solid is the union of the geometry and its periodic images: the distance is the
+    // smallest over them, the normal that of the nearest.
     std::vector<float> phi, phiFace;
-    std::vector<Vec3> grad, faceCentres(faces.size());
-    for (std::size_t k = 0; k < faces.size(); ++k) faceCentres[k] = mesh.boundary[std::size_t(faces[k])].centre;
     geometry.signedDistances(centres, phi);
     geometry.signedDistances(faceCentres, phiFace);
-    geometry.normals(centres, grad);
+    std::vector<Vec3> nearest(faces.size(), Vec3{0, 0, 0});
+    for (const Vec3& shift : periodicShifts) {
+        std::vector<Vec3> moved = centres, movedFaces = faceCentres;
+        for (Vec3& q : moved) q += shift;
+        for (Vec3& q : movedFaces) q += shift;
+        std::vector<float> e, eFace;
+        geometry.signedDistances(moved, e);
+        geometry.signedDistances(movedFaces, eFace);
+        for (std::size_t k = 0; k < faces.size(); ++k) {
+            if (e[k] < phi[k]) { phi[k] = e[k]; nearest[k] = shift; }
+            phiFace[k] = std::min(phiFace[k], eFace[k]);
+        }
+    }
+    std::vector<Vec3> where = centres;
+    for (std::size_t k = 0; k < faces.size(); ++k) where[k] += nearest[k];
+    std::vector<Vec3> grad;
+    geometry.normals(where, grad);
     std::size_t changed = 0;
     for (std::size_t k = 0; k < faces.size(); ++k) {
         FvMesh::BoundaryFace& b = mesh.boundary[std::size_t(faces[k])];

@@ -7,6 +7,7 @@
 #include "solver/FvMesh.h"
 
 #include <string>
+#include <vector>
 
 namespace flowsculpt {
 class LevelSet;
@@ -17,7 +18,11 @@ namespace flowsculpt::solver {
 /// Sets, on the faces of `patch`, the wall as the level set has it: the surface normal at the
 /// cell, the distance from the cell centre to the surface along it, and the part of the face
 /// area that projects onto the surface (|n_face · n_surface|), so shear acts tangentially to
-/// the real wall over its real area. @return the number of faces changed
-std::size_t applyImmersedWallDistances(FvMesh& mesh, const std::string& patch, const LevelSet& geometry);
+/// the real wall over its real area.
+/// @param periodicShifts translations to the geometry's periodic images (the wall is the
+///        nearest of the geometry and its images, as the mesher has it)
+/// @return the number of faces changed
+std::size_t applyImmersedWallDistances(FvMesh& mesh, const std::string& patch, const LevelSet& geometry,
+                                       const std::vector<Vec3>& periodicShifts = {});
 
 }  // namespace flowsculpt::solver

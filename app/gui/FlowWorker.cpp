@@ -3,6 +3,14 @@
 #include "engine/Error.h"
 #include "solver/ImmersedWall.h"
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -72,7 +80,18 @@ std::int32_t CellLocator::nearest(const Vec3& p) const {
 // ---------------------------------------------------------------------------------------------
 
 FlowWorker::FlowWorker(MesherSettings mesher, solver::FlowSettings flow) : mesher_(std::move(mesher)), flow_(std::move(flow)) {
-    thread_ = std::thread([this] { loop(); });
+    thread_ = std::thread([this] {
+        // The UI comes first: the worker runs at a lower priority (Linux nice is per thread)
+        // and its parallel loops in an arena that leaves cores to the UI and the renderer.
+        setpriority(PRIO_PROCESS, id_t(syscall(SYS_gettid)), 10);
+        tbb::task_arena arena(workerThreads());
+        arena.execute([this] { loop(); });
+    });
+}
+
+int FlowWorker::workerThreads() {
+    const int cores = int(std::max(1u, std::thread::hardware_concurrency()));
+    return std::max(1, cores - 2);
 }
 
 FlowWorker::~FlowWorker() {
@@ -87,6 +106,7 @@ void FlowWorker::setGeometry(const LevelSet& geometry, std::uint64_t version) {
         std::lock_guard<std::mutex> lock(mutex_);
         pendingGeometry_ = std::move(copy);
         pendingVersion_ = version;
+        pendingSince_ = Clock::now();
     }
     wake_.notify_all();
 }
@@ -124,7 +144,7 @@ std::string FlowWorker::status() const {
 }
 
 void FlowWorker::publish(const solver::FlowSolver& s, const std::shared_ptr<const CellLocator>& cells, std::uint64_t version,
-                         double sinceGeometry, double iterationsPerSecond) {
+                         double sinceGeometry, double iterationsPerSecond, const FlowSnapshot::Stages& stages) {
     auto snap = std::make_shared<FlowSnapshot>();
     snap->cells = cells;
     snap->velocity = s.velocity();
@@ -139,6 +159,7 @@ void FlowWorker::publish(const solver::FlowSolver& s, const std::shared_ptr<cons
     snap->cellCount = s.mesh().cellCount;
     snap->secondsSinceGeometry = sinceGeometry;
     snap->iterationsPerSecond = iterationsPerSecond;
+    snap->stages = stages;
     snap->domain = mesher_.domain;
     for (const auto& pair : mesher_.periodic) snap->periodic[std::size_t(pair[0] / 2)] = true;
     std::atomic_store(&snapshot_, std::shared_ptr<const FlowSnapshot>(std::move(snap)));
@@ -151,6 +172,8 @@ void FlowWorker::loop() {
     auto geometryTime = Clock::now();
     auto lastPublish = Clock::now();
     int iterationsAtPublish = 0;
+    FlowSnapshot::Stages stages;
+    auto secondsSince = [](Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); };
     auto setStatus = [&](const std::string& s) {
         std::lock_guard<std::mutex> lock(mutex_);
         status_ = s;
@@ -169,31 +192,46 @@ void FlowWorker::loop() {
             settings = pendingSettings_;
             pendingReset_ = pendingSettings_ = false;
             flow = flow_;
-            if (geometry) version = pendingVersion_;
+            if (geometry) {
+                version = pendingVersion_;
+                geometryTime = pendingSince_;
+            }
         }
         if (stop_) break;
         try {
             if (geometry) {
-                geometryTime = Clock::now();
+                stages = {};
+                stages.wait = secondsSince(geometryTime);
                 setStatus("meshing");
-                *geometry = periodicGeometry(*geometry, mesher_);
+                auto t = Clock::now();
                 const OctreeMesh octree = buildOctreeMesh(*geometry, mesher_);
+                stages.mesh = secondsSince(t);
+                t = Clock::now();
                 solver::FvMesh fv = solver::buildFvMesh(fluidRegion(octree));
-                solver::applyImmersedWallDistances(fv, "wall", *geometry);
+                solver::applyImmersedWallDistances(fv, "wall", *geometry, periodicShifts(mesher_));
+                stages.walls = secondsSince(t);
+                t = Clock::now();
                 auto newCells = std::make_shared<CellLocator>(fv.centre);
                 auto next = std::make_unique<solver::FlowSolver>(std::move(fv), flow);
+                stages.setup = secondsSince(t);
+                t = Clock::now();
                 if (solver && cells) {
                     // Carry the solution over: each new cell takes its nearest old cell's values.
-                    std::vector<Vec3> u(std::size_t(next->mesh().cellCount));
-                    std::vector<double> p(u.size());
                     const std::vector<double> oldP = solver->pressure();
-                    for (std::size_t c = 0; c < u.size(); ++c) {
-                        const std::int32_t o = cells->nearest(next->mesh().centre[c]);
-                        u[c] = solver->velocity()[std::size_t(o)];
-                        p[c] = oldP[std::size_t(o)];
-                    }
+                    const std::vector<Vec3>& oldU = solver->velocity();
+                    const solver::FvMesh& m = next->mesh();
+                    std::vector<Vec3> u(std::size_t(m.cellCount));
+                    std::vector<double> p(u.size());
+                    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, u.size(), 4096), [&](const tbb::blocked_range<std::size_t>& r) {
+                        for (std::size_t c = r.begin(); c < r.end(); ++c) {
+                            const std::int32_t o = cells->nearest(m.centre[c]);
+                            u[c] = oldU[std::size_t(o)];
+                            p[c] = oldP[std::size_t(o)];
+                        }
+                    });
                     next->setFields(u, p);
                 }
+                stages.map = secondsSince(t);
                 solver = std::move(next);
                 cells = newCells;
                 iterationsAtPublish = 0;
@@ -216,12 +254,14 @@ void FlowWorker::loop() {
                 continue;
             }
             if (solver->iteration() >= solver->settings().maxIterations) continue;
+            const auto iterationStart = Clock::now();
             solver->iterate();
+            if (solver->iteration() == 1 || stages.firstIteration == 0) stages.firstIteration = secondsSince(iterationStart);
             const auto now = Clock::now();
             const double since = std::chrono::duration<double>(now - lastPublish).count();
             if (since >= publishInterval || solver->status() != solver::SolverStatus::Running) {
                 const double rate = since < 5.0 ? (solver->iteration() - iterationsAtPublish) / since : 0.0;
-                publish(*solver, cells, version, std::chrono::duration<double>(now - geometryTime).count(), rate);
+                publish(*solver, cells, version, std::chrono::duration<double>(now - geometryTime).count(), rate, stages);
                 iterationsAtPublish = solver->iteration();
                 lastPublish = now;
                 if (solver->status() == solver::SolverStatus::Diverged) setStatus(solver->message());

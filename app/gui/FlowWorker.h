@@ -9,6 +9,7 @@
 #include "solver/FlowSolver.h"
 
 #include <array>
+#include <chrono>
 #include <atomic>
 #include <condition_variable>
 #include <memory>
@@ -52,6 +53,12 @@ struct FlowSnapshot {
     double secondsSinceGeometry = 0;  ///< from the geometry change to this snapshot
     Aabb domain;  ///< the flow domain's box (the slice spans it)
     std::array<bool, 3> periodic{};  ///< periodic axes of the domain (the solid repeats along them)
+    /// Where the time from the geometry change to the first field went (seconds): waiting for
+    /// the iteration in flight, octree mesh, finite-volume mesh + immersed walls, solver set-up,
+    /// mapping the old solution, first iteration.
+    struct Stages {
+        double wait = 0, mesh = 0, walls = 0, setup = 0, map = 0, firstIteration = 0;
+    } stages;
 };
 
 class FlowWorker {
@@ -75,13 +82,17 @@ public:
     /// Latest status text (meshing, solving, errors).
     std::string status() const;
 
+    /// Threads the solver may use: all cores but two (one for the UI, one for the renderer),
+    /// at least one.
+    static int workerThreads();
+
     /// How often snapshots are published while iterating.
     double publishInterval = 0.25;
 
 private:
     void loop();
     void publish(const solver::FlowSolver& s, const std::shared_ptr<const CellLocator>& cells, std::uint64_t version, double sinceGeometry,
-                 double iterationsPerSecond);
+                 double iterationsPerSecond, const FlowSnapshot::Stages& stages);
 
     MesherSettings mesher_;
     solver::FlowSettings flow_;
@@ -89,6 +100,7 @@ private:
     std::condition_variable wake_;
     std::unique_ptr<LevelSet> pendingGeometry_;
     std::uint64_t pendingVersion_ = 0;
+    std::chrono::steady_clock::time_point pendingSince_;
     bool pendingReset_ = false, pendingSettings_ = false;
     std::atomic<bool> running_{true}, stop_{false};
     std::shared_ptr<const FlowSnapshot> snapshot_;

@@ -289,9 +289,14 @@ bool ScriptRunner::run(const ScriptCommand& c, Viewer& v, int& w, int& h, bool& 
     if (cmd == "print") {
         if (c.words[1] == "flow-timing") {
             const FlowSnapshot* snap = v.flowSnapshot();
-            std::printf("flow: edit to first field %.3f s, edit to convergence %.3f s, %d iterations, %.1f it/s, %d cells\n",
+            std::printf("flow: edit to first field %.3f s, edit to convergence %.3f s, %d iterations, %.1f it/s, %d cells, %s%s%s\n",
                         v.editToFirstField, v.editToConverged, snap ? snap->iteration : 0, snap ? snap->iterationsPerSecond : 0.0,
-                        snap ? snap->cellCount : 0);
+                        snap ? snap->cellCount : 0, snap ? solver::statusName(snap->status) : "no field",
+                        snap && !snap->message.empty() ? ": " : "", snap ? snap->message.c_str() : "");
+            if (snap)
+                std::printf("flow: stages wait %.3f s, mesh %.3f s, walls %.3f s, set-up %.3f s, map %.3f s, first iteration %.3f s\n",
+                            snap->stages.wait, snap->stages.mesh, snap->stages.walls, snap->stages.setup, snap->stages.map,
+                            snap->stages.firstIteration);
             std::fflush(stdout);
         } else {
             throw InputError(name_, lineRef(c.line), "print takes flow-timing");

@@ -175,29 +175,15 @@ TEST_CASE("periodic pairs: both faces refined alike, faces match one to one", "[
     CHECK(checkMesh(fluid).ok());
 }
 
-TEST_CASE("periodic geometry: a body crossing a periodic face reappears on the other side", "[mesher][periodic]") {
-    const double h = 1.0 / 64;
+TEST_CASE("periodic shifts: one period each way along every periodic axis", "[mesher][periodic]") {
     MesherSettings s = unitBox(4, 2, 1);
+    s.domain.max = {1, 2, 1};
+    CHECK(periodicShifts(s).empty());
     s.periodic.push_back({YMin, YMax});
-    const LevelSet ball = sphere({0.5, 0.05, 0.5}, 0.2, h);
-    // Points 0.01 inside the surface (within the narrow band, where distances are exact).
-    const double zNear = 0.5 + std::sqrt(0.19 * 0.19 - 0.1 * 0.1);
-    // A shift that is not a whole number of voxels: resampled, within a fraction of a voxel.
-    const LevelSet moved = ball.translated({0.0, 0.3 + 0.37 * h, 0.0});
-    CHECK_THAT(moved.signedDistance({0.5, 0.45 + 0.37 * h, zNear}), test::Near(-0.01, 0.3 * h, 0));
-    CHECK(moved.signedDistance({0.5, 0.05, 0.69}) > 0);
-
-    const LevelSet wrapped = periodicGeometry(ball, s);
-    CHECK(ball.signedDistance({0.5, 0.95, zNear}) > 0);
-    CHECK_THAT(wrapped.signedDistance({0.5, 0.95, zNear}), test::Near(-0.01, 0.3 * h, 0));  // the copy one period up
-    CHECK_THAT(wrapped.signedDistance({0.5, 0.05, 0.69}), test::Near(-0.01, 0.3 * h, 0));   // the original kept
-    CHECK(wrapped.signedDistance({0.5, 0.5, 0.5}) > 0);
-    // The mesher sees periodic images by itself: meshing the wrapped copy changes nothing.
-    const OctreeMesh direct = buildOctreeMesh(ball, s), viaCopies = buildOctreeMesh(wrapped, s);
-    CHECK(direct.mesh.cellCount == viaCopies.mesh.cellCount);
-    CHECK(direct.solidCells == viaCopies.solidCells);
-    // Without periodic pairs the geometry is returned as it is.
-    CHECK(periodicGeometry(ball, unitBox(4, 2, 1)).activeVoxelCount() == ball.activeVoxelCount());
+    const std::vector<Vec3> shifts = periodicShifts(s);
+    REQUIRE(shifts.size() == 2);
+    CHECK(shifts[0] == Vec3{0, -2, 0});
+    CHECK(shifts[1] == Vec3{0, 2, 0});
 }
 
 TEST_CASE("a fluid pocket inside the solid is reported and left out", "[mesher][voids]") {
