@@ -148,6 +148,7 @@ FlowSolver::FlowSolver(FvMesh mesh, FlowSettings settings) : mesh_(std::move(mes
         source_[c].assign(n, 0.0);
     }
     rAU_.assign(n, 0.0);
+    netOutflow_.assign(n, 0.0);
     gradP_.assign(n, Vec3{});
 }
 
@@ -259,21 +260,24 @@ void FlowSolver::assembleMomentum() {
     });
     forCells(mesh_.cellCount, [&](std::int32_t i) {
         const std::size_t c = std::size_t(i);
-        double diagonal = 0, src[3] = {0, 0, 0};
+        double diagonal = 0, src[3] = {0, 0, 0}, outflow = 0;
         forInternalFacesOf(mesh_, c, [&](std::size_t fi, bool own) {
             const double F = flux_[fi], D = faceDiffusion_[fi];
             const double sign = own ? 1.0 : -1.0;
             diagonal += D + std::max(sign * F, 0.0);
+            outflow += sign * F;
             A_.value[std::size_t(own ? entryPN_[fi] : entryNP_[fi])] += -D - std::max(-sign * F, 0.0);
             for (int k = 0; k < 3; ++k) src[k] += sign * faceSource_[std::size_t(k)][fi];
         });
         A_.diagonal[c] = diagonal;
+        netOutflow_[c] = outflow;
         for (int k = 0; k < 3; ++k) source_[k][c] = src[k];
     });
     // Boundary faces.
     for (std::size_t b = 0; b < mesh_.boundary.size(); ++b) {
         const auto& bf = mesh_.boundary[b];
         const std::size_t P = std::size_t(bf.owner);
+        netOutflow_[P] += bflux_[b];
         const double area = length(bf.area);
         const double D = nu * area / std::max(bf.distance, 1e-30);
         const Vec3 nrm = bf.area / area;
@@ -307,11 +311,16 @@ void FlowSolver::assembleMomentum() {
             break;
         }
     }
-    // Pressure gradient, under-relaxation, SIMPLEC's rAU.
+    // Bounded convection (the implicit -U div(phi) of OpenFOAM's "bounded Gauss"): the net
+    // outflow leaves the diagonal, so it never falls below the sum of the neighbours even when
+    // the fluxes do not balance yet — after an edit the mapped field pushes mass into the new
+    // wall, and without this SIMPLEC's aP - sum(aN) went to zero and the velocity blew up.
+    // At convergence the net outflow is zero and the solution is unchanged.
     const double alpha = settings_.relaxVelocity;
     forCells(mesh_.cellCount, [&](std::int32_t i) {
         const std::size_t c = std::size_t(i);
         const double V = mesh_.volume[c];
+        A_.diagonal[c] -= netOutflow_[c];
         for (int k = 0; k < 3; ++k) {
             diag_[k][c] = (A_.diagonal[c] + diag_[k][c]) / alpha;
             source_[k][c] += -component(gradP_[c], k) * V + (1 - alpha) * diag_[k][c] * component(U_[c], k);

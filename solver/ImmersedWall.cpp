@@ -22,16 +22,33 @@ std::size_t applyImmersedWallDistances(FvMesh& mesh, const std::string& patch, c
     geometry.signedDistances(centres, phi);
     geometry.signedDistances(faceCentres, phiFace);
     std::vector<Vec3> nearest(faces.size(), Vec3{0, 0, 0});
+    // An image can only be nearer where the shifted point comes closer to the geometry's box
+    // than the distance found so far: only those few points (near the periodic boundaries)
+    // are queried again.
+    const Aabb box = geometry.bounds();
+    auto boxDistance = [&](const Vec3& q) {
+        const double dx = std::max({box.min.x - q.x, 0.0, q.x - box.max.x});
+        const double dy = std::max({box.min.y - q.y, 0.0, q.y - box.max.y});
+        const double dz = std::max({box.min.z - q.z, 0.0, q.z - box.max.z});
+        return std::sqrt(dx * dx + dy * dy + dz * dz);
+    };
     for (const Vec3& shift : periodicShifts) {
-        std::vector<Vec3> moved = centres, movedFaces = faceCentres;
-        for (Vec3& q : moved) q += shift;
-        for (Vec3& q : movedFaces) q += shift;
+        std::vector<std::size_t> near;
+        std::vector<Vec3> moved, movedFaces;
+        for (std::size_t k = 0; k < faces.size(); ++k)
+            if (boxDistance(centres[k] + shift) < phi[k] || boxDistance(faceCentres[k] + shift) < phiFace[k]) {
+                near.push_back(k);
+                moved.push_back(centres[k] + shift);
+                movedFaces.push_back(faceCentres[k] + shift);
+            }
+        if (near.empty()) continue;
         std::vector<float> e, eFace;
         geometry.signedDistances(moved, e);
         geometry.signedDistances(movedFaces, eFace);
-        for (std::size_t k = 0; k < faces.size(); ++k) {
-            if (e[k] < phi[k]) { phi[k] = e[k]; nearest[k] = shift; }
-            phiFace[k] = std::min(phiFace[k], eFace[k]);
+        for (std::size_t j = 0; j < near.size(); ++j) {
+            const std::size_t k = near[j];
+            if (e[j] < phi[k]) { phi[k] = e[j]; nearest[k] = shift; }
+            phiFace[k] = std::min(phiFace[k], eFace[j]);
         }
     }
     std::vector<Vec3> where = centres;

@@ -14,6 +14,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 
 namespace flowsculpt::gui {
 
@@ -82,7 +83,7 @@ std::int32_t CellLocator::nearest(const Vec3& p) const {
 FlowWorker::FlowWorker(MesherSettings mesher, solver::FlowSettings flow) : mesher_(std::move(mesher)), flow_(std::move(flow)) {
     thread_ = std::thread([this] {
         // The UI comes first: the worker runs at a lower priority (Linux nice is per thread)
-        // and its parallel loops in an arena that leaves cores to the UI and the renderer.
+        // and its parallel loops in an arena of workerThreads().
         setpriority(PRIO_PROCESS, id_t(syscall(SYS_gettid)), 10);
         tbb::task_arena arena(workerThreads());
         arena.execute([this] { loop(); });
@@ -90,8 +91,12 @@ FlowWorker::FlowWorker(MesherSettings mesher, solver::FlowSettings flow) : meshe
 }
 
 int FlowWorker::workerThreads() {
+    if (const char* env = std::getenv("FLOWSCULPT_FLOW_THREADS"))  // for benchmarks
+        if (std::atoi(env) > 0) return std::atoi(env);
+    // The window draws on demand and the worker runs at nice 10, so on small machines the
+    // solver may use every core; on larger ones one is left to the UI and the renderer.
     const int cores = int(std::max(1u, std::thread::hardware_concurrency()));
-    return std::max(1, cores - 2);
+    return cores <= 2 ? cores : cores - 1;
 }
 
 FlowWorker::~FlowWorker() {

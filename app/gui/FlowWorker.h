@@ -82,8 +82,8 @@ public:
     /// Latest status text (meshing, solving, errors).
     std::string status() const;
 
-    /// Threads the solver may use: all cores but two (one for the UI, one for the renderer),
-    /// at least one.
+    /// Threads the solver may use: all cores on machines of up to two, else all but one
+    /// (FLOWSCULPT_FLOW_THREADS overrides, for benchmarks).
     static int workerThreads();
 
     /// How often snapshots are published while iterating.

@@ -26,6 +26,7 @@ namespace {
 struct AppContext {
     Viewer* viewer = nullptr;
     bool scripted = false;
+    std::chrono::steady_clock::time_point lastInput = std::chrono::steady_clock::now();
 };
 
 Modifiers modsOf(int mods) { return {(mods & GLFW_MOD_CONTROL) != 0, (mods & GLFW_MOD_SHIFT) != 0, (mods & GLFW_MOD_ALT) != 0}; }
@@ -54,7 +55,11 @@ Key keyOf(int key) {
     }
 }
 
-AppContext& context(GLFWwindow* w) { return *static_cast<AppContext*>(glfwGetWindowUserPointer(w)); }
+AppContext& context(GLFWwindow* w) {
+    auto& ctx = *static_cast<AppContext*>(glfwGetWindowUserPointer(w));
+    ctx.lastInput = std::chrono::steady_clock::now();  // every callback is input: draw for a while
+    return ctx;
+}
 
 void onCursor(GLFWwindow* w, double x, double y) {
     if (context(w).scripted) return;  // the script owns the pointer
@@ -129,10 +134,33 @@ int runGui(const GuiOptions& options) {
             script = std::make_unique<ScriptRunner>(parseScript(readFileBytes(options.script), options.script), options.script);
         if (!options.file.empty()) viewer.open(options.file, script != nullptr);
 
+        glfwSetWindowRefreshCallback(window, [](GLFWwindow* w) { context(w); });
+        glfwSetWindowSizeCallback(window, [](GLFWwindow* w, int, int) { context(w); });
+
         PanelState panels;
         auto last = std::chrono::steady_clock::now();
         double smoothed = 0;
         while (!glfwWindowShouldClose(window) && !panels.quit) {
+            // Draw on demand: with no input for half a second, nothing to show from the flow
+            // worker or a background job, the window sleeps in the event queue instead of
+            // redrawing, so the solver gets the cores (a scripted session idles the same way
+            // while it waits for the flow).
+            const auto sinceInput = std::chrono::steady_clock::now() - ctx.lastInput;
+            const bool mayIdle = !script || script->waitingForFlow();
+            if (mayIdle && sinceInput > std::chrono::milliseconds(500) && !viewer.needsFrame()) {
+                glfwWaitEventsTimeout(0.05);
+                if (script) {
+                    int w = 0, h = 0;
+                    glfwGetFramebufferSize(window, &w, &h);
+                    bool resize = false;
+                    if (!script->step(viewer, w, h, resize)) {
+                        status = script->failed() ? 1 : 0;
+                        break;
+                    }
+                }
+                last = std::chrono::steady_clock::now();
+                continue;
+            }
             glfwPollEvents();
             int fw = 0, fh = 0;
             glfwGetFramebufferSize(window, &fw, &fh);

@@ -53,6 +53,11 @@ private:
     bool run(const ScriptCommand& c, Viewer& v, int& w, int& h, bool& resize);
     void fail(const ScriptCommand& c, const std::string& what);
 
+public:
+    /// True while a `wait-flow` is pending: the session is an idle user then.
+    bool waitingForFlow() const { return waitFlow_ > 0; }
+
+private:
     std::vector<ScriptCommand> commands_;
     std::string name_;
     std::size_t next_ = 0;

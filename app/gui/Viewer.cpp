@@ -192,6 +192,13 @@ void Viewer::finishJob() {
     job.error_.clear();
 }
 
+bool Viewer::needsFrame() const {
+    if (job.running() || job.thread_.joinable()) return true;
+    if (!flow_) return false;
+    const auto snap = flow_->snapshot();
+    return snap && snap != flowShown_;
+}
+
 void Viewer::update() {
     if (!job.running() && job.thread_.joinable()) {
         job.thread_.join();

@@ -169,6 +169,9 @@ public:
     /// Seconds from the last edit to the first flow snapshot on screen for it (0 until then).
     double editToFirstField = 0, editToConverged = 0;
     bool busy() const { return job.running(); }
+    /// Something to draw without input: a background job running or finished, or a flow
+    /// snapshot newer than the one shown.
+    bool needsFrame() const;
     const SurfaceChunks& surface() const { return chunks_; }
     double fieldRange() const;
     void info(const std::string& text);

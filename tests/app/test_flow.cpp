@@ -373,7 +373,46 @@ TEST_CASE("viewer: the background worker meshes, iterates, follows edits and car
     CHECK(after.velocity[std::size_t(after.cells->nearest({0.8, 0.2, 0.025}))].x > 0.5);
     CHECK(v.editToFirstField > 0);
     CHECK(v.editToFirstField < 30);
+    // And it goes on iterating from the mapped fields (no blow-up from the carried-over state).
+    REQUIRE(pump(v, 60, [&] { return v.flowSnapshot()->iteration >= 20 || v.flowSnapshot()->status != solver::SolverStatus::Running; }));
+    CHECK(v.flowSnapshot()->status == solver::SolverStatus::Running);
+    CHECK(v.flowSnapshot()->message == "");
     // Reset: back to the initial fields on the same mesh.
     v.flow()->reset();
     REQUIRE(pump(v, 30, [&] { return v.flowSnapshot()->iteration < after.iteration || v.flowSnapshot()->iteration <= 2; }));
+}
+
+TEST_CASE("worker: an edit on the demo cascade carries the solution over and keeps iterating", "[viewer][flow][worker][cascade]") {
+    // The regression: a sphere added ahead of the leading edge, with the mapped field still
+    // pushing mass into the new wall, made SIMPLEC's aP - sum(aN) vanish and the velocity blow
+    // up in the first iteration (1.7e9 m/s) before convection was bounded.
+    render::MockRenderer mock;
+    Viewer v(&mock);
+    v.resize(400, 300);
+    v.open(std::string(FLOWSCULPT_SOURCE_DIR) + "/assets/cascade/cascade.toml", true);
+    REQUIRE(v.flow() != nullptr);
+    REQUIRE(pump(v, 200, [&] { return v.flowSnapshot() && v.flowSnapshot()->iteration >= 20; }));
+    Tool sphere;
+    sphere.shape = ToolShape::Sphere;
+    sphere.center = {-0.012, 0.004, 0.075};
+    sphere.radius = 0.008;
+    sphere.operation = ToolOperation::Add;
+    const std::uint64_t before = v.doc.version();
+    v.pushEdit(sphere);
+    REQUIRE(pump(v, 200, [&] { return v.flowSnapshot() && v.flowSnapshot()->geometryVersion > before; }));
+    REQUIRE(pump(v, 200, [&] { return v.flowSnapshot()->iteration >= 5 || v.flowSnapshot()->status != solver::SolverStatus::Running; }));
+    const FlowSnapshot& after = *v.flowSnapshot();
+    INFO(after.message);
+    CHECK(after.status == solver::SolverStatus::Running);
+    CHECK(after.residuals.max() < 1.0);
+    // Inflow still crosses the passage ahead of the blade at about the inlet speed (1 m/s).
+    const Vec3 u = after.velocity[std::size_t(after.cells->nearest({-0.045, -0.02, 0.075}))];
+    CHECK(length(u) > 0.5);
+    CHECK(length(u) < 2.0);
+    // The timing of the stages adds up to at most the time from the edit to the field.
+    const auto& st = after.stages;
+    CHECK(st.mesh > 0);
+    CHECK(st.walls > 0);
+    CHECK(st.firstIteration > 0);
+    CHECK(st.wait + st.mesh + st.walls + st.setup + st.map + st.firstIteration <= after.secondsSinceGeometry + 1e-6);
 }

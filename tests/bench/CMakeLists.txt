@@ -11,6 +11,7 @@ if(FLOWSCULPT_BUILD_GUI)
   target_link_libraries(bench_viewer PRIVATE flowsculpt_app flowsculpt_warnings)
   target_compile_definitions(bench_viewer PRIVATE FLOWSCULPT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   set(viewer_bench COMMAND ${CMAKE_COMMAND} -E env GLIBC_TUNABLES=glibc.malloc.hugetlb=1 $<TARGET_FILE:bench_viewer>)
+  set(live_flow_bench COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bench_live_flow.sh $<TARGET_FILE:flowsculpt>)
 endif()
 
 add_custom_target(bench
@@ -18,6 +19,7 @@ add_custom_target(bench
   ${viewer_bench}
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bench_mesher.sh $<TARGET_FILE:flowsculpt>
   COMMAND ${CMAKE_COMMAND} -E env GLIBC_TUNABLES=glibc.malloc.hugetlb=1 $<TARGET_FILE:bench_solver>
+  ${live_flow_bench}
   DEPENDS bench_engine bench_solver flowsculpt $<$<BOOL:${FLOWSCULPT_BUILD_GUI}>:bench_viewer>
   WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
   USES_TERMINAL)
