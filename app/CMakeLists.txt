@@ -5,6 +5,7 @@ add_library(flowsculpt_app STATIC
   Case.cpp
   ConsoleProgress.cpp
   MeshCommand.cpp
+  MorphCommand.cpp
   Report.cpp
   SculptCommand.cpp
   SolveCommand.cpp
@@ -16,7 +17,7 @@ add_library(flowsculpt_app STATIC
   render/Png.cpp
 )
 target_include_directories(flowsculpt_app PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(flowsculpt_app PUBLIC solver engine nlohmann_json::nlohmann_json glm::glm PRIVATE PkgConfig::MUPARSER flowsculpt_warnings)
+target_link_libraries(flowsculpt_app PUBLIC solver morph engine nlohmann_json::nlohmann_json glm::glm PRIVATE PkgConfig::MUPARSER flowsculpt_warnings)
 
 if(FLOWSCULPT_BUILD_GUI)
   # Shaders are embedded into the binary (a generated source), so the executable is relocatable.

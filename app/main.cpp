@@ -2,6 +2,7 @@
 
 #include "app/ConsoleProgress.h"
 #include "app/MeshCommand.h"
+#include "app/MorphCommand.h"
 #include "app/SculptCommand.h"
 #include "app/SolveCommand.h"
 #include "engine/Error.h"
@@ -73,6 +74,33 @@ int main(int argc, char** argv) {
     runCmd->add_option("case", runOpts.caseFile, "case file (TOML)")->required();
     runCmd->add_option("--out", runOpts.outDir, "output folder")->required();
 
+    // morph: flag | apply | quality
+    app::MorphOptions morphOpts;
+    std::string morphWalls, morphFormats, morphMoving;
+    bool noOptimise = false;
+    CLI::App* morphCmd = cli.add_subcommand("morph", "morph a hex/prism mesh from another code: FFD, layers, springs, quality repair");
+    morphCmd->require_subcommand(1);
+    CLI::App* flagCmd = morphCmd->add_subcommand("flag", "first run: flag the viscous layers, write the pointer file next to the mesh");
+    flagCmd->add_option("mesh", morphOpts.mesh, "mesh (.msh, .vtu or a polyMesh/case folder)")->required();
+    flagCmd->add_option("--walls", morphWalls, "wall patches, comma-separated")->required();
+    flagCmd->add_option("--levels", morphOpts.levels, "layer levels to flag (the wall is level 1)")->check(CLI::Range(1, 1000));
+    flagCmd->add_option("--out", morphOpts.outDir, "optional folder for report.json");
+    CLI::App* applyCmd = morphCmd->add_subcommand("apply", "second run: morph with an FFD box and repair the quality");
+    applyCmd->add_option("mesh", morphOpts.mesh, "mesh (.msh, .vtu or a polyMesh/case folder)")->required();
+    applyCmd->add_option("--ffd", morphOpts.ffd, "FFD file (TOML)")->required();
+    applyCmd->add_option("--stack", morphOpts.stack, "K meshes with the displacements scaled k/K")->check(CLI::Range(1, 1000));
+    applyCmd->add_option("--walls", morphWalls, "wall patches the FFD moves (default: the FFD file's or the pointer file's)");
+    applyCmd->add_option("--moving", morphMoving, "other patches that move with the FFD, comma-separated");
+    applyCmd->add_option("--levels", morphOpts.levels, "layer levels when flagging now (no pointer file)")->check(CLI::Range(1, 1000));
+    applyCmd->add_option("--format", morphFormats, "output formats, comma-separated: vtu, openfoam, fluent (default: the input's)");
+    applyCmd->add_flag("--no-optimise", noOptimise, "skip the quality optimiser");
+    applyCmd->add_option("--seed", morphOpts.seed, "optimiser seed");
+    applyCmd->add_option("--out", morphOpts.outDir, "output folder")->required();
+    CLI::App* qualityCmd = morphCmd->add_subcommand("quality", "quality metrics of a mesh (against its original with --reference)");
+    qualityCmd->add_option("mesh", morphOpts.mesh, "mesh")->required();
+    qualityCmd->add_option("--reference", morphOpts.reference, "the original mesh (same topology): ΔRPI");
+    qualityCmd->add_option("--out", morphOpts.outDir, "optional folder for report.json and quality.vtu");
+
     std::string convertIn, convertOut;
     CLI::App* convertCmd = cli.add_subcommand("convert", "convert a volume mesh between VTU, OpenFOAM polyMesh and Fluent .msh");
     convertCmd->add_option("in", convertIn, "input mesh (.vtu, .msh or a polyMesh/case folder)")->required();
@@ -138,6 +166,31 @@ int main(int argc, char** argv) {
                 (void)app::runSolve(so, &progress);
             progress.finish();
             if (!quiet) std::printf("wrote %s/report.json\n", so.outDir.c_str());
+            return 0;
+        }
+        if (morphCmd->parsed()) {
+            auto split = [](const std::string& text) {
+                std::vector<std::string> out;
+                std::size_t start = 0;
+                while (start <= text.size()) {
+                    const std::size_t comma = text.find(',', start);
+                    const std::string f = text.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+                    if (!f.empty()) out.push_back(f);
+                    if (comma == std::string::npos) break;
+                    start = comma + 1;
+                }
+                return out;
+            };
+            morphOpts.walls = split(morphWalls);
+            morphOpts.moving = split(morphMoving);
+            morphOpts.formats = split(morphFormats);
+            morphOpts.optimise = !noOptimise;
+            morphOpts.quiet = quiet;
+            if (flagCmd->parsed()) app::runMorphFlag(morphOpts);
+            else if (applyCmd->parsed()) {
+                app::runMorphApply(morphOpts);
+                if (!quiet) std::printf("wrote %s/report.json\n", morphOpts.outDir.c_str());
+            } else app::runMorphQuality(morphOpts);
             return 0;
         }
         if (convertCmd->parsed()) {

@@ -358,7 +358,11 @@ VolumeMesh readFluent(const std::string& path) {
             cellZoneOrder.push_back(zone);
             if (in.peek() == '(') {  // per-cell types for mixed zones: not needed
                 if (binary) { in.expect('('); in.raw(std::size_t(last - first + 1) * 4); in.endBinary(); }
-                else { in.skipGroup(); in.expect(')'); }
+                else {
+                    // foamMeshToFluent follows the types with an empty group: "(types)())".
+                    while (in.peek() == '(') in.skipGroup();
+                    in.expect(')');
+                }
             } else {
                 in.expect(')');
             }

@@ -1,4 +1,14 @@
-# morph: FFD, viscous-layer flagging, spring smoothing, quality metrics, tabu optimiser.
-# Builds on engine. (Interface-only until its sources land; see the morphing-tool issue.)
-add_library(morph INTERFACE)
-target_link_libraries(morph INTERFACE engine)
+# morph: cell shapes, quality metrics, FFD, viscous-layer flagging, spring smoothing and the
+# tabu optimiser. Builds on engine (VolumeMesh and its readers/writers); Eigen for the springs.
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+add_library(morph STATIC
+  CellShapes.cpp
+  Ffd.cpp
+  Layers.cpp
+  Morph.cpp
+  Optimiser.cpp
+  Quality.cpp
+  Springs.cpp
+)
+target_include_directories(morph PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(morph PUBLIC engine TBB::tbb PRIVATE Eigen3::Eigen flowsculpt_warnings)

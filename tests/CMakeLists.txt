@@ -25,6 +25,10 @@ flowsculpt_test(test_engine
           engine/test_mesh_io.cpp engine/test_cli.cpp
   LIBS engine ZLIB::ZLIB)
 
+flowsculpt_test(test_morph
+  SOURCES morph/test_morph.cpp
+  LIBS morph engine)
+
 flowsculpt_test(test_solver
   SOURCES solver/test_solver.cpp
   LIBS solver engine)

@@ -1,0 +1,35 @@
+// FlowSculpt — `flowsculpt morph flag|apply|quality`: the mesh morphing tool on meshes from
+// other codes (Fluent .msh, OpenFOAM polyMesh, VTU).
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace flowsculpt::app {
+
+struct MorphOptions {
+    std::string mesh;
+    std::vector<std::string> walls;
+    int levels = -1;  ///< -1: from the FFD file or 5
+    std::string ffd;
+    int stack = 1;
+    std::string outDir;
+    std::vector<std::string> formats;  ///< empty: the input's format
+    std::vector<std::string> moving;
+    bool optimise = true;
+    std::uint32_t seed = 1;
+    std::string reference;  ///< quality: the original mesh
+    bool quiet = false;
+};
+
+/// First run: flags the viscous layers and writes the pointer file next to the mesh.
+void runMorphFlag(const MorphOptions& o);
+/// Second run: FFD, layers, springs, optimiser; writes the morphed mesh(es), quality.vtu and
+/// report.json in outDir.
+void runMorphApply(const MorphOptions& o);
+/// Metrics alone (against a reference mesh when given); JSON on stdout, and report.json in
+/// outDir when given.
+void runMorphQuality(const MorphOptions& o);
+
+}  // namespace flowsculpt::app

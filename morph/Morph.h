@@ -1,0 +1,41 @@
+// FlowSculpt morph — the morph itself (the paper's second run): wall nodes inside the FFD box
+// move with the box, their viscous-layer nodes follow the root (translated with it and turned
+// with its wall normal, so the layers stay orthogonal to the wall), every other node by the
+// spring analogy; symmetry nodes slide in their plane; then the quality optimiser.
+#pragma once
+
+#include "engine/VolumeMesh.h"
+#include "morph/CellShapes.h"
+#include "morph/Ffd.h"
+#include "morph/Layers.h"
+#include "morph/Optimiser.h"
+#include "morph/Springs.h"
+
+#include <map>
+#include <string>
+#include <vector>
+
+namespace flowsculpt::morph {
+
+struct MorphSettings {
+    std::vector<std::string> walls;   ///< patches the FFD moves (their nodes inside the box)
+    std::vector<std::string> moving;  ///< other patches whose nodes move with the FFD too
+    double scale = 1.0;               ///< multiplies the control-point displacements (stacks)
+    bool optimise = true;
+    OptimiserSettings optimiser;
+};
+
+struct MorphReport {
+    std::int64_t nodesInBox = 0, wallNodesMoved = 0, layerNodesMoved = 0, springUnknowns = 0, slidingNodes = 0;
+    int newtonFailures = 0;
+    SpringReport springs;
+    OptimiserReport optimiser;
+    std::map<std::string, double> seconds;
+};
+
+/// Morphs the mesh's points; the topology is unchanged.
+/// @param layers flagged layers (may be null: no layer nodes)
+std::vector<Vec3> morphPoints(const VolumeMesh& mesh, const CellShapes& shapes, const CellFaces& faces, const LayerFlags* layers,
+                              const FfdBox& box, const MorphSettings& settings, MorphReport& report);
+
+}  // namespace flowsculpt::morph

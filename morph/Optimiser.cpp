@@ -1,0 +1,240 @@
+#include "morph/Optimiser.h"
+
+#include "morph/Springs.h"
+
+#include <algorithm>
+#include <cmath>
+#include <deque>
+#include <limits>
+#include <random>
+
+namespace flowsculpt::morph {
+
+namespace {
+
+struct Workspace {
+    const VolumeMesh& mesh;
+    const CellShapes& shapes;
+    const CellFaces& faces;
+    const std::vector<double>& originalRpi;
+    const std::vector<char>& movable;
+    const std::vector<std::vector<Vec3>>& slide;
+    std::vector<Vec3>& points;
+    std::vector<std::int64_t> adjStart;
+    std::vector<std::int32_t> adj;
+    MeshQuality q;  // kept current for every cell
+
+    Workspace(const VolumeMesh& m, const CellShapes& s, const CellFaces& f, const std::vector<double>& o, const std::vector<char>& mv,
+              const std::vector<std::vector<Vec3>>& sl, std::vector<Vec3>& p)
+        : mesh(m), shapes(s), faces(f), originalRpi(o), movable(mv), slide(sl), points(p) {
+        const auto edges = meshEdges(mesh);
+        adjStart.assign(mesh.points.size() + 1, 0);
+        for (const auto& e : edges) ++adjStart[std::size_t(e[0]) + 1], ++adjStart[std::size_t(e[1]) + 1];
+        for (std::size_t i = 0; i < mesh.points.size(); ++i) adjStart[i + 1] += adjStart[i];
+        adj.resize(std::size_t(adjStart.back()));
+        std::vector<std::int64_t> fill(adjStart.begin(), adjStart.end() - 1);
+        for (const auto& e : edges) {
+            adj[std::size_t(fill[std::size_t(e[0])]++)] = e[1];
+            adj[std::size_t(fill[std::size_t(e[1])]++)] = e[0];
+        }
+        q = meshQuality(mesh, shapes, faces, points);
+    }
+
+    template <class F> void forCellsOf(std::int32_t node, F&& f) const {
+        for (std::int64_t k = shapes.cellOffsets[std::size_t(node)]; k < shapes.cellOffsets[std::size_t(node) + 1]; ++k)
+            f(shapes.cellsOfNode[std::size_t(k)]);
+    }
+    bool movableNode(std::int32_t n) const { return movable[std::size_t(n)] != 0; }
+
+    /// The displacement restricted to the node's sliding planes.
+    Vec3 allowed(std::int32_t n, Vec3 d) const {
+        if (std::size_t(n) < slide.size())
+            for (const Vec3& nrm : slide[std::size_t(n)]) d -= dot(d, nrm) * nrm;
+        return d;
+    }
+
+    std::vector<Vec3> candidates(std::int32_t n) const {
+        std::vector<Vec3> out;
+        const Vec3 x = points[std::size_t(n)];
+        Vec3 centroid;
+        int count = 0;
+        for (std::int64_t k = adjStart[std::size_t(n)]; k < adjStart[std::size_t(n) + 1]; ++k) {
+            const Vec3 e = points[std::size_t(adj[std::size_t(k)])] - x;
+            centroid += points[std::size_t(adj[std::size_t(k)])];
+            ++count;
+            for (double a : {0.05, 0.15, 0.3, 0.45, -0.1, -0.25}) out.push_back(x + allowed(n, a * e));
+        }
+        if (count) {
+            const Vec3 c = centroid / double(count);
+            for (double a : {0.25, 0.5, 1.0}) out.push_back(x + allowed(n, a * (c - x)));
+        }
+        return out;
+    }
+
+    double cellCost(std::int32_t c, double upper, const CellMetrics& m) const {
+        const double dr = deltaRpi(originalRpi[std::size_t(c)], m.rpi);
+        const double fr = std::isfinite(dr) ? dr / upper : 1e30;
+        const double fw = m.warpage / 0.5;
+        return std::sqrt(fr * fr + fw * fw);
+    }
+
+    /// Metrics of the node's cells with the node at x; smallest tet volume and worst cost.
+    void evaluate(std::int32_t n, const Vec3& x, double upper, double& minVolume, double& cost, double* deficit = nullptr) {
+        const Vec3 keep = points[std::size_t(n)];
+        points[std::size_t(n)] = x;
+        minVolume = std::numeric_limits<double>::infinity();
+        cost = 0;
+        if (deficit) *deficit = 0;
+        forCellsOf(n, [&](std::int32_t c) {
+            const CellMetrics m = evaluateCell(mesh, shapes, faces, points, c);
+            minVolume = std::min(minVolume, m.minTetVolume);
+            cost = std::max(cost, cellCost(c, upper, m));
+            if (deficit) *deficit += std::min(m.minTetVolume, 0.0);
+        });
+        points[std::size_t(n)] = keep;
+    }
+
+    void move(std::int32_t n, const Vec3& x) {
+        points[std::size_t(n)] = x;
+        forCellsOf(n, [&](std::int32_t c) {
+            const CellMetrics m = evaluateCell(mesh, shapes, faces, points, c);
+            q.minTetVolume[std::size_t(c)] = m.minTetVolume;
+            q.rpi[std::size_t(c)] = m.rpi;
+            q.warpage[std::size_t(c)] = m.warpage;
+        });
+    }
+
+    std::int64_t negativeCells() const {
+        std::int64_t n = 0;
+        for (double v : q.minTetVolume) n += v <= 0;
+        return n;
+    }
+    double worstDeltaRpi() const {
+        double w = 0;
+        for (std::size_t c = 0; c < q.rpi.size(); ++c) w = std::max(w, deltaRpi(originalRpi[c], q.rpi[c]));
+        return w;
+    }
+    double worstWarpage() const { return q.warpage.empty() ? 0.0 : *std::max_element(q.warpage.begin(), q.warpage.end()); }
+
+    /// Movable nodes of the cells where `bad(c)` holds, in index order.
+    template <class Bad> std::vector<std::int32_t> flagged(Bad&& bad) const {
+        std::vector<char> mark(mesh.points.size(), 0);
+        for (std::int32_t c = 0; c < mesh.cellCount; ++c)
+            if (bad(c))
+                for (int k = 0; k < shapes.nodeCount(c); ++k) {
+                    const std::int32_t n = shapes.cellNodes(c)[k];
+                    if (movableNode(n)) mark[std::size_t(n)] = 1;
+                }
+        std::vector<std::int32_t> out;
+        for (std::size_t i = 0; i < mark.size(); ++i)
+            if (mark[i]) out.push_back(std::int32_t(i));
+        return out;
+    }
+};
+
+}  // namespace
+
+OptimiserReport optimiseQuality(const VolumeMesh& mesh, const CellShapes& shapes, const CellFaces& faces, const std::vector<double>& originalRpi,
+                                const std::vector<char>& movable, const std::vector<std::vector<Vec3>>& slideNormals,
+                                std::vector<Vec3>& points, const OptimiserSettings& settings) {
+    Workspace w(mesh, shapes, faces, originalRpi, movable, slideNormals, points);
+    OptimiserReport report;
+    const double target = settings.targetDeltaRpi;
+    auto badRpi = [&](std::int32_t c) { return deltaRpi(originalRpi[std::size_t(c)], w.q.rpi[std::size_t(c)]) > target; };
+    auto negative = [&](std::int32_t c) { return w.q.minTetVolume[std::size_t(c)] <= 0; };
+    report.negativeBefore = w.negativeCells();
+    report.worstDeltaRpiBefore = w.worstDeltaRpi();
+    report.flaggedBefore = std::int64_t(w.flagged(badRpi).size());
+    auto record = [&](const char* phase, int step, std::int64_t flagged) {
+        report.steps.push_back({phase, step, flagged, w.negativeCells(), w.worstDeltaRpi(), w.worstWarpage()});
+    };
+
+    // 1. Negative volumes: each flagged node goes to the best point along its edges.
+    for (int pass = 0; pass < settings.maxNegativePasses; ++pass) {
+        const std::vector<std::int32_t> nodes = w.flagged(negative);
+        record("negative", pass, std::int64_t(nodes.size()));
+        if (nodes.empty() || w.negativeCells() == 0) break;
+        bool improved = false;
+        for (std::int32_t n : nodes) {
+            // Best = least negative volume in total around the node (so no cell is traded for
+            // another), then the largest smallest tetrahedron.
+            double bestVolume = 0, cost = 0, bestDeficit = 0;
+            w.evaluate(n, points[std::size_t(n)], 1.0, bestVolume, cost, &bestDeficit);
+            Vec3 best = points[std::size_t(n)];
+            for (const Vec3& x : w.candidates(n)) {
+                double v = 0, deficit = 0;
+                w.evaluate(n, x, 1.0, v, cost, &deficit);
+                if (deficit > bestDeficit || (deficit == bestDeficit && v > bestVolume)) {
+                    bestVolume = v, bestDeficit = deficit, best = x;
+                    improved = true;
+                }
+            }
+            w.move(n, best);
+        }
+        if (!improved) break;
+    }
+
+    // 2. Tabu search on F'.
+    const std::int64_t negativeAfterRepair = w.negativeCells();
+    std::mt19937 random(settings.seed);
+    std::vector<Vec3> bestPoints = points;
+    double bestWorst = w.worstDeltaRpi();
+    std::int64_t bestNegative = negativeAfterRepair;
+    double upper = std::max(bestWorst, target);
+    if (!std::isfinite(upper)) upper = 1e30;
+    std::deque<std::pair<std::int32_t, Vec3>> tabu;
+    int sinceBest = 0;
+    for (int step = 0; step < settings.maxSteps; ++step) {
+        std::vector<std::int32_t> nodes = w.flagged(badRpi);
+        record("tabu", step, std::int64_t(nodes.size()));
+        if (nodes.empty()) break;
+        std::shuffle(nodes.begin(), nodes.end(), random);
+        for (std::int32_t n : nodes) {
+            double v0 = 0, c0 = 0;
+            w.evaluate(n, points[std::size_t(n)], upper, v0, c0);
+            double bestCost = std::numeric_limits<double>::infinity();
+            Vec3 bestX = points[std::size_t(n)];
+            for (const Vec3& x : w.candidates(n)) {
+                const bool isTabu = std::any_of(tabu.begin(), tabu.end(), [&](const auto& t) {
+                    return t.first == n && length(t.second - x) <= 1e-12 * (1 + length(x));
+                });
+                double v = 0, c = 0;
+                w.evaluate(n, x, upper, v, c);
+                if (!(v > 0) && !(v0 <= 0 && v >= v0)) continue;  // never create or worsen an inverted cell
+                if (isTabu && !(c < c0)) continue;  // aspiration: a tabu move that improves is allowed
+                if (c < bestCost) bestCost = c, bestX = x;
+            }
+            if (!std::isfinite(bestCost)) continue;
+            tabu.emplace_back(n, points[std::size_t(n)]);
+            if (int(tabu.size()) > settings.tabuTenure * std::max<int>(1, int(nodes.size()))) tabu.pop_front();
+            w.move(n, bestX);
+        }
+        const double worst = w.worstDeltaRpi();
+        const std::int64_t negativeNow = w.negativeCells();
+        if (negativeNow < bestNegative || (negativeNow == bestNegative && worst < bestWorst)) {
+            bestNegative = negativeNow;
+            bestWorst = worst;
+            bestPoints = points;
+            sinceBest = 0;
+        } else if (++sinceBest >= settings.stallSteps) {
+            // Stalled: restart from the best state with the upper limit at the previous worst.
+            upper = std::max(bestWorst, target);
+            if (!std::isfinite(upper)) upper = 1e30;
+            points = bestPoints;
+            w.q = meshQuality(mesh, shapes, faces, points);
+            tabu.clear();
+            sinceBest = 0;
+            ++report.restarts;
+        }
+    }
+    if (w.negativeCells() > bestNegative || (w.negativeCells() == bestNegative && w.worstDeltaRpi() > bestWorst)) {
+        points = bestPoints;
+        w.q = meshQuality(mesh, shapes, faces, points);
+    }
+    report.negativeAfter = w.negativeCells();
+    report.worstDeltaRpiAfter = w.worstDeltaRpi();
+    report.flaggedAfter = std::int64_t(w.flagged(badRpi).size());
+    return report;
+}
+
+}  // namespace flowsculpt::morph

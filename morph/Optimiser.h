@@ -1,0 +1,55 @@
+// FlowSculpt morph — quality repair after a morph (the paper's tabu-based optimiser).
+//  1. Negative volumes: the nodes of cells whose smallest tetrahedron is not positive are
+//     flagged; each is tried at points along each of its edges and kept at the best (largest
+//     smallest-tetrahedron volume around it); repeated until no negative cell is left.
+//  2. Tabu search on F' = sqrt(f_w'^2 + f_R'^2) per node, f_R' = ΔRPI / (the worst node's ΔRPI
+//     at the start of the round) and f_w' = warpage / 0.5 rad: flagged nodes (ΔRPI above the
+//     target) take the best move of a candidate set even when it is worse (so the search can
+//     leave a local minimum), recently left positions are tabu, the best state seen is kept.
+//     Stops when every ΔRPI <= target; when a round stalls, the upper limit is reset to the
+//     previous worst and the search restarts. Deterministic for a given seed.
+#pragma once
+
+#include "engine/VolumeMesh.h"
+#include "morph/CellShapes.h"
+#include "morph/Quality.h"
+
+#include <cstdint>
+#include <vector>
+
+namespace flowsculpt::morph {
+
+struct OptimiserSettings {
+    double targetDeltaRpi = 2.0;
+    int maxNegativePasses = 50;
+    int maxSteps = 200;   ///< tabu steps over all rounds
+    int stallSteps = 10;  ///< steps without a new best before a restart
+    int tabuTenure = 5;   ///< steps a left position stays forbidden
+    std::uint32_t seed = 1;
+};
+
+struct OptimiserStep {
+    std::string phase;  ///< "negative" or "tabu"
+    int step = 0;
+    std::int64_t flaggedNodes = 0;
+    std::int64_t negativeCells = 0;
+    double worstDeltaRpi = 0;
+    double worstWarpage = 0;
+};
+
+struct OptimiserReport {
+    std::vector<OptimiserStep> steps;
+    std::int64_t negativeBefore = 0, negativeAfter = 0;
+    double worstDeltaRpiBefore = 0, worstDeltaRpiAfter = 0;
+    std::int64_t flaggedBefore = 0, flaggedAfter = 0;
+    int restarts = 0;
+};
+
+/// Repairs `points` in place. Only nodes with `movable` set move (not wall nodes, not fixed
+/// boundaries); `slideNormals` (per node, may be empty) keeps symmetry nodes in their plane.
+/// @param originalRpi per-cell RPI of the mesh before the morph
+OptimiserReport optimiseQuality(const VolumeMesh& mesh, const CellShapes& shapes, const CellFaces& faces, const std::vector<double>& originalRpi,
+                                const std::vector<char>& movable, const std::vector<std::vector<Vec3>>& slideNormals,
+                                std::vector<Vec3>& points, const OptimiserSettings& settings = {});
+
+}  // namespace flowsculpt::morph

@@ -1,0 +1,158 @@
+#include "morph/Quality.h"
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace flowsculpt::morph {
+
+namespace {
+
+double tetVolume(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d) { return dot(b - a, cross(c - a, d - a)) / 6.0; }
+
+double tetArea(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d) {
+    return 0.5 * (length(cross(b - a, c - a)) + length(cross(b - a, d - a)) + length(cross(c - a, d - a)) + length(cross(c - b, d - b)));
+}
+
+std::vector<std::array<int, 4>> tetsOf(const std::vector<Vec3>& ref) {
+    std::vector<std::array<int, 4>> out;
+    const int n = int(ref.size());
+    for (int a = 0; a < n; ++a)
+        for (int b = a + 1; b < n; ++b)
+            for (int c = b + 1; c < n; ++c)
+                for (int d = c + 1; d < n; ++d) {
+                    const double v = tetVolume(ref[std::size_t(a)], ref[std::size_t(b)], ref[std::size_t(c)], ref[std::size_t(d)]);
+                    if (std::fabs(v) < 1e-9) continue;  // coplanar in the reference element
+                    out.push_back(v > 0 ? std::array<int, 4>{a, b, c, d} : std::array<int, 4>{a, c, b, d});
+                }
+    return out;
+}
+
+double warpageOf(const Vec3* p, int n) {
+    if (n != 4) return 0;
+    Vec3 normal[4];
+    for (int i = 0; i < 4; ++i) normal[i] = normalized(cross(p[(i + 1) % 4] - p[i], p[(i + 3) % 4] - p[i]));
+    double worst = 0;
+    for (int i = 0; i < 4; ++i)
+        for (int j = i + 1; j < 4; ++j) worst = std::max(worst, std::acos(std::clamp(dot(normal[i], normal[j]), -1.0, 1.0)));
+    return worst;
+}
+
+}  // namespace
+
+const std::vector<std::array<int, 4>>& shapeTets(CellKind kind) {
+    static const std::vector<std::array<int, 4>> tet = tetsOf({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}});
+    static const std::vector<std::array<int, 4>> pyramid = tetsOf({{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}, {0.5, 0.5, 1}});
+    static const std::vector<std::array<int, 4>> prism = tetsOf({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {1, 0, 1}, {0, 1, 1}});
+    static const std::vector<std::array<int, 4>> hex =
+        tetsOf({{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}, {0, 0, 1}, {1, 0, 1}, {1, 1, 1}, {0, 1, 1}});
+    static const std::vector<std::array<int, 4>> none;
+    switch (kind) {
+    case CellKind::Tet: return tet;
+    case CellKind::Pyramid: return pyramid;
+    case CellKind::Prism: return prism;
+    case CellKind::Hex: return hex;
+    case CellKind::Polyhedron: return none;
+    }
+    return none;
+}
+
+CellMetrics evaluateCell(const VolumeMesh& mesh, const CellShapes& shapes, const CellFaces& faces, const std::vector<Vec3>& points,
+                         std::int32_t c) {
+    CellMetrics m;
+    m.minTetVolume = std::numeric_limits<double>::infinity();
+    m.rpi = std::numeric_limits<double>::infinity();
+    auto addTet = [&](const Vec3& a, const Vec3& b, const Vec3& cc, const Vec3& d) {
+        const double v = tetVolume(a, b, cc, d);
+        const double area = tetArea(a, b, cc, d);
+        m.minTetVolume = std::min(m.minTetVolume, v);
+        m.rpi = std::min(m.rpi, area > 0 ? v * v / (area * area * area) : 0.0);
+    };
+    const std::int32_t* nodes = shapes.cellNodes(c);
+    const CellKind kind = shapes.kind[std::size_t(c)];
+    if (kind != CellKind::Polyhedron) {
+        for (const auto& t : shapeTets(kind))
+            addTet(points[std::size_t(nodes[t[0]])], points[std::size_t(nodes[t[1]])], points[std::size_t(nodes[t[2]])], points[std::size_t(nodes[t[3]])]);
+    } else {
+        Vec3 centre;
+        const int nn = shapes.nodeCount(c);
+        for (int k = 0; k < nn; ++k) centre += points[std::size_t(nodes[k])];
+        centre = centre / double(nn);
+        for (std::int64_t k = faces.offsets[std::size_t(c)]; k < faces.offsets[std::size_t(c) + 1]; ++k) {
+            const std::int64_t f = faces.faces[std::size_t(k)];
+            const int n = mesh.facePointCount(f);
+            const std::int32_t* p = mesh.face(f);
+            Vec3 fc;
+            for (int i = 0; i < n; ++i) fc += points[std::size_t(p[i])];
+            fc = fc / double(n);
+            for (int i = 0; i < n; ++i) {
+                const Vec3& a = points[std::size_t(p[i])];
+                const Vec3& b = points[std::size_t(p[(i + 1) % n])];
+                // Outward order for the owner: (fc, b, a, centre) is positive.
+                if (faces.owned[std::size_t(k)]) addTet(fc, b, a, centre);
+                else addTet(fc, a, b, centre);
+            }
+        }
+    }
+    Vec3 corner[4];
+    for (std::int64_t k = faces.offsets[std::size_t(c)]; k < faces.offsets[std::size_t(c) + 1]; ++k) {
+        const std::int64_t f = faces.faces[std::size_t(k)];
+        if (mesh.facePointCount(f) != 4) continue;
+        for (int i = 0; i < 4; ++i) corner[i] = points[std::size_t(mesh.face(f)[i])];
+        m.warpage = std::max(m.warpage, warpageOf(corner, 4));
+    }
+    return m;
+}
+
+MeshQuality meshQuality(const VolumeMesh& mesh, const CellShapes& shapes, const CellFaces& faces, const std::vector<Vec3>& points) {
+    MeshQuality q;
+    const std::size_t n = std::size_t(mesh.cellCount);
+    q.minTetVolume.resize(n);
+    q.rpi.resize(n);
+    q.warpage.resize(n);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1024), [&](const tbb::blocked_range<std::size_t>& r) {
+        for (std::size_t c = r.begin(); c < r.end(); ++c) {
+            const CellMetrics m = evaluateCell(mesh, shapes, faces, points, std::int32_t(c));
+            q.minTetVolume[c] = m.minTetVolume;
+            q.rpi[c] = m.rpi;
+            q.warpage[c] = m.warpage;
+        }
+    });
+    for (std::size_t c = 0; c < n; ++c) {
+        q.negativeCells += q.minTetVolume[c] <= 0;
+        q.worstWarpage = std::max(q.worstWarpage, q.warpage[c]);
+    }
+    return q;
+}
+
+double deltaRpi(double original, double morphed) {
+    if (morphed <= 0) return original == morphed ? 0.0 : std::numeric_limits<double>::infinity();
+    return std::fabs(morphed - original) / morphed;
+}
+
+std::vector<double> deltaRpi(const std::vector<double>& original, const std::vector<double>& morphed) {
+    std::vector<double> d(original.size());
+    for (std::size_t i = 0; i < d.size(); ++i) d[i] = deltaRpi(original[i], morphed[i]);
+    return d;
+}
+
+std::vector<double> nodeWorst(const CellShapes& shapes, const std::vector<double>& cellValues, bool largestIsWorst) {
+    const std::size_t nn = shapes.cellOffsets.size() - 1;
+    std::vector<double> out(nn, 0.0);
+    for (std::size_t i = 0; i < nn; ++i) {
+        bool any = false;
+        double w = 0;
+        for (std::int64_t k = shapes.cellOffsets[i]; k < shapes.cellOffsets[i + 1]; ++k) {
+            const double v = cellValues[std::size_t(shapes.cellsOfNode[std::size_t(k)])];
+            w = !any ? v : (largestIsWorst ? std::max(w, v) : std::min(w, v));
+            any = true;
+        }
+        out[i] = w;
+    }
+    return out;
+}
+
+}  // namespace flowsculpt::morph

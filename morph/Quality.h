@@ -1,0 +1,51 @@
+// FlowSculpt morph — cell quality for morphing: every cell cut into tetrahedra (all the
+// tetrahedra of the decompositions of Dompierre et al. 1999, "How to subdivide pyramids,
+// prisms and hexahedra into tetrahedra", IMR), cell volume = the smallest tetrahedron's,
+// RPI = V^2 / (sum of face areas)^3 taken as the lowest over the tetrahedra, the paper's
+// ΔRPI = |RPI_morphed - RPI_original| / RPI_morphed, and quad-face warpage = the worst angle
+// between the four corner normals of a quadrilateral face.
+#pragma once
+
+#include "engine/VolumeMesh.h"
+#include "morph/CellShapes.h"
+
+#include <vector>
+
+namespace flowsculpt::morph {
+
+/// Metrics of one cell.
+struct CellMetrics {
+    double minTetVolume = 0;  ///< negative: the cell is inverted somewhere
+    double rpi = 0;           ///< lowest V^2/(ΣA)^3 over the tetrahedra (0.00267 for a regular one)
+    double warpage = 0;       ///< radians, worst over the cell's quad faces (0 for flat faces)
+};
+
+/// The tetrahedra a standard cell is cut into, as local node indices oriented so a valid cell
+/// has positive volumes: every four nodes that are not coplanar in the reference element
+/// (58 for a hex, 12 for a prism, 4 for a pyramid, 1 for a tet) — the union of the
+/// tetrahedra of all of Dompierre's decompositions.
+const std::vector<std::array<int, 4>>& shapeTets(CellKind kind);
+
+/// Metrics of cell c with node positions `points` (the mesh's own or moved ones). Polyhedra
+/// are cut into tetrahedra about their node average and face centres.
+CellMetrics evaluateCell(const VolumeMesh& mesh, const CellShapes& shapes, const CellFaces& faces, const std::vector<Vec3>& points,
+                         std::int32_t c);
+
+struct MeshQuality {
+    std::vector<double> minTetVolume, rpi, warpage;  ///< per cell
+    std::int64_t negativeCells = 0;
+    double worstWarpage = 0;
+};
+
+/// Metrics of every cell (TBB-parallel).
+MeshQuality meshQuality(const VolumeMesh& mesh, const CellShapes& shapes, const CellFaces& faces, const std::vector<Vec3>& points);
+
+/// ΔRPI per entry; infinite where the morphed RPI is zero and the original is not.
+double deltaRpi(double original, double morphed);
+std::vector<double> deltaRpi(const std::vector<double>& original, const std::vector<double>& morphed);
+
+/// Node values from cell values: the worst of the cells around each node (largest when
+/// `largestIsWorst`, else smallest).
+std::vector<double> nodeWorst(const CellShapes& shapes, const std::vector<double>& cellValues, bool largestIsWorst);
+
+}  // namespace flowsculpt::morph

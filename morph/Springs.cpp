@@ -1,0 +1,118 @@
+#include "morph/Springs.h"
+
+#include "engine/Error.h"
+
+#include <Eigen/IterativeLinearSolvers>
+#include <Eigen/Sparse>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+
+namespace flowsculpt::morph {
+
+std::vector<std::array<std::int32_t, 2>> meshEdges(const VolumeMesh& mesh) {
+    std::vector<std::array<std::int32_t, 2>> edges;
+    edges.reserve(mesh.facePoints.size());
+    for (std::int64_t f = 0; f < mesh.faceCount(); ++f) {
+        const int n = mesh.facePointCount(f);
+        const std::int32_t* p = mesh.face(f);
+        for (int i = 0; i < n; ++i) {
+            const std::int32_t a = p[i], b = p[(i + 1) % n];
+            edges.push_back({std::min(a, b), std::max(a, b)});
+        }
+    }
+    std::sort(edges.begin(), edges.end());
+    edges.erase(std::unique(edges.begin(), edges.end()), edges.end());
+    return edges;
+}
+
+SpringReport solveSprings(const VolumeMesh& mesh, const std::vector<std::array<std::int32_t, 2>>& edges, SpringProblem& problem,
+                          double tolerance) {
+    const std::size_t nn = mesh.points.size();
+    if (problem.motion.size() != nn || problem.displacement.size() != nn) throw Error("springs: problem size does not match the mesh");
+    problem.planes.resize(nn);
+    // Reduced unknowns: 3 per free node, 3 - (independent plane normals) per sliding node,
+    // each expressed in an orthonormal basis of the allowed directions.
+    std::vector<std::int64_t> first(nn, -1);
+    std::vector<std::array<Vec3, 3>> basis(nn);
+    std::vector<int> dofs(nn, 0);
+    std::int64_t unknowns = 0;
+    for (std::size_t i = 0; i < nn; ++i) {
+        if (problem.motion[i] == NodeMotion::Prescribed) continue;
+        std::vector<Vec3> normals;
+        if (problem.motion[i] == NodeMotion::Sliding)
+            for (const Vec3& n : problem.planes[i]) {
+                // Gram-Schmidt against the normals kept so far.
+                Vec3 v = n;
+                for (const Vec3& q : normals) v -= dot(v, q) * q;
+                if (length(v) > 1e-6) normals.push_back(normalized(v));
+            }
+        const Vec3 axes[3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+        std::vector<Vec3> free;
+        for (const Vec3& a : axes) {
+            Vec3 v = a;
+            for (const Vec3& q : normals) v -= dot(v, q) * q;
+            for (const Vec3& q : free) v -= dot(v, q) * q;
+            if (length(v) > 1e-6 && int(free.size()) < 3 - int(normals.size())) free.push_back(normalized(v));
+        }
+        dofs[i] = int(free.size());
+        for (std::size_t k = 0; k < free.size(); ++k) basis[i][k] = free[k];
+        if (dofs[i] > 0) {
+            first[i] = unknowns;
+            unknowns += dofs[i];
+        }
+    }
+    SpringReport report;
+    report.unknowns = unknowns;
+    report.edges = std::int64_t(edges.size());
+    if (unknowns == 0) return report;
+
+    std::vector<Eigen::Triplet<double>> triplets;
+    triplets.reserve(edges.size() * 12);
+    Eigen::VectorXd rhs = Eigen::VectorXd::Zero(unknowns);
+    for (const auto& e : edges) {
+        const std::size_t a = std::size_t(e[0]), b = std::size_t(e[1]);
+        const double len = length(mesh.points[a] - mesh.points[b]);
+        if (!(len > 0)) continue;
+        const double k = 1.0 / len;
+        const std::size_t ends[2] = {a, b};
+        for (int s = 0; s < 2; ++s) {
+            const std::size_t i = ends[s], j = ends[1 - s];
+            if (dofs[i] == 0) continue;
+            // Row block of node i: k (d_i - d_j) projected on i's basis.
+            for (int r = 0; r < dofs[i]; ++r) {
+                for (int c = 0; c < dofs[i]; ++c) triplets.emplace_back(first[i] + r, first[i] + c, k * dot(basis[i][std::size_t(r)], basis[i][std::size_t(c)]));
+                if (dofs[j] > 0)
+                    for (int c = 0; c < dofs[j]; ++c) triplets.emplace_back(first[i] + r, first[j] + c, -k * dot(basis[i][std::size_t(r)], basis[j][std::size_t(c)]));
+                else if (problem.motion[j] == NodeMotion::Prescribed)
+                    rhs[first[i] + r] += k * dot(basis[i][std::size_t(r)], problem.displacement[j]);
+            }
+        }
+    }
+    Eigen::SparseMatrix<double> K(unknowns, unknowns);
+    K.setFromTriplets(triplets.begin(), triplets.end());
+    if (rhs.squaredNorm() == 0) {
+        // Nothing prescribed moves: the free nodes stay exactly where they are.
+        for (std::size_t i = 0; i < nn; ++i)
+            if (problem.motion[i] != NodeMotion::Prescribed) problem.displacement[i] = Vec3{};
+        return report;
+    }
+    Eigen::ConjugateGradient<Eigen::SparseMatrix<double>, Eigen::Lower | Eigen::Upper, Eigen::IncompleteCholesky<double>> cg;
+    cg.setTolerance(tolerance);
+    cg.setMaxIterations(std::max<Eigen::Index>(1000, unknowns / 10));
+    cg.compute(K);
+    if (cg.info() != Eigen::Success) throw Error("springs: the preconditioner could not be built");
+    const Eigen::VectorXd q = cg.solve(rhs);
+    report.iterations = int(cg.iterations());
+    report.error = cg.error();
+    for (std::size_t i = 0; i < nn; ++i) {
+        if (problem.motion[i] == NodeMotion::Prescribed) continue;
+        Vec3 d;
+        for (int r = 0; r < dofs[i]; ++r) d += q[first[i] + r] * basis[i][std::size_t(r)];
+        problem.displacement[i] = d;
+    }
+    return report;
+}
+
+}  // namespace flowsculpt::morph

@@ -1,0 +1,42 @@
+// FlowSculpt morph — spring analogy for the interior nodes (Batina 1990, "Unsteady Euler
+// airfoil solutions using unstructured dynamic meshes", AIAA J. 28(8)): every mesh edge is a
+// spring of stiffness 1/length; the displacements of the free nodes minimise the spring
+// energy given the prescribed ones. Solved as one sparse SPD system (Eigen's conjugate
+// gradients with an incomplete Cholesky preconditioner) rather than by Jacobi sweeps.
+#pragma once
+
+#include "engine/VolumeMesh.h"
+
+#include <vector>
+
+namespace flowsculpt::morph {
+
+/// What a node may do.
+enum class NodeMotion : unsigned char {
+    Free,       ///< solved for
+    Prescribed, ///< displacement given (FFD wall nodes, layer nodes, fixed boundaries with zero)
+    Sliding,    ///< solved for within the plane(s) whose normals are given (symmetry planes)
+};
+
+struct SpringProblem {
+    std::vector<NodeMotion> motion;       ///< per node
+    std::vector<Vec3> displacement;       ///< prescribed values (others: ignored on input)
+    std::vector<std::vector<Vec3>> planes;  ///< per sliding node: unit normals of its planes
+};
+
+struct SpringReport {
+    int iterations = 0;
+    double error = 0;     ///< CG's relative residual
+    std::int64_t unknowns = 0;
+    std::int64_t edges = 0;
+};
+
+/// The unique edges of the mesh's faces (pairs of point indices, smaller first).
+std::vector<std::array<std::int32_t, 2>> meshEdges(const VolumeMesh& mesh);
+
+/// Solves for the free and sliding displacements in place.
+/// @param tolerance relative residual of the conjugate gradients
+SpringReport solveSprings(const VolumeMesh& mesh, const std::vector<std::array<std::int32_t, 2>>& edges, SpringProblem& problem,
+                          double tolerance = 1e-10);
+
+}  // namespace flowsculpt::morph

@@ -1,0 +1,305 @@
+// Morphing tool: FFD against the Sederberg-Parry formula, inverse mapping, identity, cell
+// shapes and tetrahedra, layer flagging on a blockMesh fixture, the pointer file, the spring
+// morph and the optimiser, OpenFOAM's checkMesh on the result, broken FFD and pointer files.
+#include "support/TestSupport.h"
+
+#include "engine/Error.h"
+#include "engine/MeshIO.h"
+#include "morph/CellShapes.h"
+#include "morph/Ffd.h"
+#include "morph/Layers.h"
+#include "morph/Morph.h"
+#include "morph/Quality.h"
+
+#include <cmath>
+#include <random>
+
+using namespace flowsculpt;
+using namespace flowsculpt::morph;
+
+namespace {
+
+const std::string kChannel = std::string(FLOWSCULPT_SOURCE_DIR) + "/tests/data/morph/channel.msh";
+
+template <class F>
+void requireError(F&& f, std::initializer_list<std::string> fragments) {
+    try {
+        f();
+        FAIL("expected an error");
+    } catch (const Error& e) {
+        const std::string msg = e.what();
+        INFO("message: " << msg);
+        for (const auto& frag : fragments) CHECK(msg.find(frag) != std::string::npos);
+    }
+}
+
+double choose(int n, int k) { return std::tgamma(n + 1.0) / (std::tgamma(k + 1.0) * std::tgamma(n - k + 1.0)); }
+
+/// The bump on the channel's bottom wall, control points lifted by `lift`.
+std::string bumpFfd(double lift) {
+    std::string s = "origin = [0.3, -0.01, -0.01]\nedges = [[0.4, 0, 0], [0, 0.2, 0], [0, 0, 0.22]]\nresolution = [4, 3, 2]\nwalls = [\"bottom\"]\nlevels = 4\n";
+    for (int i : {1, 2})
+        for (int k : {0, 1})
+            s += "[[move]]\nindex = [" + std::to_string(i) + ", 0, " + std::to_string(k) + "]\ndelta = [0, " + std::to_string(lift) + ", 0]\n";
+    return s;
+}
+
+}  // namespace
+
+TEST_CASE("FFD: uniform lattice equals the Sederberg-Parry Bernstein formula", "[morph][ffd]") {
+    std::mt19937 random(7);
+    std::uniform_real_distribution<double> u(0, 1), m(-0.3, 0.3);
+    FfdBox box;
+    box.origin = {0.2, -1, 0.5};
+    box.edges = {Vec3{2, 0.1, 0}, Vec3{-0.2, 1.5, 0.1}, Vec3{0, 0.3, 0.8}};  // a skewed parallelepiped
+    box.resolution = {4, 3, 5};
+    for (int i = 0; i < 4; ++i)
+        for (int j = 0; j < 3; ++j)
+            for (int k = 0; k < 5; ++k) box.moves.push_back({{i, j, k}, Vec3{m(random), m(random), m(random)}, 0});
+    const int l = 3, mm = 2, n = 4;
+    for (int trial = 0; trial < 200; ++trial) {
+        const Vec3 stu{u(random), u(random), u(random)};
+        // X_ffd = sum C(l,i)(1-s)^(l-i) s^i ... (X0 + i/l S + j/m T + k/n U + delta_ijk)
+        Vec3 expected;
+        for (int i = 0; i <= l; ++i)
+            for (int j = 0; j <= mm; ++j)
+                for (int k = 0; k <= n; ++k) {
+                    const double w = choose(l, i) * std::pow(1 - stu.x, l - i) * std::pow(stu.x, i) * choose(mm, j) * std::pow(1 - stu.y, mm - j) *
+                                     std::pow(stu.y, j) * choose(n, k) * std::pow(1 - stu.z, n - k) * std::pow(stu.z, k);
+                    Vec3 p = box.origin + (double(i) / l) * box.edges[0] + (double(j) / mm) * box.edges[1] + (double(k) / n) * box.edges[2];
+                    for (const FfdMove& mv : box.moves)
+                        if (mv.index == std::array<int, 3>{i, j, k}) p += mv.delta;
+                    expected += w * p;
+                }
+        const Vec3 got = box.map(stu) + box.displacement(stu);
+        CHECK(length(got - expected) <= 1e-13 * (1 + length(expected)));
+        // Linear precision: the undeformed uniform map is the parallelepiped's affine map.
+        const Vec3 affine = box.origin + stu.x * box.edges[0] + stu.y * box.edges[1] + stu.z * box.edges[2];
+        CHECK(length(box.map(stu) - affine) <= 1e-14 * (1 + length(affine)));
+    }
+}
+
+TEST_CASE("FFD: inverse mapping round trip to 1e-12, also on a biased lattice", "[morph][ffd]") {
+    std::mt19937 random(3);
+    std::uniform_real_distribution<double> u(0, 1);
+    for (const std::array<double, 3>& bias : {std::array<double, 3>{1, 1, 1}, std::array<double, 3>{1.6, 0.7, 1.2}}) {
+        FfdBox box;
+        box.origin = {1, 2, 3};
+        box.edges = {Vec3{0.5, 0, 0.05}, Vec3{0.1, 0.4, 0}, Vec3{0, -0.05, 0.3}};
+        box.resolution = {5, 4, 6};
+        box.bias = bias;
+        CHECK(box.planeParameter(0, 0) == 0.0);
+        CHECK(box.planeParameter(0, 4) == Approx(1.0).margin(1e-15));
+        if (bias[0] != 1) {  // geometric spacing: interval ratio = bias
+            const double h0 = box.planeParameter(0, 1) - box.planeParameter(0, 0), h1 = box.planeParameter(0, 2) - box.planeParameter(0, 1);
+            CHECK(h1 / h0 == Approx(bias[0]).epsilon(1e-12));
+        }
+        for (int trial = 0; trial < 200; ++trial) {
+            const Vec3 stu{u(random), u(random), u(random)};
+            const Vec3 x = box.map(stu);
+            Vec3 back;
+            REQUIRE(box.invert(x, back));
+            CHECK(std::fabs(back.x - stu.x) < 1e-12);
+            CHECK(std::fabs(back.y - stu.y) < 1e-12);
+            CHECK(std::fabs(back.z - stu.z) < 1e-12);
+        }
+        // Outside the box: parameters outside [0,1], and no displacement is applied there.
+        Vec3 out;
+        REQUIRE(box.invert(box.origin - box.edges[0] * 0.1, out));
+        CHECK_FALSE(FfdBox::inside(out));
+    }
+}
+
+TEST_CASE("cell shapes: hex fixture from blockMesh, tetrahedra positive, per-kind tet counts", "[morph][cells]") {
+    CHECK(shapeTets(CellKind::Hex).size() == 58);
+    CHECK(shapeTets(CellKind::Prism).size() == 12);
+    CHECK(shapeTets(CellKind::Pyramid).size() == 4);
+    CHECK(shapeTets(CellKind::Tet).size() == 1);
+    const VolumeMesh mesh = readMesh(kChannel);
+    const CellShapes shapes = classifyCells(mesh);
+    CHECK(shapes.counts()[std::size_t(CellKind::Hex)] == 960);
+    CHECK(shapes.counts()[std::size_t(CellKind::Polyhedron)] == 0);
+    const MeshQuality q = meshQuality(mesh, shapes, cellFaces(mesh), mesh.points);
+    CHECK(q.negativeCells == 0);
+    CHECK(q.worstWarpage < 1e-6);
+    // The ordered nodes really are a hexahedron: the smallest tet of the first cell (a box of
+    // 0.05 x h x 0.05) is a corner tet, volume 0.05*h*0.05/6.
+    double lo = 1e9, hi = -1e9;
+    for (int k = 0; k < 8; ++k) lo = std::min(lo, mesh.points[std::size_t(shapes.cellNodes(0)[k])].y), hi = std::max(hi, mesh.points[std::size_t(shapes.cellNodes(0)[k])].y);
+    CHECK(q.minTetVolume[0] == Approx(0.05 * (hi - lo) * 0.05 / 6).epsilon(1e-9));
+    // Prism and pyramid: a unit cube cut in two prisms reads back with positive tets.
+    const Vec3 regular[4] = {{0, 0, 0}, {1, 0, 0}, {0.5, std::sqrt(3.0) / 2, 0}, {0.5, std::sqrt(3.0) / 6, std::sqrt(2.0 / 3.0)}};
+    VolumeMesh tet;
+    tet.points.assign(regular, regular + 4);
+    const std::int32_t f[4][3] = {{0, 2, 1}, {0, 1, 3}, {1, 2, 3}, {0, 3, 2}};
+    for (const auto& t : f) tet.addFace(t, 3, 0);
+    tet.cellCount = 1;
+    tet.patches.push_back({"wall", "wall", 0, 4, ""});
+    const CellShapes ts = classifyCells(tet);
+    REQUIRE(ts.kind[0] == CellKind::Tet);
+    const CellMetrics m = evaluateCell(tet, ts, cellFaces(tet), tet.points, 0);
+    CHECK(m.minTetVolume == Approx(1.0 / (6 * std::sqrt(2.0))).epsilon(1e-12));
+    CHECK(m.rpi == Approx(1.0 / (216 * std::sqrt(3.0))).epsilon(1e-12));  // V²/(ΣA)³ of the regular tetrahedron
+}
+
+TEST_CASE("layers: flagging finds the graded layers blockMesh built; the pointer file round-trips and refuses another mesh", "[morph][layers]") {
+    const VolumeMesh mesh = readMesh(kChannel);
+    const CellShapes shapes = classifyCells(mesh);
+    // 21 x 5 nodes on the bottom wall; each level of the layers has as many.
+    const LayerFlags one = flagLayers(mesh, shapes, {"bottom"}, 4);
+    CHECK(one.countPerLevel() == std::vector<std::int64_t>{105, 105, 105, 105});
+    // Every level-k node is k-1 node rows above its root, straight up.
+    for (std::size_t n = 0; n < mesh.points.size(); ++n)
+        if (one.level[n] > 1) {
+            const Vec3 r = mesh.points[std::size_t(one.root[n])];
+            CHECK(mesh.points[n].x == Approx(r.x));
+            CHECK(mesh.points[n].z == Approx(r.z));
+            CHECK(mesh.points[n].y > r.y);
+        }
+    // Both walls: 13 node rows, the middle one reached from both sides belongs to one.
+    const LayerFlags two = flagLayers(mesh, shapes, {"bottom", "top"}, 8);
+    CHECK(two.countPerLevel() == std::vector<std::int64_t>{210, 210, 210, 210, 210, 210, 105, 0});
+    requireError([&] { flagLayers(mesh, shapes, {"blade"}, 3); }, {"blade", "bottom"});
+
+    test::TempDir dir;
+    const std::string ptr = dir.file("channel.msh.layers");
+    writeLayerFile(ptr, one);
+    const LayerFlags back = readLayerFile(ptr, mesh);
+    CHECK(back.root == one.root);
+    CHECK(back.level == one.level);
+    CHECK(back.walls == one.walls);
+    VolumeMesh moved = mesh;
+    moved.points[5].x += 1e-9;
+    requireError([&] { readLayerFile(ptr, moved); }, {ptr, "line 2", "another mesh"});
+    const std::string text = test::readText(ptr);
+    test::writeText(dir.file("cut.layers"), text.substr(0, text.rfind('\n', text.size() / 2) + 1));
+    test::writeText(dir.file("midline.layers"), text.substr(0, text.size() / 2 + 3));
+    requireError([&] { readLayerFile(dir.file("midline.layers"), mesh); }, {"midline.layers", "line"});
+    requireError([&] { readLayerFile(dir.file("cut.layers"), mesh); }, {"cut.layers", "ends early"});
+    test::writeText(dir.file("garbage.layers"), "hash zz\n");
+    requireError([&] { readLayerFile(dir.file("garbage.layers"), mesh); }, {"garbage.layers", "line 1", "hash"});
+    requireError([&] { readLayerFile(dir.file("missing.layers"), mesh); }, {"missing.layers", "morph flag"});
+}
+
+TEST_CASE("morph: identity FFD leaves the mesh bit for bit; a bump morphs with layers following; the optimiser repairs", "[morph][apply]") {
+    const VolumeMesh mesh = readMesh(kChannel);
+    const CellShapes shapes = classifyCells(mesh);
+    const CellFaces faces = cellFaces(mesh);
+    const LayerFlags layers = flagLayers(mesh, shapes, {"bottom"}, 4);
+    MorphSettings settings;
+    settings.walls = {"bottom"};
+    {
+        FfdBox identity = parseFfd(bumpFfd(0.0), "identity.toml");
+        MorphReport r;
+        const std::vector<Vec3> p = morphPoints(mesh, shapes, faces, &layers, identity, settings, r);
+        CHECK(p == mesh.points);
+        CHECK(r.nodesInBox == 45);  // the bottom-wall nodes with 0.3 <= x <= 0.7 (9 x 5)
+    }
+    const MeshQuality original = meshQuality(mesh, shapes, faces, mesh.points);
+    {
+        // A moderate bump: no inverted cell, the layers translate with their roots.
+        MorphReport r;
+        const std::vector<Vec3> p = morphPoints(mesh, shapes, faces, &layers, parseFfd(bumpFfd(0.06), "bump.toml"), settings, r);
+        CHECK(r.wallNodesMoved > 0);
+        CHECK(r.layerNodesMoved == 105);
+        CHECK(r.slidingNodes > 0);
+        for (std::size_t n = 0; n < p.size(); ++n) {
+            if (layers.level[n] > 1) {
+                // Rigid with the root: translated and turned with the wall normal, so the
+                // distance to the root is kept.
+                const std::size_t root = std::size_t(layers.root[n]);
+                CHECK(length(p[n] - p[root]) == Approx(length(mesh.points[n] - mesh.points[root])).epsilon(1e-12));
+                CHECK(p[n].y > p[root].y);
+            }
+            if (mesh.points[n].z == 0.0) CHECK(p[n].z == 0.0);  // symmetry nodes stay in their plane
+        }
+        const MeshQuality q = meshQuality(mesh, shapes, faces, p);
+        CHECK(q.negativeCells == 0);
+    }
+    {
+        // A strong bump: the springs leave cells with ΔRPI above 2; the tabu search brings every
+        // one to 2 or below, without inverting any, and does the same again for the same seed.
+        MorphReport r1, r2;
+        const FfdBox strong = parseFfd(bumpFfd(0.12), "strong.toml");
+        const std::vector<Vec3> p1 = morphPoints(mesh, shapes, faces, &layers, strong, settings, r1);
+        const std::vector<Vec3> p2 = morphPoints(mesh, shapes, faces, &layers, strong, settings, r2);
+        CHECK(p1 == p2);
+        CHECK(r1.optimiser.worstDeltaRpiBefore > 2.0);
+        CHECK(r1.optimiser.flaggedBefore > 0);
+        CHECK(r1.optimiser.worstDeltaRpiAfter <= 2.0);
+        CHECK(r1.optimiser.flaggedAfter == 0);
+        const MeshQuality q = meshQuality(mesh, shapes, faces, p1);
+        CHECK(q.negativeCells == 0);
+        double worst = 0;
+        for (double d : deltaRpi(original.rpi, q.rpi)) worst = std::max(worst, d);
+        CHECK(worst == Approx(r1.optimiser.worstDeltaRpiAfter));
+
+        // OpenFOAM reads the morphed mesh and finds no negative volumes.
+        if (test::haveTool("checkMesh") && test::haveTool("fluent3DMeshToFoam")) {
+            test::TempDir dir;
+            VolumeMesh morphed = mesh;
+            morphed.points = p1;
+            writeFluent(dir.file("morphed.msh"), morphed);
+            writeOpenFoamSystemFiles(dir.file("case"));
+            std::string log;
+            const std::string env = "export WM_PROJECT_DIR=/usr/share/openfoam; cd " + dir.file("case") + " && ";
+            CHECK(test::run(env + "fluent3DMeshToFoam " + dir.file("morphed.msh"), &log) == 0);
+            CHECK(test::run(env + "checkMesh", &log) == 0);
+            INFO(log);
+            CHECK(log.find("cells:            960") != std::string::npos);
+            CHECK(log.find("negative volume") == std::string::npos);
+            CHECK(log.find("Zero or negative cell volume") == std::string::npos);
+        }
+    }
+}
+
+TEST_CASE("FFD files: broken input names the file, the line and the key", "[morph][ffd][errors]") {
+    const std::string good = bumpFfd(0.05);
+    CHECK_NOTHROW(parseFfd(good, "good.toml"));
+    requireError([] { parseFfd("edges = [[1,0,0],[0,1,0],[0,0,1]]\nresolution = [2,2,2]\n", "a.toml"); }, {"a.toml", "origin"});
+    requireError([] { parseFfd("origin = [0,0,0]\nedges = [[1,0,0],[0,1,0],[0,0,1]]\nresolution = [2,\"x\",2]\n", "b.toml"); },
+                 {"b.toml", "line 3", "resolution", "integers"});
+    requireError([] { parseFfd("origin = [0,0,0]\nedges = [[1,0,0],[0,1,0],[0,0,1]]\nresolution = [2,2,1000000]\n", "c.toml"); },
+                 {"c.toml", "resolution", "2 to 64"});
+    requireError([] { parseFfd("origin = [0,0,0]\nedges = [[1,0,0],[0,1,0],[2,0,0]]\nresolution = [2,2,2]\n", "d.toml"); }, {"d.toml", "coplanar"});
+    requireError([] { parseFfd("origin = [0,0,0]\nedges = [[1,0,0],[0,1,0],[0,0,1]]\nresolution = [2,2,2]\n[[move]]\nindex = [0,5,0]\ndelta = [0,0,0]\n", "e.toml"); },
+                 {"e.toml", "line 5", "move[1].index", "outside the lattice"});
+    requireError([] { parseFfd("origin = [0,0,0]\nedges = [[1,0,0],[0,1,0],[0,0,1]]\nresolution = [2,2,2]\n[[move]]\nindex = [0,0,0]\ndelta = [nan,0,0]\n", "f.toml"); },
+                 {"f.toml", "line 6", "delta"});
+    requireError([] { parseFfd("origin = [0,0,0]\nedges = [[1,0,0],[0,1,0],[0,0,nan]]\nresolution = [2,2,2]\n", "g.toml"); }, {"g.toml", "edges", "finite"});
+    requireError([] { parseFfd("origin = [0,0,0]\nbias = [1, -2, 1]\nedges = [[1,0,0],[0,1,0],[0,0,1]]\nresolution = [2,2,2]\n", "h.toml"); }, {"h.toml", "line 2", "bias"});
+    requireError([] { parseFfd("\x01\x02 garbage [[[", "i.toml"); }, {"i.toml", "line 1"});
+    requireError([] { parseFfd(bumpFfd(0.05) + "colour = 3\n", "j.toml"); }, {"j.toml", "colour"});
+    requireError([&] { parseFfd(good.substr(0, good.find("resolution") + 14), "k.toml"); }, {"k.toml"});
+    requireError([] { readFfdFile("/nonexistent/ffd.toml"); }, {"/nonexistent/ffd.toml", "cannot open"});
+}
+
+TEST_CASE("morph CLI: flag, apply with a stack, quality against the original", "[morph][cli]") {
+    test::TempDir dir;
+    const std::string mesh = dir.file("channel.msh");
+    test::writeText(mesh, test::readText(kChannel));
+    test::writeText(dir.file("bump.toml"), bumpFfd(0.12));
+    const std::string exe = FLOWSCULPT_EXE;
+    std::string log;
+    REQUIRE(test::run(exe + " morph flag " + mesh + " --walls bottom --levels 4", &log) == 0);
+    CHECK(log.find("nodes per level: 105 105 105 105") != std::string::npos);
+    REQUIRE(std::filesystem::exists(mesh + ".layers"));
+    REQUIRE(test::run(exe + " morph apply " + mesh + " --ffd " + dir.file("bump.toml") + " --stack 2 --out " + dir.file("out"), &log) == 0);
+    INFO(log);
+    for (const char* k : {"morph_1", "morph_2"}) {
+        CHECK(std::filesystem::exists(dir.file(std::string("out/") + k + "/mesh.msh")));
+        CHECK(std::filesystem::exists(dir.file(std::string("out/") + k + "/quality.vtu")));
+    }
+    const std::string report = test::readText(dir.file("out/report.json"));
+    CHECK(report.find("\"worst_delta_rpi_before\"") != std::string::npos);
+    CHECK(report.find("\"flagged_nodes\"") != std::string::npos);
+    CHECK(report.find(mesh + ".layers") != std::string::npos);  // the pointer file was used
+    REQUIRE(test::run(exe + " morph quality " + dir.file("out/morph_2/mesh.msh") + " --reference " + mesh, &log) == 0);
+    CHECK(log.find("\"negative_cells\": 0") != std::string::npos);
+    CHECK(log.find("\"cells_delta_rpi_above_2\": 0") != std::string::npos);
+    // A broken FFD file: a clear error, non-zero exit, no output folder.
+    test::writeText(dir.file("bad.toml"), "origin = [0, 0]\n");
+    CHECK(test::run(exe + " morph apply " + mesh + " --ffd " + dir.file("bad.toml") + " --out " + dir.file("bad"), &log) != 0);
+    CHECK(log.find("bad.toml") != std::string::npos);
+    CHECK_FALSE(std::filesystem::exists(dir.file("bad")));
+}
