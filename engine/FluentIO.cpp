@@ -74,6 +74,31 @@ void writeFluent(const std::string& path, const VolumeMesh& input) {
     for (std::int32_t c = 0; c < input.cellCount && identity; ++c) identity = newIndex[std::size_t(c)] == c;
     const VolumeMesh mesh = identity ? input : renumberCells(input, newIndex);
 
+    // Fluent cell types from the faces: 2 tet, 4 hex, 5 pyramid, 6 wedge, 7 polyhedron.
+    std::vector<int> cellTypes(std::size_t(mesh.cellCount), 7);
+    {
+        std::vector<int> faces(std::size_t(mesh.cellCount), 0), tris(faces.size(), 0), quads(faces.size(), 0);
+        std::vector<std::vector<std::int32_t>> points(faces.size());
+        for (std::int64_t f = 0; f < mesh.faceCount(); ++f) {
+            const int n = mesh.facePointCount(f);
+            for (int side = 0; side < (f < mesh.internalFaceCount() ? 2 : 1); ++side) {
+                const std::size_t c = std::size_t(side == 0 ? mesh.owner[std::size_t(f)] : mesh.neighbour[std::size_t(f)]);
+                ++faces[c];
+                tris[c] += n == 3;
+                quads[c] += n == 4;
+                points[c].insert(points[c].end(), mesh.face(f), mesh.face(f) + n);
+            }
+        }
+        for (std::size_t c = 0; c < faces.size(); ++c) {
+            std::sort(points[c].begin(), points[c].end());
+            const std::size_t distinct = std::size_t(std::unique(points[c].begin(), points[c].end()) - points[c].begin());
+            if (faces[c] == 4 && tris[c] == 4 && distinct == 4) cellTypes[c] = 2;
+            else if (faces[c] == 6 && quads[c] == 6 && distinct == 8) cellTypes[c] = 4;
+            else if (faces[c] == 5 && tris[c] == 4 && quads[c] == 1 && distinct == 5) cellTypes[c] = 5;
+            else if (faces[c] == 5 && tris[c] == 2 && quads[c] == 3 && distinct == 6) cellTypes[c] = 6;
+        }
+    }
+
     TextBuffer b;
     b.text.reserve(std::size_t(mesh.pointCount()) * 60 + mesh.facePoints.size() * 8 + std::size_t(mesh.faceCount()) * 16);
     b << "(0 \"FlowSculpt mesh\")\n(2 3)\n";
@@ -94,10 +119,26 @@ void writeFluent(const std::string& path, const VolumeMesh& input) {
         if (last == first) continue;
         const std::string name = z < std::size_t(unzoned) ? mesh.cellZones[z].name : "fluid";
         const bool solid = name.find("solid") != std::string::npos;
+        // Standard cells keep their Fluent types (fluentMeshToFoam reads those); a zone with
+        // any other cell is written as polyhedra (fluent3DMeshToFoam).
+        std::vector<int> types(std::size_t(last - first));
+        bool allStandard = true;
+        for (std::int32_t c = first; c < last; ++c) {
+            types[std::size_t(c - first)] = cellTypes[std::size_t(c)];
+            allStandard = allStandard && cellTypes[std::size_t(c)] != 7;
+        }
+        const bool uniform = std::all_of(types.begin(), types.end(), [&](int t) { return t == types[0]; });
         b << "(12 (";
         b.hex(zoneId) << ' ';
         b.hex(first + 1) << ' ';
-        b.hex(last) << " 1 7))\n";
+        b.hex(last) << " 1 ";
+        if (!allStandard) b << "7))\n";
+        else if (uniform) { b.hex(types[0]); b << "))\n"; }
+        else {
+            b << "0)(\n";
+            for (std::size_t i = 0; i < types.size(); ++i) { b.hex(types[i]); b << ((i + 1) % 32 == 0 ? '\n' : ' '); }
+            b << "))\n";
+        }
         names.push_back({zoneId, std::string(solid ? "solid " : "fluid ") + name});
         ++zoneId;
     }

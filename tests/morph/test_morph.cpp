@@ -234,21 +234,26 @@ TEST_CASE("morph: identity FFD leaves the mesh bit for bit; a bump morphs with l
         for (double d : deltaRpi(original.rpi, q.rpi)) worst = std::max(worst, d);
         CHECK(worst == Approx(r1.optimiser.worstDeltaRpiAfter));
 
-        // OpenFOAM reads the morphed mesh and finds no negative volumes.
-        if (test::haveTool("checkMesh") && test::haveTool("fluent3DMeshToFoam")) {
+        // OpenFOAM reads the morphed mesh (standard hex cells: fluentMeshToFoam; also
+        // fluent3DMeshToFoam) and checkMesh finds no negative volumes.
+        if (test::haveTool("checkMesh") && test::haveTool("fluentMeshToFoam") && test::haveTool("fluent3DMeshToFoam")) {
             test::TempDir dir;
             VolumeMesh morphed = mesh;
             morphed.points = p1;
             writeFluent(dir.file("morphed.msh"), morphed);
-            writeOpenFoamSystemFiles(dir.file("case"));
-            std::string log;
-            const std::string env = "export WM_PROJECT_DIR=/usr/share/openfoam; cd " + dir.file("case") + " && ";
-            CHECK(test::run(env + "fluent3DMeshToFoam " + dir.file("morphed.msh"), &log) == 0);
-            CHECK(test::run(env + "checkMesh", &log) == 0);
-            INFO(log);
-            CHECK(log.find("cells:            960") != std::string::npos);
-            CHECK(log.find("negative volume") == std::string::npos);
-            CHECK(log.find("Zero or negative cell volume") == std::string::npos);
+            CHECK(test::readText(dir.file("morphed.msh")).find("(12 (2 1 3c0 1 4))") != std::string::npos);  // hex zone
+            for (const std::string tool : {"fluentMeshToFoam", "fluent3DMeshToFoam"}) {
+                writeOpenFoamSystemFiles(dir.file(tool));
+                std::string log;
+                const std::string env = "export WM_PROJECT_DIR=/usr/share/openfoam; cd " + dir.file(tool) + " && ";
+                CHECK(test::run(env + tool + " " + dir.file("morphed.msh"), &log) == 0);
+                CHECK(test::run(env + "checkMesh", &log) == 0);
+                INFO(tool << ": " << log);
+                CHECK(log.find("cells:            960") != std::string::npos);
+                CHECK(log.find("hexahedra:     960") != std::string::npos);
+                CHECK(log.find("negative volume") == std::string::npos);
+                CHECK(log.find("Zero or negative cell volume") == std::string::npos);
+            }
         }
     }
 }
