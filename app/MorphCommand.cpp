@@ -38,6 +38,29 @@ nlohmann::json qualitySummary(const VolumeMesh& mesh, const CellShapes& shapes, 
     j["min_tet_volume"] = q.minTetVolume.empty() ? 0.0 : *std::min_element(q.minTetVolume.begin(), q.minTetVolume.end());
     j["min_rpi"] = q.rpi.empty() ? 0.0 : *std::min_element(q.rpi.begin(), q.rpi.end());
     j["worst_warpage_deg"] = q.worstWarpage * 180.0 / M_PI;
+    // The ten worst cells (negative first, then by ΔRPI), where to look in the mesh.
+    {
+        std::vector<std::int32_t> order(std::size_t(mesh.cellCount));
+        for (std::size_t c = 0; c < order.size(); ++c) order[c] = std::int32_t(c);
+        auto badness = [&](std::int32_t c) {
+            const double v = q.minTetVolume[std::size_t(c)];
+            return std::pair<int, double>(v <= 0 ? 1 : 0, delta ? finiteOr((*delta)[std::size_t(c)], 1e300) : -q.rpi[std::size_t(c)]);
+        };
+        const std::size_t k = std::min<std::size_t>(10, order.size());
+        std::partial_sort(order.begin(), order.begin() + std::ptrdiff_t(k), order.end(), [&](std::int32_t a, std::int32_t b) { return badness(a) > badness(b); });
+        nlohmann::json worst = nlohmann::json::array();
+        for (std::size_t i = 0; i < k; ++i) {
+            const std::int32_t c = order[i];
+            Vec3 centre;
+            for (int n = 0; n < shapes.nodeCount(c); ++n) centre += mesh.points[std::size_t(shapes.cellNodes(c)[n])];
+            centre = centre / double(shapes.nodeCount(c));
+            nlohmann::json w = {{"cell", c}, {"kind", toString(shapes.kind[std::size_t(c)])}, {"centre", {centre.x, centre.y, centre.z}},
+                                {"min_tet_volume", q.minTetVolume[std::size_t(c)]}, {"rpi", q.rpi[std::size_t(c)]}};
+            if (delta) w["delta_rpi"] = finiteOr((*delta)[std::size_t(c)], 1e300);
+            worst.push_back(w);
+        }
+        j["worst_cells"] = worst;
+    }
     if (delta) {
         double worst = 0;
         std::int64_t above = 0;

@@ -99,9 +99,10 @@ LayerFlags flagLayers(const VolumeMesh& mesh, const CellShapes& shapes, const st
             }
             if (counts.empty()) break;
             std::sort(counts.begin(), counts.end(), [](const auto& a, const auto& b) { return a.second != b.second ? a.second > b.second : a.first < b.first; });
-            // The wall-normal edge is the one held by every layer cell above; of several (at the
-            // domain's edges, where the layer cells above are fewer) the one going on straightest.
-            if (above.size() > 1 && counts[0].second < 2) break;
+            // The wall-normal edge is the one held by every layer cell above (in a layer each cell
+            // above holds it; past the layers, among unstructured prisms, none does); of several
+            // (at the domain's edges, where the cells above are fewer) the one going on straightest.
+            if (counts[0].second < int(above.size())) break;  // no edge common to all: out of the layers
             std::int32_t next = counts[0].first;
             if (counts.size() > 1 && counts[1].second == counts[0].second) {
                 if (prev < 0) break;  // ambiguous at the wall itself: not a layer

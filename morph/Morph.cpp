@@ -160,7 +160,7 @@ std::vector<Vec3> morphPoints(const VolumeMesh& mesh, const CellShapes& shapes, 
             movable[n] = role[n] == Interior || role[n] == Sliding;
             if (role[n] == Sliding) slide[n] = planes[n];
         }
-        report.optimiser = optimiseQuality(mesh, shapes, faces, original.rpi, movable, slide, points, settings.optimiser);
+        report.optimiser = optimiseQuality(mesh, shapes, faces, original, movable, slide, points, settings.optimiser);
         stage("optimise");
     }
     return points;

@@ -17,6 +17,7 @@ struct Workspace {
     const CellShapes& shapes;
     const CellFaces& faces;
     const std::vector<double>& originalRpi;
+    const std::vector<double>& originalVolume;
     const std::vector<char>& movable;
     const std::vector<std::vector<Vec3>>& slide;
     std::vector<Vec3>& points;
@@ -24,9 +25,9 @@ struct Workspace {
     std::vector<std::int32_t> adj;
     MeshQuality q;  // kept current for every cell
 
-    Workspace(const VolumeMesh& m, const CellShapes& s, const CellFaces& f, const std::vector<double>& o, const std::vector<char>& mv,
+    Workspace(const VolumeMesh& m, const CellShapes& s, const CellFaces& f, const MeshQuality& o, const std::vector<char>& mv,
               const std::vector<std::vector<Vec3>>& sl, std::vector<Vec3>& p)
-        : mesh(m), shapes(s), faces(f), originalRpi(o), movable(mv), slide(sl), points(p) {
+        : mesh(m), shapes(s), faces(f), originalRpi(o.rpi), originalVolume(o.minTetVolume), movable(mv), slide(sl), points(p) {
         const auto edges = meshEdges(mesh);
         adjStart.assign(mesh.points.size() + 1, 0);
         for (const auto& e : edges) ++adjStart[std::size_t(e[0]) + 1], ++adjStart[std::size_t(e[1]) + 1];
@@ -79,17 +80,26 @@ struct Workspace {
     }
 
     /// Metrics of the node's cells with the node at x; smallest tet volume and worst cost.
+    /// Net number of cells around the node the move would push above `target` ΔRPI (cells
+    /// made bad minus cells made good).
+    int newlyBad = 0;
+    double target = 2.0;
+
     void evaluate(std::int32_t n, const Vec3& x, double upper, double& minVolume, double& cost, double* deficit = nullptr) {
+        newlyBad = 0;
         const Vec3 keep = points[std::size_t(n)];
         points[std::size_t(n)] = x;
         minVolume = std::numeric_limits<double>::infinity();
         cost = 0;
-        if (deficit) *deficit = 0;
+        if (deficit) *deficit = std::numeric_limits<double>::infinity();
         forCellsOf(n, [&](std::int32_t c) {
             const CellMetrics m = evaluateCell(mesh, shapes, faces, points, c);
             minVolume = std::min(minVolume, m.minTetVolume);
             cost = std::max(cost, cellCost(c, upper, m));
-            if (deficit) *deficit += std::min(m.minTetVolume, 0.0);
+            const bool badBefore = deltaRpi(originalRpi[std::size_t(c)], q.rpi[std::size_t(c)]) > target;
+            const bool badAfter = deltaRpi(originalRpi[std::size_t(c)], m.rpi) > target;
+            newlyBad += int(badAfter) - int(badBefore);
+            if (deficit) *deficit = std::min(*deficit, m.minTetVolume / std::max(std::fabs(originalVolume[std::size_t(c)]), 1e-300));
         });
         points[std::size_t(n)] = keep;
     }
@@ -114,6 +124,11 @@ struct Workspace {
         for (std::size_t c = 0; c < q.rpi.size(); ++c) w = std::max(w, deltaRpi(originalRpi[c], q.rpi[c]));
         return w;
     }
+    double worstCost(double upper) const {
+        double w = 0;
+        for (std::size_t c = 0; c < q.rpi.size(); ++c) w = std::max(w, cellCost(std::int32_t(c), upper, CellMetrics{q.minTetVolume[c], q.rpi[c], q.warpage[c]}));
+        return w;
+    }
     double worstWarpage() const { return q.warpage.empty() ? 0.0 : *std::max_element(q.warpage.begin(), q.warpage.end()); }
 
     /// Movable nodes of the cells where `bad(c)` holds, in index order.
@@ -134,10 +149,12 @@ struct Workspace {
 
 }  // namespace
 
-OptimiserReport optimiseQuality(const VolumeMesh& mesh, const CellShapes& shapes, const CellFaces& faces, const std::vector<double>& originalRpi,
+OptimiserReport optimiseQuality(const VolumeMesh& mesh, const CellShapes& shapes, const CellFaces& faces, const MeshQuality& original,
                                 const std::vector<char>& movable, const std::vector<std::vector<Vec3>>& slideNormals,
                                 std::vector<Vec3>& points, const OptimiserSettings& settings) {
-    Workspace w(mesh, shapes, faces, originalRpi, movable, slideNormals, points);
+    Workspace w(mesh, shapes, faces, original, movable, slideNormals, points);
+    w.target = settings.targetDeltaRpi;
+    const std::vector<double>& originalRpi = original.rpi;
     OptimiserReport report;
     const double target = settings.targetDeltaRpi;
     auto badRpi = [&](std::int32_t c) { return deltaRpi(originalRpi[std::size_t(c)], w.q.rpi[std::size_t(c)]) > target; };
@@ -156,16 +173,16 @@ OptimiserReport optimiseQuality(const VolumeMesh& mesh, const CellShapes& shapes
         if (nodes.empty() || w.negativeCells() == 0) break;
         bool improved = false;
         for (std::int32_t n : nodes) {
-            // Best = least negative volume in total around the node (so no cell is traded for
-            // another), then the largest smallest tetrahedron.
-            double bestVolume = 0, cost = 0, bestDeficit = 0;
-            w.evaluate(n, points[std::size_t(n)], 1.0, bestVolume, cost, &bestDeficit);
+            // Best = the largest smallest-tetrahedron volume around the node, relative to each
+            // cell's original, so fixing one cell never crushes another.
+            double bestRelative = 0, cost = 0, volume = 0;
+            w.evaluate(n, points[std::size_t(n)], 1.0, volume, cost, &bestRelative);
             Vec3 best = points[std::size_t(n)];
             for (const Vec3& x : w.candidates(n)) {
-                double v = 0, deficit = 0;
-                w.evaluate(n, x, 1.0, v, cost, &deficit);
-                if (deficit > bestDeficit || (deficit == bestDeficit && v > bestVolume)) {
-                    bestVolume = v, bestDeficit = deficit, best = x;
+                double relative = 0;
+                w.evaluate(n, x, 1.0, volume, cost, &relative);
+                if (relative > bestRelative) {
+                    bestRelative = relative, best = x;
                     improved = true;
                 }
             }
@@ -189,6 +206,11 @@ OptimiserReport optimiseQuality(const VolumeMesh& mesh, const CellShapes& shapes
         record("tabu", step, std::int64_t(nodes.size()));
         if (nodes.empty()) break;
         std::shuffle(nodes.begin(), nodes.end(), random);
+        // The longer the search goes without a new best, the more it allows: first only moves
+        // that improve the node and add no bad cell around it, then any move that improves the
+        // node, then (tabu proper) the best allowed move even when it is worse, so the search
+        // can leave a local minimum. The best state seen is what is kept in the end.
+        const int mode = sinceBest == 0 ? 0 : (sinceBest < 3 ? 1 : 2);
         for (std::int32_t n : nodes) {
             double v0 = 0, c0 = 0;
             w.evaluate(n, points[std::size_t(n)], upper, v0, c0);
@@ -201,10 +223,12 @@ OptimiserReport optimiseQuality(const VolumeMesh& mesh, const CellShapes& shapes
                 double v = 0, c = 0;
                 w.evaluate(n, x, upper, v, c);
                 if (!(v > 0) && !(v0 <= 0 && v >= v0)) continue;  // never create or worsen an inverted cell
-                if (isTabu && !(c < c0)) continue;  // aspiration: a tabu move that improves is allowed
+                if (isTabu && !(c < c0)) continue;               // aspiration: a tabu move that improves is allowed
+                if (mode == 0 && w.newlyBad > 0) continue;       // no more bad cells around the node than before
                 if (c < bestCost) bestCost = c, bestX = x;
             }
             if (!std::isfinite(bestCost)) continue;
+            if (mode < 2 && !(bestCost < c0)) continue;
             tabu.emplace_back(n, points[std::size_t(n)]);
             if (int(tabu.size()) > settings.tabuTenure * std::max<int>(1, int(nodes.size()))) tabu.pop_front();
             w.move(n, bestX);

@@ -1,11 +1,15 @@
 // FlowSculpt morph — quality repair after a morph (the paper's tabu-based optimiser).
 //  1. Negative volumes: the nodes of cells whose smallest tetrahedron is not positive are
-//     flagged; each is tried at points along each of its edges and kept at the best (largest
-//     smallest-tetrahedron volume around it); repeated until no negative cell is left.
-//  2. Tabu search on F' = sqrt(f_w'^2 + f_R'^2) per node, f_R' = ΔRPI / (the worst node's ΔRPI
-//     at the start of the round) and f_w' = warpage / 0.5 rad: flagged nodes (ΔRPI above the
-//     target) take the best move of a candidate set even when it is worse (so the search can
-//     leave a local minimum), recently left positions are tabu, the best state seen is kept.
+//     flagged; each is tried at points along each of its edges and kept at the best (the
+//     largest smallest-tetrahedron volume around it relative to the cell's original, so no
+//     cell is crushed to fix another); repeated until no negative cell is left.
+//  2. Tabu search on F' = sqrt(f_w'^2 + f_R'^2) per cell (a node's value is the worst of its
+//     cells), f_R' = ΔRPI / (the worst ΔRPI at the start of the round) and f_w' = warpage /
+//     0.5 rad. Each flagged node (ΔRPI above the target) takes its best candidate move: at
+//     first only moves that improve it without adding bad cells around it; after steps
+//     without a new best, any improving move, then the best allowed move even when worse
+//     (so the search leaves a local minimum); positions a node left recently are tabu; the
+//     best state seen is kept.
 //     Stops when every ΔRPI <= target; when a round stalls, the upper limit is reset to the
 //     previous worst and the search restarts. Deterministic for a given seed.
 #pragma once
@@ -47,8 +51,8 @@ struct OptimiserReport {
 
 /// Repairs `points` in place. Only nodes with `movable` set move (not wall nodes, not fixed
 /// boundaries); `slideNormals` (per node, may be empty) keeps symmetry nodes in their plane.
-/// @param originalRpi per-cell RPI of the mesh before the morph
-OptimiserReport optimiseQuality(const VolumeMesh& mesh, const CellShapes& shapes, const CellFaces& faces, const std::vector<double>& originalRpi,
+/// @param original per-cell quality of the mesh before the morph (RPI, smallest tet volumes)
+OptimiserReport optimiseQuality(const VolumeMesh& mesh, const CellShapes& shapes, const CellFaces& faces, const MeshQuality& original,
                                 const std::vector<char>& movable, const std::vector<std::vector<Vec3>>& slideNormals,
                                 std::vector<Vec3>& points, const OptimiserSettings& settings = {});
 

@@ -4,6 +4,10 @@
 #   channel.msh  a 20 x 12 x 4 hex channel, cells graded 8:1 towards the bottom wall (a
 #                viscous layer), patches bottom (wall), top (wall), inlet, outlet, sides (symmetry planes);
 #                Fluent ASCII with standard hex cells.
+#   blade.msh    the Kiock blade in a box (make_blade_mesh.py, Gmsh): 4 quad layers on the
+#                blade extruded in span into hexahedra, prisms elsewhere, 8 span layers graded
+#                towards the endwalls; patches blade, hub, tip (walls), inlet, outlet, sides
+#                (symmetry); through gmshToFoam and foamMeshToFluent.
 # usage: make_fixtures.sh  (needs WM_PROJECT_DIR or /usr/share/openfoam)
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
@@ -33,3 +37,17 @@ DICT
 ( cd "$work" && blockMesh > log.blockMesh && foamMeshToFluent > log.foamMeshToFluent )
 cp "$work/fluentInterface/"*.msh "$here/channel.msh"
 echo "wrote $here/channel.msh"
+
+blade=$work/blade
+mkdir -p "$blade/constant"
+cp -r "$work/system" "$blade/"
+/usr/bin/python3 "$here/make_blade_mesh.py" "$here/../../../../shared/validation/kiock_turbine_cascade_profile.csv" "$blade/blade.msh"
+(
+  cd "$blade"
+  gmshToFoam blade.msh > log.gmshToFoam
+  for p in blade hub tip; do foamDictionary -entry entry0/$p/type -set wall constant/polyMesh/boundary > /dev/null; done
+  foamDictionary -entry entry0/sides/type -set symmetry constant/polyMesh/boundary > /dev/null
+  foamMeshToFluent > log.foamMeshToFluent
+)
+cp "$blade/fluentInterface/"*.msh "$here/blade.msh"
+echo "wrote $here/blade.msh"
