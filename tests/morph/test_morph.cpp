@@ -308,3 +308,65 @@ TEST_CASE("morph CLI: flag, apply with a stack, quality against the original", "
     CHECK(log.find("bad.toml") != std::string::npos);
     CHECK_FALSE(std::filesystem::exists(dir.file("bad")));
 }
+
+TEST_CASE("blade fixture (Gmsh): mixed hex/prism layers flagged; the paper's two cases", "[morph][blade]") {
+    const std::string dataDir = std::string(FLOWSCULPT_SOURCE_DIR) + "/tests/data/morph/";
+    const VolumeMesh mesh = readMesh(dataDir + "blade.msh");
+    const CellShapes shapes = classifyCells(mesh);
+    const CellFaces faces = cellFaces(mesh);
+    CHECK(shapes.counts()[std::size_t(CellKind::Hex)] == 2024);
+    CHECK(shapes.counts()[std::size_t(CellKind::Prism)] == 6696);
+    // Gmsh built 4 quad layers on the blade (61 nodes round the profile, 9 node rows in span);
+    // the trailing-edge fan point roots no chain (several layers meet there).
+    CHECK(flagLayers(mesh, shapes, {"blade"}, 7).countPerLevel() == std::vector<std::int64_t>{549, 540, 540, 540, 540, 0, 0});
+    // The endwall: 8 span layers of prisms and hexes, 726 hub nodes; 5 levels reach them all.
+    CHECK(flagLayers(mesh, shapes, {"hub"}, 5).countPerLevel() == std::vector<std::int64_t>{726, 726, 726, 726, 726});
+    const MeshQuality original = meshQuality(mesh, shapes, faces, mesh.points);
+    REQUIRE(original.negativeCells == 0);
+    {
+        // (1) The aft blade bent towards the suction side, the endwalls following: the springs
+        // leave inverted cells and ΔRPI in the thousands; the optimiser repairs them.
+        const LayerFlags layers = flagLayers(mesh, shapes, {"blade"}, 5);
+        MorphSettings settings;
+        settings.walls = {"blade"};
+        settings.moving = {"hub", "tip"};
+        settings.optimise = false;
+        MorphReport springsOnly;
+        const FfdBox bend = readFfdFile(dataDir + "blade_bend.toml");
+        const MeshQuality sq = meshQuality(mesh, shapes, faces, morphPoints(mesh, shapes, faces, &layers, bend, settings, springsOnly));
+        CHECK(sq.negativeCells > 0);
+        settings.optimise = true;
+        MorphReport r;
+        const std::vector<Vec3> p = morphPoints(mesh, shapes, faces, &layers, bend, settings, r);
+        CHECK(r.optimiser.negativeBefore == sq.negativeCells);
+        CHECK(r.optimiser.worstDeltaRpiBefore > 1000);
+        CHECK(r.optimiser.flaggedBefore > 50);
+        CHECK(r.optimiser.negativeAfter == 0);
+        CHECK(r.optimiser.worstDeltaRpiAfter <= 2.0);
+        const MeshQuality q = meshQuality(mesh, shapes, faces, p);
+        CHECK(q.negativeCells == 0);
+    }
+    {
+        // (2) The leading-edge fillet: the hub rises round the leading edge, blade and hub layers
+        // follow their roots; the mesh stays valid and within the ΔRPI target.
+        const LayerFlags layers = flagLayers(mesh, shapes, {"blade", "hub"}, 5);
+        MorphSettings settings;
+        settings.walls = {"blade", "hub"};
+        MorphReport r;
+        const std::vector<Vec3> p = morphPoints(mesh, shapes, faces, &layers, readFfdFile(dataDir + "blade_fillet.toml"), settings, r);
+        CHECK(r.layerNodesMoved > 100);
+        const MeshQuality q = meshQuality(mesh, shapes, faces, p);
+        CHECK(q.negativeCells == 0);
+        CHECK(r.optimiser.worstDeltaRpiAfter <= 2.0);
+        double rise = 0;
+        const BoundaryPatch& hub = mesh.patches[std::size_t(mesh.findPatch("hub"))];
+        for (std::int64_t f = hub.start; f < hub.start + hub.size; ++f)
+            for (int k = 0; k < mesh.facePointCount(f); ++k) {
+                const std::size_t n = std::size_t(mesh.face(f)[k]);
+                CHECK(p[n].z >= -1e-15);  // the hub only rises
+                rise = std::max(rise, p[n].z);
+            }
+        CHECK(rise > 0.001);   // a fillet of a few millimetres (chord 100 mm)
+        CHECK(rise < 0.003);
+    }
+}
