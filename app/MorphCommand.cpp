@@ -186,6 +186,7 @@ void runMorphApply(const MorphOptions& o) {
         settings.scale = double(k) / double(o.stack);
         settings.optimise = o.optimise;
         settings.optimiser.seed = o.seed;
+        settings.optimiser.maxSeconds = o.optimiseSeconds;
         MorphReport mr;
         VolumeMesh morphed = mesh;
         morphed.points = morphPoints(mesh, shapes, faces, layers.root.empty() ? nullptr : &layers, box, settings, mr);
@@ -213,7 +214,7 @@ void runMorphApply(const MorphOptions& o) {
                              {"worst_delta_rpi", finiteOr(s.worstDeltaRpi, 1e300)}, {"worst_warpage_deg", s.worstWarpage * 180.0 / M_PI}});
         m["optimiser"] = {{"negative_before", op.negativeBefore}, {"negative_after", op.negativeAfter},
                           {"worst_delta_rpi_before", finiteOr(op.worstDeltaRpiBefore, 1e300)}, {"worst_delta_rpi_after", finiteOr(op.worstDeltaRpiAfter, 1e300)},
-                          {"flagged_before", op.flaggedBefore}, {"flagged_after", op.flaggedAfter}, {"restarts", op.restarts}, {"steps", steps}};
+                          {"flagged_before", op.flaggedBefore}, {"flagged_after", op.flaggedAfter}, {"restarts", op.restarts}, {"timed_out", op.timedOut}, {"steps", steps}};
         m["after"] = qualitySummary(morphed, shapes, q, &delta);
         m["seconds"] = mr.seconds;
         stack.push_back(m);

@@ -2,11 +2,16 @@
 
 #include "morph/Springs.h"
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <deque>
 #include <limits>
 #include <random>
+#include <unordered_map>
 
 namespace flowsculpt::morph {
 
@@ -79,29 +84,35 @@ struct Workspace {
         return std::sqrt(fr * fr + fw * fw);
     }
 
-    /// Metrics of the node's cells with the node at x; smallest tet volume and worst cost.
-    /// Net number of cells around the node the move would push above `target` ΔRPI (cells
-    /// made bad minus cells made good).
-    int newlyBad = 0;
     double target = 2.0;
 
-    void evaluate(std::int32_t n, const Vec3& x, double upper, double& minVolume, double& cost, double* deficit = nullptr) {
-        newlyBad = 0;
-        const Vec3 keep = points[std::size_t(n)];
-        points[std::size_t(n)] = x;
-        minVolume = std::numeric_limits<double>::infinity();
-        cost = 0;
-        if (deficit) *deficit = std::numeric_limits<double>::infinity();
+    /// The node's cells with the node at x (points untouched, so trials run in parallel).
+    struct Trial {
+        double minVolume = std::numeric_limits<double>::infinity();  ///< smallest tet volume
+        double relative = std::numeric_limits<double>::infinity();   ///< ... relative to the cell's original
+        double cost = 0;   ///< worst F'
+        int newlyBad = 0;  ///< cells pushed above the ΔRPI target minus cells brought below it
+    };
+    Trial evaluate(std::int32_t n, const Vec3& x, double upper) const {
+        Trial t;
         forCellsOf(n, [&](std::int32_t c) {
-            const CellMetrics m = evaluateCell(mesh, shapes, faces, points, c);
-            minVolume = std::min(minVolume, m.minTetVolume);
-            cost = std::max(cost, cellCost(c, upper, m));
+            const CellMetrics m = evaluateCell(mesh, shapes, faces, points, c, n, x);
+            t.minVolume = std::min(t.minVolume, m.minTetVolume);
+            t.relative = std::min(t.relative, m.minTetVolume / std::max(std::fabs(originalVolume[std::size_t(c)]), 1e-300));
+            t.cost = std::max(t.cost, cellCost(c, upper, m));
             const bool badBefore = deltaRpi(originalRpi[std::size_t(c)], q.rpi[std::size_t(c)]) > target;
             const bool badAfter = deltaRpi(originalRpi[std::size_t(c)], m.rpi) > target;
-            newlyBad += int(badAfter) - int(badBefore);
-            if (deficit) *deficit = std::min(*deficit, m.minTetVolume / std::max(std::fabs(originalVolume[std::size_t(c)]), 1e-300));
+            t.newlyBad += int(badAfter) - int(badBefore);
         });
-        points[std::size_t(n)] = keep;
+        return t;
+    }
+    /// Trials of all candidates of node n (TBB-parallel; results in candidate order).
+    std::vector<Trial> evaluateAll(std::int32_t n, const std::vector<Vec3>& xs, double upper) const {
+        std::vector<Trial> out(xs.size());
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, xs.size(), 4), [&](const tbb::blocked_range<std::size_t>& r) {
+            for (std::size_t i = r.begin(); i < r.end(); ++i) out[i] = evaluate(n, xs[i], upper);
+        });
+        return out;
     }
 
     void move(std::int32_t n, const Vec3& x) {
@@ -152,6 +163,7 @@ struct Workspace {
 OptimiserReport optimiseQuality(const VolumeMesh& mesh, const CellShapes& shapes, const CellFaces& faces, const MeshQuality& original,
                                 const std::vector<char>& movable, const std::vector<std::vector<Vec3>>& slideNormals,
                                 std::vector<Vec3>& points, const OptimiserSettings& settings) {
+    const auto started = std::chrono::steady_clock::now();
     Workspace w(mesh, shapes, faces, original, movable, slideNormals, points);
     w.target = settings.targetDeltaRpi;
     const std::vector<double>& originalRpi = original.rpi;
@@ -175,17 +187,15 @@ OptimiserReport optimiseQuality(const VolumeMesh& mesh, const CellShapes& shapes
         for (std::int32_t n : nodes) {
             // Best = the largest smallest-tetrahedron volume around the node, relative to each
             // cell's original, so fixing one cell never crushes another.
-            double bestRelative = 0, cost = 0, volume = 0;
-            w.evaluate(n, points[std::size_t(n)], 1.0, volume, cost, &bestRelative);
+            double bestRelative = w.evaluate(n, points[std::size_t(n)], 1.0).relative;
             Vec3 best = points[std::size_t(n)];
-            for (const Vec3& x : w.candidates(n)) {
-                double relative = 0;
-                w.evaluate(n, x, 1.0, volume, cost, &relative);
-                if (relative > bestRelative) {
-                    bestRelative = relative, best = x;
+            const std::vector<Vec3> xs = w.candidates(n);
+            const std::vector<Workspace::Trial> trials = w.evaluateAll(n, xs, 1.0);
+            for (std::size_t i = 0; i < xs.size(); ++i)
+                if (trials[i].relative > bestRelative) {
+                    bestRelative = trials[i].relative, best = xs[i];
                     improved = true;
                 }
-            }
             w.move(n, best);
         }
         if (!improved) break;
@@ -199,8 +209,17 @@ OptimiserReport optimiseQuality(const VolumeMesh& mesh, const CellShapes& shapes
     std::int64_t bestNegative = negativeAfterRepair;
     double upper = std::max(bestWorst, target);
     if (!std::isfinite(upper)) upper = 1e30;
-    std::deque<std::pair<std::int32_t, Vec3>> tabu;
-    int sinceBest = 0;
+    // Tabu list per node: the positions it left, with the step it left them.
+    std::unordered_map<std::int32_t, std::deque<std::pair<int, Vec3>>> tabu;
+    // A node whose cells did not change since it last found no improving move finds none
+    // again: it is skipped until something around it moves (or the upper limit changes).
+    std::vector<char> dirty(mesh.points.size(), 1);
+    auto touch = [&](std::int32_t n) {
+        w.forCellsOf(n, [&](std::int32_t c) {
+            for (int k = 0; k < shapes.nodeCount(c); ++k) dirty[std::size_t(shapes.cellNodes(c)[k])] = 1;
+        });
+    };
+    int sinceBest = 0, previousMode = 0;
     for (int step = 0; step < settings.maxSteps; ++step) {
         std::vector<std::int32_t> nodes = w.flagged(badRpi);
         record("tabu", step, std::int64_t(nodes.size()));
@@ -211,34 +230,53 @@ OptimiserReport optimiseQuality(const VolumeMesh& mesh, const CellShapes& shapes
         // node, then (tabu proper) the best allowed move even when it is worse, so the search
         // can leave a local minimum. The best state seen is what is kept in the end.
         const int mode = sinceBest == 0 ? 0 : (sinceBest < 3 ? 1 : 2);
+        if (mode != previousMode) std::fill(dirty.begin(), dirty.end(), 1);  // a wider move set: look again
+        previousMode = mode;
+        if (settings.maxSeconds > 0 && std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count() > settings.maxSeconds) {
+            report.timedOut = true;
+            break;
+        }
         for (std::int32_t n : nodes) {
-            double v0 = 0, c0 = 0;
-            w.evaluate(n, points[std::size_t(n)], upper, v0, c0);
+            if (settings.skipUnchanged && mode < 2 && !dirty[std::size_t(n)]) continue;
+            dirty[std::size_t(n)] = 0;
+            const Workspace::Trial now = w.evaluate(n, points[std::size_t(n)], upper);
+            const double v0 = now.minVolume, c0 = now.cost;
             double bestCost = std::numeric_limits<double>::infinity();
             Vec3 bestX = points[std::size_t(n)];
-            for (const Vec3& x : w.candidates(n)) {
-                const bool isTabu = std::any_of(tabu.begin(), tabu.end(), [&](const auto& t) {
-                    return t.first == n && length(t.second - x) <= 1e-12 * (1 + length(x));
+            auto left = tabu.find(n);
+            if (left != tabu.end())
+                while (!left->second.empty() && step - left->second.front().first > settings.tabuTenure) left->second.pop_front();
+            const std::vector<Vec3> xs = w.candidates(n);
+            const std::vector<Workspace::Trial> trials = w.evaluateAll(n, xs, upper);
+            for (std::size_t i = 0; i < xs.size(); ++i) {
+                const Vec3& x = xs[i];
+                const bool isTabu = left != tabu.end() && std::any_of(left->second.begin(), left->second.end(), [&](const auto& t) {
+                    return length(t.second - x) <= 1e-12 * (1 + length(x));
                 });
-                double v = 0, c = 0;
-                w.evaluate(n, x, upper, v, c);
+                const double v = trials[i].minVolume, c = trials[i].cost;
                 if (!(v > 0) && !(v0 <= 0 && v >= v0)) continue;  // never create or worsen an inverted cell
                 if (isTabu && !(c < c0)) continue;               // aspiration: a tabu move that improves is allowed
-                if (mode == 0 && w.newlyBad > 0) continue;       // no more bad cells around the node than before
+                if (mode == 0 && trials[i].newlyBad > 0) continue;  // no more bad cells around the node than before
                 if (c < bestCost) bestCost = c, bestX = x;
             }
             if (!std::isfinite(bestCost)) continue;
             if (mode < 2 && !(bestCost < c0)) continue;
-            tabu.emplace_back(n, points[std::size_t(n)]);
-            if (int(tabu.size()) > settings.tabuTenure * std::max<int>(1, int(nodes.size()))) tabu.pop_front();
+            tabu[n].emplace_back(step, points[std::size_t(n)]);
             w.move(n, bestX);
+            touch(n);
         }
         const double worst = w.worstDeltaRpi();
         const std::int64_t negativeNow = w.negativeCells();
-        if (negativeNow < bestNegative || (negativeNow == bestNegative && worst < bestWorst)) {
+        // A new best is kept whenever it is better; the search counts as progressing only
+        // while it gains at least 1 % (creeping by crumbs is a stall too).
+        const bool better = negativeNow < bestNegative || (negativeNow == bestNegative && worst < bestWorst);
+        const bool progress = negativeNow < bestNegative || (negativeNow == bestNegative && worst < 0.99 * bestWorst);
+        if (better) {
             bestNegative = negativeNow;
             bestWorst = worst;
             bestPoints = points;
+        }
+        if (progress) {
             sinceBest = 0;
         } else if (++sinceBest >= settings.stallSteps) {
             // Stalled: restart from the best state with the upper limit at the previous worst.
@@ -247,6 +285,7 @@ OptimiserReport optimiseQuality(const VolumeMesh& mesh, const CellShapes& shapes
             points = bestPoints;
             w.q = meshQuality(mesh, shapes, faces, points);
             tabu.clear();
+            std::fill(dirty.begin(), dirty.end(), 1);
             sinceBest = 0;
             ++report.restarts;
         }

@@ -30,6 +30,8 @@ struct OptimiserSettings {
     int stallSteps = 10;  ///< steps without a new best before a restart
     int tabuTenure = 5;   ///< steps a left position stays forbidden
     std::uint32_t seed = 1;
+    bool skipUnchanged = true;  ///< skip nodes whose cells did not change since they last found no move
+    double maxSeconds = 0;  ///< stop the tabu search after this long (0: no limit); the best state is kept
 };
 
 struct OptimiserStep {
@@ -47,6 +49,7 @@ struct OptimiserReport {
     double worstDeltaRpiBefore = 0, worstDeltaRpiAfter = 0;
     std::int64_t flaggedBefore = 0, flaggedAfter = 0;
     int restarts = 0;
+    bool timedOut = false;
 };
 
 /// Repairs `points` in place. Only nodes with `movable` set move (not wall nodes, not fixed

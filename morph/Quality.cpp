@@ -60,8 +60,11 @@ const std::vector<std::array<int, 4>>& shapeTets(CellKind kind) {
     return none;
 }
 
-CellMetrics evaluateCell(const VolumeMesh& mesh, const CellShapes& shapes, const CellFaces& faces, const std::vector<Vec3>& points,
-                         std::int32_t c) {
+namespace {
+
+/// The metrics with node positions from `at(i)`.
+template <class At>
+CellMetrics evaluateWith(const VolumeMesh& mesh, const CellShapes& shapes, const CellFaces& faces, At&& at, std::int32_t c) {
     CellMetrics m;
     m.minTetVolume = std::numeric_limits<double>::infinity();
     m.rpi = std::numeric_limits<double>::infinity();
@@ -75,22 +78,22 @@ CellMetrics evaluateCell(const VolumeMesh& mesh, const CellShapes& shapes, const
     const CellKind kind = shapes.kind[std::size_t(c)];
     if (kind != CellKind::Polyhedron) {
         for (const auto& t : shapeTets(kind))
-            addTet(points[std::size_t(nodes[t[0]])], points[std::size_t(nodes[t[1]])], points[std::size_t(nodes[t[2]])], points[std::size_t(nodes[t[3]])]);
+            addTet(at(nodes[t[0]]), at(nodes[t[1]]), at(nodes[t[2]]), at(nodes[t[3]]));
     } else {
         Vec3 centre;
         const int nn = shapes.nodeCount(c);
-        for (int k = 0; k < nn; ++k) centre += points[std::size_t(nodes[k])];
+        for (int k = 0; k < nn; ++k) centre += at(nodes[k]);
         centre = centre / double(nn);
         for (std::int64_t k = faces.offsets[std::size_t(c)]; k < faces.offsets[std::size_t(c) + 1]; ++k) {
             const std::int64_t f = faces.faces[std::size_t(k)];
             const int n = mesh.facePointCount(f);
             const std::int32_t* p = mesh.face(f);
             Vec3 fc;
-            for (int i = 0; i < n; ++i) fc += points[std::size_t(p[i])];
+            for (int i = 0; i < n; ++i) fc += at(p[i]);
             fc = fc / double(n);
             for (int i = 0; i < n; ++i) {
-                const Vec3& a = points[std::size_t(p[i])];
-                const Vec3& b = points[std::size_t(p[(i + 1) % n])];
+                const Vec3 a = at(p[i]);
+                const Vec3 b = at(p[(i + 1) % n]);
                 // Outward order for the owner: (fc, b, a, centre) is positive.
                 if (faces.owned[std::size_t(k)]) addTet(fc, b, a, centre);
                 else addTet(fc, a, b, centre);
@@ -101,10 +104,22 @@ CellMetrics evaluateCell(const VolumeMesh& mesh, const CellShapes& shapes, const
     for (std::int64_t k = faces.offsets[std::size_t(c)]; k < faces.offsets[std::size_t(c) + 1]; ++k) {
         const std::int64_t f = faces.faces[std::size_t(k)];
         if (mesh.facePointCount(f) != 4) continue;
-        for (int i = 0; i < 4; ++i) corner[i] = points[std::size_t(mesh.face(f)[i])];
+        for (int i = 0; i < 4; ++i) corner[i] = at(mesh.face(f)[i]);
         m.warpage = std::max(m.warpage, warpageOf(corner, 4));
     }
     return m;
+}
+
+}  // namespace
+
+CellMetrics evaluateCell(const VolumeMesh& mesh, const CellShapes& shapes, const CellFaces& faces, const std::vector<Vec3>& points,
+                         std::int32_t c) {
+    return evaluateWith(mesh, shapes, faces, [&](std::int32_t i) -> const Vec3& { return points[std::size_t(i)]; }, c);
+}
+
+CellMetrics evaluateCell(const VolumeMesh& mesh, const CellShapes& shapes, const CellFaces& faces, const std::vector<Vec3>& points,
+                         std::int32_t c, std::int32_t movedNode, const Vec3& movedTo) {
+    return evaluateWith(mesh, shapes, faces, [&](std::int32_t i) -> const Vec3& { return i == movedNode ? movedTo : points[std::size_t(i)]; }, c);
 }
 
 MeshQuality meshQuality(const VolumeMesh& mesh, const CellShapes& shapes, const CellFaces& faces, const std::vector<Vec3>& points) {

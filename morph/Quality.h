@@ -30,6 +30,9 @@ const std::vector<std::array<int, 4>>& shapeTets(CellKind kind);
 /// are cut into tetrahedra about their node average and face centres.
 CellMetrics evaluateCell(const VolumeMesh& mesh, const CellShapes& shapes, const CellFaces& faces, const std::vector<Vec3>& points,
                          std::int32_t c);
+/// The same with one node at another place (trial moves, without touching `points`).
+CellMetrics evaluateCell(const VolumeMesh& mesh, const CellShapes& shapes, const CellFaces& faces, const std::vector<Vec3>& points,
+                         std::int32_t c, std::int32_t movedNode, const Vec3& movedTo);
 
 struct MeshQuality {
     std::vector<double> minTetVolume, rpi, warpage;  ///< per cell

@@ -82,9 +82,16 @@ SpringReport solveSprings(const VolumeMesh& mesh, const std::vector<std::array<s
             if (dofs[i] == 0) continue;
             // Row block of node i: k (d_i - d_j) projected on i's basis.
             for (int r = 0; r < dofs[i]; ++r) {
-                for (int c = 0; c < dofs[i]; ++c) triplets.emplace_back(first[i] + r, first[i] + c, k * dot(basis[i][std::size_t(r)], basis[i][std::size_t(c)]));
+                // Structural zeros (orthogonal basis vectors: free nodes use the axes) are left out.
+                for (int c = 0; c < dofs[i]; ++c) {
+                    const double b = dot(basis[i][std::size_t(r)], basis[i][std::size_t(c)]);
+                    if (b != 0) triplets.emplace_back(first[i] + r, first[i] + c, k * b);
+                }
                 if (dofs[j] > 0)
-                    for (int c = 0; c < dofs[j]; ++c) triplets.emplace_back(first[i] + r, first[j] + c, -k * dot(basis[i][std::size_t(r)], basis[j][std::size_t(c)]));
+                    for (int c = 0; c < dofs[j]; ++c) {
+                        const double b = dot(basis[i][std::size_t(r)], basis[j][std::size_t(c)]);
+                        if (b != 0) triplets.emplace_back(first[i] + r, first[j] + c, -k * b);
+                    }
                 else if (problem.motion[j] == NodeMotion::Prescribed)
                     rhs[first[i] + r] += k * dot(basis[i][std::size_t(r)], problem.displacement[j]);
             }
