@@ -18,6 +18,7 @@ add_custom_target(bench
   COMMAND ${CMAKE_COMMAND} -E env GLIBC_TUNABLES=glibc.malloc.hugetlb=1 $<TARGET_FILE:bench_engine>
   ${viewer_bench}
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bench_mesher.sh $<TARGET_FILE:flowsculpt>
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bench_morph.sh $<TARGET_FILE:flowsculpt>
   COMMAND ${CMAKE_COMMAND} -E env GLIBC_TUNABLES=glibc.malloc.hugetlb=1 $<TARGET_FILE:bench_solver>
   ${live_flow_bench}
   DEPENDS bench_engine bench_solver flowsculpt $<$<BOOL:${FLOWSCULPT_BUILD_GUI}>:bench_viewer>

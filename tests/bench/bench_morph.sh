@@ -5,7 +5,8 @@
 #   OpenFOAM:   moveMesh with the displacementLaplacian solver on the same mesh, the bottom
 #               wall given exactly the displacement our FFD gave it
 # and both meshes' worst quality: checkMesh's max non-orthogonality and skewness, our ΔRPI.
-#   usage: bench_morph.sh FLOWSCULPT_EXE [CELLS_PER_EDGE]
+#   usage: bench_morph.sh FLOWSCULPT_EXE [CELLS_PER_EDGE]   (OPTIMISE_SECONDS caps the tabu
+#   search, default 120 s; the best state so far is kept and the report says it timed out)
 set -euo pipefail
 exe=$(readlink -f "$1")
 n=${2:-100}
@@ -64,7 +65,7 @@ echo "bench_morph: blockMesh hex mesh ${n}^3 cells, $nodes nodes, $(nproc) CPUs"
 t0=$(date +%s.%N)
 "$exe" morph flag "$base" --walls bottom --levels 5 > "$work/flag.log"
 t1=$(date +%s.%N)
-"$exe" morph apply "$base" --ffd "$work/bump.toml" --format openfoam --out "$work/ours" > "$work/apply.log"
+"$exe" morph apply "$base" --ffd "$work/bump.toml" --format openfoam --optimise-seconds "${OPTIMISE_SECONDS:-120}" --out "$work/ours" > "$work/apply.log"
 t2=$(date +%s.%N)
 /usr/bin/python3 - "$work" "$t0" "$t1" "$t2" <<'PY'
 import json, sys
@@ -78,7 +79,8 @@ print(f"  FlowSculpt apply: {t2 - t1:.2f} s whole command (read {r['seconds'].ge
       f"({m['springs']['unknowns']} unknowns, {m['springs']['iterations']} CG iterations), optimise {s.get('optimise', 0):.2f} s, write {s.get('write', 0):.2f} s)")
 o = m["optimiser"]
 print(f"  FlowSculpt quality: negative cells {m['after']['negative_cells']}, worst dRPI {m['after']['worst_delta_rpi']:.3g} "
-      f"(springs alone {o['worst_delta_rpi_before']:.3g}), worst warpage {m['after']['worst_warpage_deg']:.2f} deg")
+      f"(springs alone {o['worst_delta_rpi_before']:.3g}, {o['flagged_before']} flagged nodes -> {o['flagged_after']}, "
+      f"{len(o['steps'])} optimiser steps{', stopped at the time limit' if o.get('timed_out') else ''}), worst warpage {m['after']['worst_warpage_deg']:.2f} deg")
 PY
 
 # moveMesh: the bottom wall gets our FFD's displacement (patch points in OpenFOAM's order).

@@ -370,3 +370,43 @@ TEST_CASE("blade fixture (Gmsh): mixed hex/prism layers flagged; the paper's two
         CHECK(rise < 0.003);
     }
 }
+
+TEST_CASE("OpenFOAM's airFoil2D tutorial mesh: layers flagged, bent, still two-dimensional and valid", "[morph][thirdparty]") {
+    const std::string tutorial = "/usr/share/doc/openfoam-examples/examples/incompressible/simpleFoam/airFoil2D/constant/polyMesh";
+    if (!test::haveFile(tutorial + "/faces.gz")) return;
+    const VolumeMesh mesh = readMesh(tutorial);
+    const CellShapes shapes = classifyCells(mesh);
+    const CellFaces faces = cellFaces(mesh);
+    CHECK(shapes.counts()[std::size_t(CellKind::Hex)] == mesh.cellCount);
+    // The structured C-mesh: 78 aerofoil nodes on each of the two planes; every layer above has
+    // as many but the two trailing-edge nodes (the wake cut meets the wall there).
+    const LayerFlags layers = flagLayers(mesh, shapes, {"walls"}, 10);
+    std::vector<std::int64_t> expected(10, 154);
+    expected[0] = 156;
+    CHECK(layers.countPerLevel() == expected);
+    MorphSettings settings;
+    settings.walls = {"walls"};
+    MorphReport r;
+    const std::vector<Vec3> p = morphPoints(mesh, shapes, faces, &layers, readFfdFile(std::string(FLOWSCULPT_SOURCE_DIR) + "/tests/data/morph/airfoil_bend.toml"),
+                                            settings, r);
+    CHECK(r.wallNodesMoved > 0);
+    CHECK(r.slidingNodes > 0);
+    double moved = 0;
+    for (std::size_t n = 0; n < p.size(); ++n) {
+        CHECK(p[n].z == mesh.points[n].z);  // the empty planes slide: still 2D
+        moved = std::max(moved, length(p[n] - mesh.points[n]));
+    }
+    CHECK(moved > 0.5);
+    CHECK(meshQuality(mesh, shapes, faces, p).negativeCells == 0);
+    if (test::haveTool("checkMesh")) {
+        test::TempDir dir;
+        VolumeMesh morphed = mesh;
+        morphed.points = p;
+        writeOpenFoamSystemFiles(dir.file("case"));
+        writeOpenFoam(dir.file("case/constant/polyMesh"), morphed);
+        std::string log;
+        CHECK(test::run("export WM_PROJECT_DIR=/usr/share/openfoam; cd " + dir.file("case") + " && checkMesh", &log) == 0);
+        INFO(log);
+        CHECK(log.find("Mesh OK.") != std::string::npos);
+    }
+}
