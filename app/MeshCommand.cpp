@@ -8,8 +8,10 @@
 #include "engine/MeshIO.h"
 #include "engine/OctreeMesher.h"
 #include "engine/Progress.h"
+#include "morph/Snap.h"
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 
 namespace flowsculpt::app {
@@ -22,6 +24,7 @@ void runMesh(const MeshOptions& options, Progress* progress) {
             throw ConfigError("--format: unknown format '" + f + "' (expected vtu, openfoam, fluent)");
     if (options.region != "fluid" && options.region != "all")
         throw ConfigError("--region must be 'fluid' or 'all'");
+    if (options.snap && options.region != "fluid") throw ConfigError("--snap works on the fluid region (--region fluid)");
     StageTimer timer;
     timer.start("read_case");
     const CaseFile c = readCase(options.caseFile);
@@ -52,9 +55,17 @@ void runMesh(const MeshOptions& options, Progress* progress) {
     }
     VolumeMesh exported;
     const VolumeMesh* target = &mesh.mesh;
-    if ((wants("openfoam") || wants("fluent")) && options.region == "fluid") {
+    if ((wants("openfoam") || wants("fluent") || options.snap) && options.region == "fluid") {
         exported = fluidRegion(mesh, nullptr);
         target = &exported;
+    }
+    morph::SnapReport snap;
+    if (options.snap) {
+        timer.start("snap");
+        progress::stage(progress, "snap the wall nodes and repair the cells");
+        snap = morph::snapToSurface(exported, doc.geometry());
+        if (wants("vtu")) writeVtu((out / "snapped.vtu").string(), exported);
+        timer.start("write");
     }
     if (wants("openfoam")) {
         progress::stage(progress, "write openfoam/constant/polyMesh");
@@ -87,6 +98,15 @@ void runMesh(const MeshOptions& options, Progress* progress) {
     report["patches"] = patches;
     if (options.region == "fluid" && (wants("openfoam") || wants("fluent")))
         report["exported"] = {{"region", "fluid"}, {"cells", target->cellCount}, {"faces", target->faceCount()}, {"points", target->pointCount()}};
+    if (options.snap) {
+        const morph::OptimiserReport& o = snap.optimiser;
+        report["snap"] = {{"wall_nodes", snap.wallNodes}, {"limited_nodes", snap.limitedNodes},
+                          {"distance_before", {{"mean", snap.meanDistanceBefore}, {"max", snap.maxDistanceBefore}}},
+                          {"distance_after", {{"mean", snap.meanDistanceAfter}, {"max", snap.maxDistanceAfter}}},
+                          {"negative_cells_after_snap", snap.negativeAfterSnap}, {"scaled_back_nodes", snap.scaledBackNodes}, {"negative_cells_after_repair", o.negativeAfter},
+                          {"worst_delta_rpi_after_repair", std::isfinite(o.worstDeltaRpiAfter) ? o.worstDeltaRpiAfter : 1e300},
+                          {"optimiser_steps", o.steps.size()}};
+    }
     nlohmann::json seconds = timer.seconds();
     for (const auto& [stage, s] : mesh.seconds) seconds["mesh_" + stage] = s;
     report["seconds"] = seconds;

@@ -62,6 +62,7 @@ int main(int argc, char** argv) {
     meshCmd->add_option("case", meshOpts.caseFile, "case file (TOML)")->required();
     meshCmd->add_option("--out", meshOpts.outDir, "output folder")->required();
     meshCmd->add_option("--format", formats, "comma-separated: vtu, openfoam, fluent");
+    meshCmd->add_flag("--snap", meshOpts.snap, "move the fluid export's wall nodes onto the surface and repair the cells (morph optimiser)");
     meshCmd->add_option("--region", meshOpts.region, "fluid (default; walls become patch 'wall') or all (fluid and solid zones)");
 
     app::SolveOptions solveOpts;

@@ -8,6 +8,7 @@ add_library(morph STATIC
   Morph.cpp
   Optimiser.cpp
   Quality.cpp
+  Snap.cpp
   Springs.cpp
 )
 target_include_directories(morph PUBLIC ${PROJECT_SOURCE_DIR})

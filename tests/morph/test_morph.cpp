@@ -4,12 +4,16 @@
 #include "support/TestSupport.h"
 
 #include "engine/Error.h"
+#include "engine/LevelSet.h"
 #include "engine/MeshIO.h"
+#include "engine/OctreeMesher.h"
+#include "engine/Tool.h"
 #include "morph/CellShapes.h"
 #include "morph/Ffd.h"
 #include "morph/Layers.h"
 #include "morph/Morph.h"
 #include "morph/Quality.h"
+#include "morph/Snap.h"
 
 #include <cmath>
 #include <random>
@@ -408,5 +412,57 @@ TEST_CASE("OpenFOAM's airFoil2D tutorial mesh: layers flagged, bent, still two-d
         CHECK(test::run("export WM_PROJECT_DIR=/usr/share/openfoam; cd " + dir.file("case") + " && checkMesh", &log) == 0);
         INFO(log);
         CHECK(log.find("Mesh OK.") != std::string::npos);
+    }
+}
+
+TEST_CASE("snapped export: a sphere's castellated wall snapped onto the surface, cells repaired, checkMesh finds no negative volume",
+          "[morph][snap]") {
+    Tool t;
+    t.shape = ToolShape::Sphere;
+    t.center = {0.5, 0.5, 0.5};
+    t.radius = 0.27;
+    const LevelSet sphere = LevelSet::fromTool(t, 1.0 / 128);
+    MesherSettings s;
+    s.domain.min = {0, 0, 0};
+    s.domain.max = {1, 1, 1};
+    s.cells = {8, 8, 8};
+    s.levels = 2;
+    s.buffer = 1;
+    const OctreeMesh octree = buildOctreeMesh(sphere, s);
+    VolumeMesh mesh = fluidRegion(octree);
+    const VolumeMesh castellated = mesh;
+    const morph::SnapReport r = morph::snapToSurface(mesh, sphere);
+    REQUIRE(r.wallNodes > 100);
+    // The staircase is up to a finest cell (1/32) off the surface. Snapped, most nodes sit on
+    // it; those of cells the full snap would invert are scaled back part way (measured: the
+    // mean distance halves).
+    INFO("wall nodes " << r.wallNodes << ", scaled back " << r.scaledBackNodes << ", inverted by the full snap " << r.negativeAfterSnap
+                       << ", mean |phi| " << r.meanDistanceBefore << " -> " << r.meanDistanceAfter);
+    CHECK(r.maxDistanceBefore > 0.01);
+    CHECK(r.meanDistanceAfter < 0.6 * r.meanDistanceBefore);
+    CHECK(r.scaledBackNodes < r.wallNodes);
+    CHECK(r.optimiser.negativeAfter == 0);
+    const CellShapes shapes = classifyCells(mesh);
+    CHECK(meshQuality(mesh, shapes, cellFaces(mesh), mesh.points).negativeCells == 0);
+    // The fluid volume moves towards the analytic one (1 - 4/3 pi r^3).
+    std::vector<double> v0, v1;
+    std::vector<Vec3> c0, c1;
+    cellGeometry(castellated, v0, c0);
+    cellGeometry(mesh, v1, c1);
+    double before = 0, after = 0;
+    for (double v : v0) before += v;
+    for (double v : v1) after += v;
+    const double exact = 1 - 4.0 / 3.0 * M_PI * 0.27 * 0.27 * 0.27;
+    CHECK(std::fabs(after - exact) < 0.7 * std::fabs(before - exact));
+    if (test::haveTool("checkMesh")) {
+        test::TempDir dir;
+        writeOpenFoamSystemFiles(dir.file("case"));
+        writeOpenFoam(dir.file("case/constant/polyMesh"), mesh);
+        std::string log;
+        test::run("export WM_PROJECT_DIR=/usr/share/openfoam; cd " + dir.file("case") + " && checkMesh", &log);
+        INFO(log);
+        CHECK(log.find("cells:            " + std::to_string(mesh.cellCount)) != std::string::npos);
+        CHECK(log.find("Zero or negative cell volume") == std::string::npos);
+        CHECK(log.find("negative volume") == std::string::npos);
     }
 }

@@ -1,0 +1,123 @@
+#include "morph/Snap.h"
+
+#include "engine/LevelSet.h"
+#include "morph/CellShapes.h"
+#include "morph/Quality.h"
+#include "morph/Springs.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace flowsculpt::morph {
+
+SnapReport snapToSurface(VolumeMesh& mesh, const LevelSet& geometry, const SnapSettings& settings) {
+    SnapReport report;
+    const int wall = mesh.findPatch(settings.wallPatch);
+    if (wall < 0) return report;
+    const std::size_t nn = mesh.points.size();
+    std::vector<char> onWall(nn, 0), onBoundary(nn, 0);
+    std::vector<std::vector<Vec3>> planes(nn);
+    for (std::size_t pi = 0; pi < mesh.patches.size(); ++pi) {
+        const BoundaryPatch& p = mesh.patches[pi];
+        for (std::int64_t f = p.start; f < p.start + p.size; ++f) {
+            Vec3 area, centre;
+            if (int(pi) != wall) faceGeometry(mesh, f, area, centre);
+            for (int k = 0; k < mesh.facePointCount(f); ++k) {
+                const std::size_t n = std::size_t(mesh.face(f)[k]);
+                onBoundary[n] = 1;
+                if (int(pi) == wall) {
+                    onWall[n] = 1;
+                } else {
+                    const Vec3 nrm = normalized(area);
+                    bool known = false;
+                    for (const Vec3& q : planes[n]) known = known || std::fabs(dot(q, nrm)) > 1 - 1e-9;
+                    if (!known) planes[n].push_back(nrm);
+                }
+            }
+        }
+    }
+    // Shortest edge at each node limits its move.
+    std::vector<double> shortest(nn, std::numeric_limits<double>::infinity());
+    for (const auto& e : meshEdges(mesh)) {
+        const double l = length(mesh.points[std::size_t(e[0])] - mesh.points[std::size_t(e[1])]);
+        shortest[std::size_t(e[0])] = std::min(shortest[std::size_t(e[0])], l);
+        shortest[std::size_t(e[1])] = std::min(shortest[std::size_t(e[1])], l);
+    }
+    std::vector<std::int32_t> nodes;
+    for (std::size_t n = 0; n < nn; ++n)
+        if (onWall[n]) nodes.push_back(std::int32_t(n));
+    report.wallNodes = std::int64_t(nodes.size());
+    if (nodes.empty()) return report;
+
+    const CellShapes shapes = classifyCells(mesh);
+    const CellFaces faces = cellFaces(mesh);
+    const MeshQuality castellated = meshQuality(mesh, shapes, faces, mesh.points);
+    const std::vector<Vec3> castellatedPoints = mesh.points;
+
+    std::vector<Vec3> x(nodes.size());
+    for (std::size_t i = 0; i < nodes.size(); ++i) x[i] = mesh.points[std::size_t(nodes[i])];
+    std::vector<float> phi;
+    std::vector<Vec3> normal;
+    geometry.signedDistances(x, phi);
+    for (float d : phi) report.meanDistanceBefore += std::fabs(d), report.maxDistanceBefore = std::max(report.maxDistanceBefore, double(std::fabs(d)));
+    report.meanDistanceBefore /= double(nodes.size());
+    for (int step = 0; step < settings.newtonSteps; ++step) {
+        geometry.normals(x, normal);
+        for (std::size_t i = 0; i < nodes.size(); ++i) x[i] -= double(phi[i]) * normal[i];
+        geometry.signedDistances(x, phi);
+    }
+    for (std::size_t i = 0; i < nodes.size(); ++i) {
+        const std::size_t n = std::size_t(nodes[i]);
+        Vec3 d = x[i] - mesh.points[n];
+        for (const Vec3& q : planes[n]) d -= dot(d, q) * q;  // stay on the domain's planes
+        const double limit = settings.maxFraction * shortest[n];
+        if (length(d) > limit) {
+            d = d * (limit / length(d));
+            ++report.limitedNodes;
+        }
+        mesh.points[n] += d;
+        x[i] = mesh.points[n];
+    }
+    // Repair, and where the optimiser cannot (cells whose nodes are all on the wall), scale
+    // back as snappyHexMesh does: the wall nodes of inverted cells go half way back to their
+    // castellated place; repeat until no cell is inverted.
+    std::vector<char> movable(nn, 0);
+    for (std::size_t n = 0; n < nn; ++n) movable[n] = !onBoundary[n];
+    {
+        MeshQuality q = meshQuality(mesh, shapes, faces, mesh.points);
+        report.negativeAfterSnap = q.negativeCells;
+        std::vector<char> halved(nn, 0);
+        for (int round = 0; round < 12; ++round) {
+            if (settings.optimise && q.negativeCells > 0) {
+                OptimiserSettings quick = settings.optimiser;
+                quick.maxSteps = 0;  // inverted cells only here; the tabu search runs once at the end
+                optimiseQuality(mesh, shapes, faces, castellated, movable, {}, mesh.points, quick);
+                q = meshQuality(mesh, shapes, faces, mesh.points);
+            }
+            if (q.negativeCells == 0) break;
+            std::vector<char> back(nn, 0);
+            for (std::int32_t c = 0; c < mesh.cellCount; ++c)
+                if (q.minTetVolume[std::size_t(c)] <= 0)
+                    for (int k = 0; k < shapes.nodeCount(c); ++k) back[std::size_t(shapes.cellNodes(c)[k])] = 1;
+            for (std::size_t i = 0; i < nodes.size(); ++i) {
+                const std::size_t n = std::size_t(nodes[i]);
+                if (!back[n]) continue;
+                mesh.points[n] = 0.5 * (mesh.points[n] + castellatedPoints[n]);
+                halved[n] = 1;
+            }
+            q = meshQuality(mesh, shapes, faces, mesh.points);
+        }
+        for (char h : halved) report.scaledBackNodes += h;
+        for (std::size_t i = 0; i < nodes.size(); ++i) x[i] = mesh.points[std::size_t(nodes[i])];
+    }
+    geometry.signedDistances(x, phi);
+    for (float d : phi) report.meanDistanceAfter += std::fabs(d), report.maxDistanceAfter = std::max(report.maxDistanceAfter, double(std::fabs(d)));
+    report.meanDistanceAfter /= double(nodes.size());
+    if (settings.optimise) {
+        report.optimiser = optimiseQuality(mesh, shapes, faces, castellated, movable, {}, mesh.points, settings.optimiser);
+    }
+    return report;
+}
+
+}  // namespace flowsculpt::morph

@@ -1,0 +1,51 @@
+// FlowSculpt morph — snapped export of the castellated octree mesh: the nodes of the immersed
+// wall faces are moved onto the zero level set (Newton steps along the normalised gradient,
+// each move limited to a fraction of the node's shortest edge), nodes that also lie on the
+// domain box keep to its planes; where that inverts a cell its wall nodes are scaled back
+// towards their castellated place, then the quality optimiser repairs the cells with the
+// interior nodes.
+#pragma once
+
+#include "engine/VolumeMesh.h"
+#include "morph/Optimiser.h"
+
+#include <functional>
+#include <string>
+#include <vector>
+
+namespace flowsculpt {
+class LevelSet;
+}
+
+namespace flowsculpt::morph {
+
+struct SnapSettings {
+    std::string wallPatch = "wall";
+    double maxFraction = 0.7;  ///< largest move as a fraction of the node's shortest edge
+    int newtonSteps = 3;
+    bool optimise = true;
+    OptimiserSettings optimiser = limited();
+
+private:
+    static OptimiserSettings limited() {
+        OptimiserSettings o;
+        o.maxNegativePasses = 10;
+        o.maxSeconds = 60;  // the final tabu search; the best state so far is kept
+        return o;
+    }
+};
+
+struct SnapReport {
+    std::int64_t wallNodes = 0, limitedNodes = 0;
+    double meanDistanceBefore = 0, maxDistanceBefore = 0;  ///< |φ| at the wall nodes
+    double meanDistanceAfter = 0, maxDistanceAfter = 0;
+    std::int64_t negativeAfterSnap = 0;  ///< inverted cells right after the full snap
+    std::int64_t scaledBackNodes = 0;    ///< wall nodes moved back part way to keep cells valid
+    OptimiserReport optimiser;
+};
+
+/// Snaps `mesh` (a fluid region whose immersed wall faces are patch settings.wallPatch) onto
+/// the geometry's zero level set, in place.
+SnapReport snapToSurface(VolumeMesh& mesh, const LevelSet& geometry, const SnapSettings& settings = {});
+
+}  // namespace flowsculpt::morph
