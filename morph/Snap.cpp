@@ -16,7 +16,7 @@ SnapReport snapToSurface(VolumeMesh& mesh, const LevelSet& geometry, const SnapS
     const int wall = mesh.findPatch(settings.wallPatch);
     if (wall < 0) return report;
     const std::size_t nn = mesh.points.size();
-    std::vector<char> onWall(nn, 0), onBoundary(nn, 0);
+    std::vector<char> onWall(nn, 0), onBoundary(nn, 0), pinned(nn, 0);
     std::vector<std::vector<Vec3>> planes(nn);
     for (std::size_t pi = 0; pi < mesh.patches.size(); ++pi) {
         const BoundaryPatch& p = mesh.patches[pi];
@@ -26,6 +26,7 @@ SnapReport snapToSurface(VolumeMesh& mesh, const LevelSet& geometry, const SnapS
             for (int k = 0; k < mesh.facePointCount(f); ++k) {
                 const std::size_t n = std::size_t(mesh.face(f)[k]);
                 onBoundary[n] = 1;
+                if (p.type == "cyclic") pinned[n] = 1;  // its periodic partner must move alike: keep both
                 if (int(pi) == wall) {
                     onWall[n] = 1;
                 } else {
@@ -70,6 +71,7 @@ SnapReport snapToSurface(VolumeMesh& mesh, const LevelSet& geometry, const SnapS
     for (std::size_t i = 0; i < nodes.size(); ++i) {
         const std::size_t n = std::size_t(nodes[i]);
         Vec3 d = x[i] - mesh.points[n];
+        if (pinned[n]) d = Vec3{};
         for (const Vec3& q : planes[n]) d -= dot(d, q) * q;  // stay on the domain's planes
         const double limit = settings.maxFraction * shortest[n];
         if (length(d) > limit) {

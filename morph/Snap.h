@@ -1,7 +1,7 @@
 // FlowSculpt morph — snapped export of the castellated octree mesh: the nodes of the immersed
 // wall faces are moved onto the zero level set (Newton steps along the normalised gradient,
 // each move limited to a fraction of the node's shortest edge), nodes that also lie on the
-// domain box keep to its planes; where that inverts a cell its wall nodes are scaled back
+// domain box keep to its planes (on periodic planes they stay, so the pairs still match); where that inverts a cell its wall nodes are scaled back
 // towards their castellated place, then the quality optimiser repairs the cells with the
 // interior nodes.
 #pragma once
