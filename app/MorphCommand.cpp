@@ -184,6 +184,7 @@ void runMorphApply(const MorphOptions& o) {
         settings.walls = walls;
         settings.moving = o.moving;
         settings.scale = double(k) / double(o.stack);
+        settings.stiffnessExponent = o.stiffnessExponent;
         settings.optimise = o.optimise;
         settings.optimiser.seed = o.seed;
         settings.optimiser.maxSeconds = o.optimiseSeconds;

@@ -19,6 +19,7 @@ struct MorphOptions {
     std::vector<std::string> moving;
     bool optimise = true;
     std::uint32_t seed = 1;
+    double stiffnessExponent = 1.0;  ///< spring stiffness = length^-exponent
     double optimiseSeconds = 0;  ///< time limit of the tabu search (0: none)
     std::string reference;  ///< quality: the original mesh
     bool quiet = false;

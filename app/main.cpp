@@ -96,6 +96,7 @@ int main(int argc, char** argv) {
     applyCmd->add_option("--format", morphFormats, "output formats, comma-separated: vtu, openfoam, fluent (default: the input's)");
     applyCmd->add_flag("--no-optimise", noOptimise, "skip the quality optimiser");
     applyCmd->add_option("--seed", morphOpts.seed, "optimiser seed");
+    applyCmd->add_option("--stiffness-exponent", morphOpts.stiffnessExponent, "spring stiffness = length^-p (1: Batina's springs)")->check(CLI::Range(0.0, 4.0));
     applyCmd->add_option("--optimise-seconds", morphOpts.optimiseSeconds, "time limit of the tabu search (the best state so far is kept)");
     applyCmd->add_option("--out", morphOpts.outDir, "output folder")->required();
     CLI::App* qualityCmd = morphCmd->add_subcommand("quality", "quality metrics of a mesh (against its original with --reference)");

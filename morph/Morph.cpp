@@ -147,7 +147,7 @@ std::vector<Vec3> morphPoints(const VolumeMesh& mesh, const CellShapes& shapes, 
             ++report.slidingNodes;
         } else problem.motion[n] = NodeMotion::Free;
     }
-    report.springs = solveSprings(mesh, meshEdges(mesh), problem);
+    report.springs = solveSprings(mesh, meshEdges(mesh), problem, 1e-10, settings.stiffnessExponent);
     report.springUnknowns = report.springs.unknowns;
     for (std::size_t n = 0; n < nn; ++n) points[n] = mesh.points[n] + problem.displacement[n];
     stage("springs");

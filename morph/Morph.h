@@ -21,6 +21,7 @@ struct MorphSettings {
     std::vector<std::string> walls;   ///< patches the FFD moves (their nodes inside the box)
     std::vector<std::string> moving;  ///< other patches whose nodes move with the FFD too
     double scale = 1.0;               ///< multiplies the control-point displacements (stacks)
+    double stiffnessExponent = 1.0;   ///< spring stiffness = length^-exponent (1: Batina)
     bool optimise = true;
     OptimiserSettings optimiser;
 };

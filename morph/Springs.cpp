@@ -28,7 +28,7 @@ std::vector<std::array<std::int32_t, 2>> meshEdges(const VolumeMesh& mesh) {
 }
 
 SpringReport solveSprings(const VolumeMesh& mesh, const std::vector<std::array<std::int32_t, 2>>& edges, SpringProblem& problem,
-                          double tolerance) {
+                          double tolerance, double stiffnessExponent) {
     const std::size_t nn = mesh.points.size();
     if (problem.motion.size() != nn || problem.displacement.size() != nn) throw Error("springs: problem size does not match the mesh");
     problem.planes.resize(nn);
@@ -75,7 +75,7 @@ SpringReport solveSprings(const VolumeMesh& mesh, const std::vector<std::array<s
         const std::size_t a = std::size_t(e[0]), b = std::size_t(e[1]);
         const double len = length(mesh.points[a] - mesh.points[b]);
         if (!(len > 0)) continue;
-        const double k = 1.0 / len;
+        const double k = std::pow(len, -stiffnessExponent);
         const std::size_t ends[2] = {a, b};
         for (int s = 0; s < 2; ++s) {
             const std::size_t i = ends[s], j = ends[1 - s];

@@ -6,7 +6,8 @@
 #               wall given exactly the displacement our FFD gave it
 # and both meshes' worst quality: checkMesh's max non-orthogonality and skewness, our ΔRPI.
 #   usage: bench_morph.sh FLOWSCULPT_EXE [CELLS_PER_EDGE]   (OPTIMISE_SECONDS caps the tabu
-#   search, default 120 s; the best state so far is kept and the report says it timed out)
+#   search, default 120 s; the best state so far is kept and the report says it timed out;
+#   MORPH_ARGS adds options to morph apply, e.g. "--stiffness-exponent 2")
 set -euo pipefail
 exe=$(readlink -f "$1")
 n=${2:-100}
@@ -65,7 +66,7 @@ echo "bench_morph: blockMesh hex mesh ${n}^3 cells, $nodes nodes, $(nproc) CPUs"
 t0=$(date +%s.%N)
 "$exe" morph flag "$base" --walls bottom --levels 5 > "$work/flag.log"
 t1=$(date +%s.%N)
-"$exe" morph apply "$base" --ffd "$work/bump.toml" --format openfoam --optimise-seconds "${OPTIMISE_SECONDS:-120}" --out "$work/ours" > "$work/apply.log"
+"$exe" morph apply "$base" --ffd "$work/bump.toml" --format openfoam --optimise-seconds "${OPTIMISE_SECONDS:-120}" ${MORPH_ARGS:-} --out "$work/ours" > "$work/apply.log"
 t2=$(date +%s.%N)
 /usr/bin/python3 - "$work" "$t0" "$t1" "$t2" <<'PY'
 import json, sys
