@@ -238,6 +238,22 @@ TEST_CASE("morph: identity FFD leaves the mesh bit for bit; a bump morphs with l
         for (double d : deltaRpi(original.rpi, q.rpi)) worst = std::max(worst, d);
         CHECK(worst == Approx(r1.optimiser.worstDeltaRpiAfter));
 
+        // Stiffer small cells (stiffness length^-3 instead of Batina's 1/length) keep the
+        // graded cells near the wall more rigid: the springs alone leave a better worst cell.
+        auto springsOnly = [&](double exponent) {
+            MorphSettings s = settings;
+            s.optimise = false;
+            s.stiffnessExponent = exponent;
+            MorphReport rr;
+            const MeshQuality qq = meshQuality(mesh, shapes, faces, morphPoints(mesh, shapes, faces, &layers, strong, s, rr));
+            double w = 0;
+            for (double d : deltaRpi(original.rpi, qq.rpi)) w = std::max(w, d);
+            return w;
+        };
+        const double batina = springsOnly(1.0), stiff = springsOnly(3.0);
+        CHECK(batina == Approx(r1.optimiser.worstDeltaRpiBefore));
+        CHECK(stiff < batina);
+
         // OpenFOAM reads the morphed mesh (standard hex cells: fluentMeshToFoam; also
         // fluent3DMeshToFoam) and checkMesh finds no negative volumes.
         if (test::haveTool("checkMesh") && test::haveTool("fluentMeshToFoam") && test::haveTool("fluent3DMeshToFoam")) {
