@@ -5,6 +5,8 @@
 #include <Eigen/IterativeLinearSolvers>
 #include <Eigen/Sparse>
 
+#include <tbb/parallel_for.h>
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -27,11 +29,100 @@ std::vector<std::array<std::int32_t, 2>> meshEdges(const VolumeMesh& mesh) {
     return edges;
 }
 
+namespace {
+
+/// The springs with every sliding plane axis-aligned: per component c, the unknowns are the
+/// free nodes and the sliding nodes whose planes do not have normal c (those hold c at 0).
+SpringReport solveSpringsByComponent(const VolumeMesh& mesh, const std::vector<std::array<std::int32_t, 2>>& edges, SpringProblem& problem,
+                                     double tolerance, double stiffnessExponent) {
+    const std::size_t nn = mesh.points.size();
+    std::vector<double> k(edges.size());
+    for (std::size_t e = 0; e < edges.size(); ++e) {
+        const double len = length(mesh.points[std::size_t(edges[e][0])] - mesh.points[std::size_t(edges[e][1])]);
+        k[e] = len > 0 ? std::pow(len, -stiffnessExponent) : 0.0;
+    }
+    SpringReport report;
+    report.edges = std::int64_t(edges.size());
+    std::array<SpringReport, 3> parts;
+    std::array<std::vector<double>, 3> solved;
+    std::array<std::vector<std::int64_t>, 3> indexOf;
+    tbb::parallel_for(0, 3, [&](int c) {
+        std::vector<std::int64_t>& index = indexOf[std::size_t(c)];
+        index.assign(nn, -1);
+        std::vector<double> fixedValue(nn, 0.0);
+        std::int64_t unknowns = 0;
+        for (std::size_t i = 0; i < nn; ++i) {
+            bool held = problem.motion[i] == NodeMotion::Prescribed;
+            if (held) fixedValue[i] = problem.displacement[i][c];
+            if (problem.motion[i] == NodeMotion::Sliding)
+                for (const Vec3& n : problem.planes[i]) held = held || std::fabs(n[c]) > 0.5;  // normal along c: held at 0
+            if (!held) index[i] = unknowns++;
+        }
+        parts[std::size_t(c)].unknowns = unknowns;
+        if (unknowns == 0) return;
+        std::vector<Eigen::Triplet<double>> triplets;
+        triplets.reserve(edges.size() * 4);
+        Eigen::VectorXd rhs = Eigen::VectorXd::Zero(unknowns);
+        for (std::size_t e = 0; e < edges.size(); ++e) {
+            if (k[e] == 0) continue;
+            const std::size_t a = std::size_t(edges[e][0]), b = std::size_t(edges[e][1]);
+            const std::int64_t ia = index[a], ib = index[b];
+            if (ia >= 0) triplets.emplace_back(ia, ia, k[e]);
+            if (ib >= 0) triplets.emplace_back(ib, ib, k[e]);
+            if (ia >= 0 && ib >= 0) {
+                triplets.emplace_back(ia, ib, -k[e]);
+                triplets.emplace_back(ib, ia, -k[e]);
+            } else if (ia >= 0) {
+                rhs[ia] += k[e] * fixedValue[b];
+            } else if (ib >= 0) {
+                rhs[ib] += k[e] * fixedValue[a];
+            }
+        }
+        std::vector<double>& out = solved[std::size_t(c)];
+        out.assign(std::size_t(unknowns), 0.0);
+        if (rhs.squaredNorm() == 0) return;  // nothing prescribed moves along c: exactly zero
+        Eigen::SparseMatrix<double> K(unknowns, unknowns);
+        K.setFromTriplets(triplets.begin(), triplets.end());
+        Eigen::ConjugateGradient<Eigen::SparseMatrix<double>, Eigen::Lower | Eigen::Upper, Eigen::IncompleteCholesky<double>> cg;
+        cg.setTolerance(tolerance);
+        cg.setMaxIterations(std::max<Eigen::Index>(1000, unknowns / 10));
+        cg.compute(K);
+        if (cg.info() != Eigen::Success) throw Error("springs: the preconditioner could not be built");
+        const Eigen::VectorXd q = cg.solve(rhs);
+        for (std::int64_t i = 0; i < unknowns; ++i) out[std::size_t(i)] = q[i];
+        parts[std::size_t(c)].iterations = int(cg.iterations());
+        parts[std::size_t(c)].error = cg.error();
+    });
+    for (std::size_t i = 0; i < nn; ++i) {
+        if (problem.motion[i] == NodeMotion::Prescribed) continue;
+        Vec3 d;
+        for (int c = 0; c < 3; ++c)
+            if (indexOf[std::size_t(c)][i] >= 0 && !solved[std::size_t(c)].empty()) d[c] = solved[std::size_t(c)][std::size_t(indexOf[std::size_t(c)][i])];
+        problem.displacement[i] = d;
+    }
+    for (const SpringReport& part : parts) {
+        report.unknowns += part.unknowns;
+        report.iterations = std::max(report.iterations, part.iterations);
+        report.error = std::max(report.error, part.error);
+    }
+    return report;
+}
+
+}  // namespace
+
 SpringReport solveSprings(const VolumeMesh& mesh, const std::vector<std::array<std::int32_t, 2>>& edges, SpringProblem& problem,
                           double tolerance, double stiffnessExponent) {
     const std::size_t nn = mesh.points.size();
     if (problem.motion.size() != nn || problem.displacement.size() != nn) throw Error("springs: problem size does not match the mesh");
     problem.planes.resize(nn);
+    // Sliding planes that are all axis-aligned (the usual symmetry and 2D planes) leave the
+    // three components independent: three scalar systems, solved side by side.
+    bool axisAligned = true;
+    for (std::size_t i = 0; i < nn && axisAligned; ++i)
+        if (problem.motion[i] == NodeMotion::Sliding)
+            for (const Vec3& n : problem.planes[i])
+                axisAligned = axisAligned && std::max({std::fabs(n.x), std::fabs(n.y), std::fabs(n.z)}) > 1 - 1e-12;
+    if (axisAligned) return solveSpringsByComponent(mesh, edges, problem, tolerance, stiffnessExponent);
     // Reduced unknowns: 3 per free node, 3 - (independent plane normals) per sliding node,
     // each expressed in an orthonormal basis of the allowed directions.
     std::vector<std::int64_t> first(nn, -1);
