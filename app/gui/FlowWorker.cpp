@@ -86,6 +86,8 @@ FlowWorker::FlowWorker(MesherSettings mesher, solver::FlowSettings flow) : meshe
         // and its parallel loops in an arena of workerThreads().
         setpriority(PRIO_PROCESS, id_t(syscall(SYS_gettid)), 10);
         tbb::task_arena arena(workerThreads());
+        tbb::task_arena narrow(1);
+        narrow_ = &narrow;
         arena.execute([this] { loop(); });
     });
 }
@@ -260,7 +262,18 @@ void FlowWorker::loop() {
             }
             if (solver->iteration() >= solver->settings().maxIterations) continue;
             const auto iterationStart = Clock::now();
-            solver->iterate();
+            // While the window is busy drawing (the user interacting), an iteration runs on one
+            // thread only, so the UI keeps a core; idle, it uses the whole arena.
+            const bool interactive = interactive_.load();
+            if (interactive && narrow_ && workerThreads() > 1) narrow_->execute([&] { solver->iterate(); });
+            else solver->iterate();
+            if (interactive) {
+                // And it pauses as long as the iteration took (a duty cycle of a half), so frame
+                // times hold even where no core is free.
+                const auto took = Clock::now() - iterationStart;
+                std::unique_lock<std::mutex> lock(mutex_);
+                wake_.wait_for(lock, took, [&] { return stop_.load() || pendingGeometry_ != nullptr || pendingReset_ || pendingSettings_; });
+            }
             if (solver->iteration() == 1 || stages.firstIteration == 0) stages.firstIteration = secondsSince(iterationStart);
             const auto now = Clock::now();
             const double since = std::chrono::duration<double>(now - lastPublish).count();

@@ -18,6 +18,8 @@
 #include <thread>
 #include <vector>
 
+#include <tbb/task_arena.h>
+
 namespace flowsculpt::gui {
 
 /// Cell centres on a uniform hash grid, for nearest-cell lookups (mapping and sampling).
@@ -82,6 +84,10 @@ public:
     /// Latest status text (meshing, solving, errors).
     std::string status() const;
 
+    /// The window is drawing continuously (input, animation): iterate on one thread so the UI
+    /// keeps a core. Cheap; call every frame.
+    void setInteractive(bool interactive) { interactive_.store(interactive); }
+
     /// Threads the solver may use: all cores on machines of up to two, else all but one
     /// (FLOWSCULPT_FLOW_THREADS overrides, for benchmarks).
     static int workerThreads();
@@ -102,7 +108,8 @@ private:
     std::uint64_t pendingVersion_ = 0;
     std::chrono::steady_clock::time_point pendingSince_;
     bool pendingReset_ = false, pendingSettings_ = false;
-    std::atomic<bool> running_{true}, stop_{false};
+    std::atomic<bool> running_{true}, stop_{false}, interactive_{false};
+    tbb::task_arena* narrow_ = nullptr;  ///< one-thread arena of the worker thread (lives in it)
     std::shared_ptr<const FlowSnapshot> snapshot_;
     std::string status_;
     std::thread thread_;

@@ -147,6 +147,8 @@ int runGui(const GuiOptions& options) {
             // while it waits for the flow).
             const auto sinceInput = std::chrono::steady_clock::now() - ctx.lastInput;
             const bool mayIdle = !script || script->waitingForFlow();
+            // Someone is working in the window: the solver steps aside to one thread.
+            if (viewer.flow()) viewer.flow()->setInteractive(!mayIdle || sinceInput < std::chrono::milliseconds(500));
             if (mayIdle && sinceInput > std::chrono::milliseconds(500) && !viewer.needsFrame()) {
                 glfwWaitEventsTimeout(0.05);
                 if (script) {

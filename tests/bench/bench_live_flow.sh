@@ -27,9 +27,10 @@ print flow-timing
 echo --- frame time, solver idle (converged)
 measure-frames 120
 flow reset
-wait 3
-echo --- frame time, solver iterating (after a reset)
+wait 150
+echo --- frame time, solver iterating (after a reset; while the window is busy the solver takes one thread and half of the time)
 measure-frames 120
+print flow-timing
 wait-flow 100000
 echo --- edit: a sphere added ahead of the leading edge
 mode tool
@@ -44,5 +45,5 @@ wait-flow 100000
 print flow-timing
 expect errors 0
 EOF
-echo "bench_live_flow: demo cascade in the window (Xvfb, llvmpipe), $(nproc) CPUs, solver threads: all cores up to two, else all but one, nice 10; the window draws on demand"
+echo "bench_live_flow: demo cascade in the window (Xvfb, llvmpipe), $(nproc) CPUs, solver threads: all cores up to two, else all but one (one thread at a duty cycle of a half while the window is busy), nice 10; the window draws on demand"
 xvfb-run -a -s '-screen 0 1280x720x24' "$exe" gui --script "$work/session.txt" 2>&1 | grep -E "^---|flow:|frame time" | sed 's/^/  /'
