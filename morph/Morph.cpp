@@ -71,8 +71,6 @@ std::vector<Vec3> morphPoints(const VolumeMesh& mesh, const CellShapes& shapes, 
             }
         }
     }
-    for (std::size_t n = 0; n < nn; ++n)
-        if (role[n] == Fixed && !planes[n].empty()) role[n] = Fixed;  // a fixed boundary wins over a plane
     auto projectToPlanes = [&](std::size_t n, Vec3 d) {
         for (const Vec3& q : planes[n]) d -= dot(d, q) * q;
         return d;

@@ -135,11 +135,6 @@ struct Workspace {
         for (std::size_t c = 0; c < q.rpi.size(); ++c) w = std::max(w, deltaRpi(originalRpi[c], q.rpi[c]));
         return w;
     }
-    double worstCost(double upper) const {
-        double w = 0;
-        for (std::size_t c = 0; c < q.rpi.size(); ++c) w = std::max(w, cellCost(std::int32_t(c), upper, CellMetrics{q.minTetVolume[c], q.rpi[c], q.warpage[c]}));
-        return w;
-    }
     double worstWarpage() const { return q.warpage.empty() ? 0.0 : *std::max_element(q.warpage.begin(), q.warpage.end()); }
 
     /// Movable nodes of the cells where `bad(c)` holds, in index order.

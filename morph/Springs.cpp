@@ -31,6 +31,23 @@ std::vector<std::array<std::int32_t, 2>> meshEdges(const VolumeMesh& mesh) {
 
 namespace {
 
+/// Conjugate gradients with an incomplete-Cholesky preconditioner on one spring system.
+Eigen::VectorXd solveSpd(const std::vector<Eigen::Triplet<double>>& triplets, const Eigen::VectorXd& rhs, double tolerance,
+                         SpringReport& report) {
+    const Eigen::Index n = rhs.size();
+    Eigen::SparseMatrix<double> K(n, n);
+    K.setFromTriplets(triplets.begin(), triplets.end());
+    Eigen::ConjugateGradient<Eigen::SparseMatrix<double>, Eigen::Lower | Eigen::Upper, Eigen::IncompleteCholesky<double>> cg;
+    cg.setTolerance(tolerance);
+    cg.setMaxIterations(std::max<Eigen::Index>(1000, n / 10));
+    cg.compute(K);
+    if (cg.info() != Eigen::Success) throw Error("springs: the preconditioner could not be built");
+    Eigen::VectorXd q = cg.solve(rhs);
+    report.iterations = int(cg.iterations());
+    report.error = cg.error();
+    return q;
+}
+
 /// The springs with every sliding plane axis-aligned: per component c, the unknowns are the
 /// free nodes and the sliding nodes whose planes do not have normal c (those hold c at 0).
 SpringReport solveSpringsByComponent(const VolumeMesh& mesh, const std::vector<std::array<std::int32_t, 2>>& edges, SpringProblem& problem,
@@ -81,17 +98,8 @@ SpringReport solveSpringsByComponent(const VolumeMesh& mesh, const std::vector<s
         std::vector<double>& out = solved[std::size_t(c)];
         out.assign(std::size_t(unknowns), 0.0);
         if (rhs.squaredNorm() == 0) return;  // nothing prescribed moves along c: exactly zero
-        Eigen::SparseMatrix<double> K(unknowns, unknowns);
-        K.setFromTriplets(triplets.begin(), triplets.end());
-        Eigen::ConjugateGradient<Eigen::SparseMatrix<double>, Eigen::Lower | Eigen::Upper, Eigen::IncompleteCholesky<double>> cg;
-        cg.setTolerance(tolerance);
-        cg.setMaxIterations(std::max<Eigen::Index>(1000, unknowns / 10));
-        cg.compute(K);
-        if (cg.info() != Eigen::Success) throw Error("springs: the preconditioner could not be built");
-        const Eigen::VectorXd q = cg.solve(rhs);
+        const Eigen::VectorXd q = solveSpd(triplets, rhs, tolerance, parts[std::size_t(c)]);
         for (std::int64_t i = 0; i < unknowns; ++i) out[std::size_t(i)] = q[i];
-        parts[std::size_t(c)].iterations = int(cg.iterations());
-        parts[std::size_t(c)].error = cg.error();
     });
     for (std::size_t i = 0; i < nn; ++i) {
         if (problem.motion[i] == NodeMotion::Prescribed) continue;
@@ -188,22 +196,13 @@ SpringReport solveSprings(const VolumeMesh& mesh, const std::vector<std::array<s
             }
         }
     }
-    Eigen::SparseMatrix<double> K(unknowns, unknowns);
-    K.setFromTriplets(triplets.begin(), triplets.end());
     if (rhs.squaredNorm() == 0) {
         // Nothing prescribed moves: the free nodes stay exactly where they are.
         for (std::size_t i = 0; i < nn; ++i)
             if (problem.motion[i] != NodeMotion::Prescribed) problem.displacement[i] = Vec3{};
         return report;
     }
-    Eigen::ConjugateGradient<Eigen::SparseMatrix<double>, Eigen::Lower | Eigen::Upper, Eigen::IncompleteCholesky<double>> cg;
-    cg.setTolerance(tolerance);
-    cg.setMaxIterations(std::max<Eigen::Index>(1000, unknowns / 10));
-    cg.compute(K);
-    if (cg.info() != Eigen::Success) throw Error("springs: the preconditioner could not be built");
-    const Eigen::VectorXd q = cg.solve(rhs);
-    report.iterations = int(cg.iterations());
-    report.error = cg.error();
+    const Eigen::VectorXd q = solveSpd(triplets, rhs, tolerance, report);
     for (std::size_t i = 0; i < nn; ++i) {
         if (problem.motion[i] == NodeMotion::Prescribed) continue;
         Vec3 d;

@@ -93,7 +93,6 @@ import re, sys
 orig, ours, out = sys.argv[1:]
 def read_list(path):
     text = open(path).read()
-    body = text[text.index("(", text.index("\n", text.index("}")) ) :]
     m = re.search(r"\n(\d+)\n\(", text)
     start = m.end()
     return text, start, int(m.group(1))

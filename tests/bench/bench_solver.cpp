@@ -184,13 +184,7 @@ void simpleFoamComparison(int n) {
     auto runOurs = [&](int threads) {
         tbb::global_control limit(tbb::global_control::max_allowed_parallelism, std::size_t(threads));
         AccuracyTrace trace;
-        FlowSettings fs;
-        fs.viscosity = 1.0 / Re;
-        fs.maxIterations = 6000;
-        fs.tolerance = 1e-6;
-        fs.boundary["lid"] = test::bc(BoundaryType::Wall, {1, 0, 0});
-        fs.boundary["front"] = test::bc(BoundaryType::Symmetry);
-        fs.boundary["back"] = test::bc(BoundaryType::Symmetry);
+        FlowSettings fs = test::cavitySettings(Re);
         const auto t0 = Clock::now();
         FlowSolver solver(buildFvMesh(volume), fs);
         double clock = since(t0);

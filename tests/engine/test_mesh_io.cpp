@@ -33,18 +33,6 @@ const OctreeMesh& sampleMesh() {
     return mesh;
 }
 
-template <typename F>
-void requireInputError(F&& f, std::initializer_list<std::string> fragments) {
-    try {
-        f();
-        FAIL("expected an InputError");
-    } catch (const InputError& e) {
-        const std::string msg = e.what();
-        INFO("message: " << msg);
-        for (const auto& frag : fragments) CHECK(msg.find(frag) != std::string::npos);
-    }
-}
-
 void requireSameMesh(const VolumeMesh& a, const VolumeMesh& b) {
     CHECK(a.cellCount == b.cellCount);
     CHECK(a.pointCount() == b.pointCount());
@@ -138,7 +126,7 @@ TEST_CASE("Fluent binary sections are read", "[meshio][fluent]") {
     CHECK_THAT(c.minVolume, test::Near(1.0, 1e-12, 0));
     // Truncate the binary face data.
     test::writeText(dir.file("cut.msh"), s.substr(0, s.find("End of Binary Section 2013") - 30));
-    requireInputError([&] { readFluent(dir.file("cut.msh")); }, {"cut.msh"});
+    test::requireError<InputError>([&] { readFluent(dir.file("cut.msh")); }, {"cut.msh"});
 }
 
 TEST_CASE("broken mesh files give errors naming the file and place", "[meshio][errors]") {
@@ -156,7 +144,7 @@ TEST_CASE("broken mesh files give errors naming the file and place", "[meshio][e
         const std::string p = copyFoam("t1");
         const std::string faces = test::readText(p + "/faces");
         test::writeText(p + "/faces", faces.substr(0, faces.size() / 2));
-        requireInputError([&] { readOpenFoam(p); }, {"faces"});
+        test::requireError<InputError>([&] { readOpenFoam(p); }, {"faces"});
     }
     SECTION("OpenFOAM: wrong count") {
         const std::string p = copyFoam("t2");
@@ -165,7 +153,7 @@ TEST_CASE("broken mesh files give errors naming the file and place", "[meshio][e
         const auto numStart = owner.rfind('\n', at - 1) + 1;
         owner.replace(numStart, at - numStart, "999999999");
         test::writeText(p + "/owner", owner);
-        requireInputError([&] { readOpenFoam(p); }, {"owner", "999999999"});
+        test::requireError<InputError>([&] { readOpenFoam(p); }, {"owner", "999999999"});
     }
     SECTION("OpenFOAM: face pointing at a missing point") {
         const std::string p = copyFoam("t3");
@@ -173,38 +161,38 @@ TEST_CASE("broken mesh files give errors naming the file and place", "[meshio][e
         const auto first = faces.find("4(");
         faces.replace(first + 2, faces.find(' ', first) - first - 2, "77777777");
         test::writeText(p + "/faces", faces);
-        requireInputError([&] { readOpenFoam(p); }, {"faces", "refers to point 77777777"});
+        test::requireError<InputError>([&] { readOpenFoam(p); }, {"faces", "refers to point 77777777"});
     }
     SECTION("OpenFOAM: missing file and garbage") {
         const std::string p = copyFoam("t4");
         fs::remove(p + "/neighbour");
-        requireInputError([&] { readOpenFoam(p); }, {"neighbour", "missing"});
+        test::requireError<InputError>([&] { readOpenFoam(p); }, {"neighbour", "missing"});
         test::writeText(p + "/neighbour", "garbage { [ ");
-        requireInputError([&] { readOpenFoam(p); }, {"neighbour"});
+        test::requireError<InputError>([&] { readOpenFoam(p); }, {"neighbour"});
     }
     SECTION("Fluent: truncated, huge count, bad index, garbage") {
         const std::string good = test::readText(dir.file("good.msh"));
         test::writeText(dir.file("t.msh"), good.substr(0, good.size() / 2));
-        requireInputError([&] { readFluent(dir.file("t.msh")); }, {"t.msh"});
+        test::requireError<InputError>([&] { readFluent(dir.file("t.msh")); }, {"t.msh"});
         std::string huge = good;
         huge.replace(huge.find("(10 (0 1 "), 9, "(10 (0 1 fffffffff");
         test::writeText(dir.file("h.msh"), huge);
-        requireInputError([&] { readFluent(dir.file("h.msh")); }, {"h.msh"});
+        test::requireError<InputError>([&] { readFluent(dir.file("h.msh")); }, {"h.msh"});
         std::string badIdx = good;
         const auto faces = badIdx.find("(13 (", badIdx.find("(13 (0") + 5);
         const auto line = badIdx.find('\n', faces) + 1;
         badIdx.replace(line + 2, 1, "fffffff");
         test::writeText(dir.file("b.msh"), badIdx);
-        requireInputError([&] { readFluent(dir.file("b.msh")); }, {"b.msh"});
+        test::requireError<InputError>([&] { readFluent(dir.file("b.msh")); }, {"b.msh"});
         test::writeText(dir.file("g.msh"), "((((( this is not a mesh");
-        requireInputError([&] { readFluent(dir.file("g.msh")); }, {"g.msh"});
+        test::requireError<InputError>([&] { readFluent(dir.file("g.msh")); }, {"g.msh"});
     }
     SECTION("VTU: truncated appended data, not XML") {
         const std::string good = test::readText(dir.file("good.vtu"));
         test::writeText(dir.file("t.vtu"), good.substr(0, good.size() * 2 / 3));
-        requireInputError([&] { readVtu(dir.file("t.vtu")); }, {"t.vtu"});
+        test::requireError<InputError>([&] { readVtu(dir.file("t.vtu")); }, {"t.vtu"});
         test::writeText(dir.file("n.vtu"), "hello");
-        requireInputError([&] { readVtu(dir.file("n.vtu")); }, {"n.vtu", "VTKFile"});
+        test::requireError<InputError>([&] { readVtu(dir.file("n.vtu")); }, {"n.vtu", "VTKFile"});
     }
 }
 

@@ -32,18 +32,6 @@ const char* kPaperFig13 = R"(2      --> Number of tools
 0.0      --> Tool 2: angle 3
 )";
 
-template <typename F>
-void requireError(F&& f, std::initializer_list<std::string> fragments) {
-    try {
-        f();
-        FAIL("expected an error");
-    } catch (const Error& e) {
-        const std::string msg = e.what();
-        INFO("message: " << msg);
-        for (const auto& frag : fragments) CHECK(msg.find(frag) != std::string::npos);
-    }
-}
-
 }  // namespace
 
 TEST_CASE("the paper's Fig. 13 tool file is read as written", "[toolfile]") {
@@ -95,47 +83,47 @@ TEST_CASE("legacy tool file round trip: write, read, same tools", "[toolfile]") 
 TEST_CASE("legacy tool file: broken input names the line", "[toolfile][errors]") {
     const std::string text = kPaperFig13;
     SECTION("truncated") {
-        requireError([&] { parseLegacyToolFile(text.substr(0, text.find("0.0060")), "t.cfg"); },
+        test::requireError([&] { parseLegacyToolFile(text.substr(0, text.find("0.0060")), "t.cfg"); },
                      {"t.cfg", "declares 2 tools"});
     }
     SECTION("truncated in the last tool") {
         // A surface tool needs 11 values; the count check (10 per tool) passes, the tool does not.
-        requireError([&] { parseLegacyToolFile("1\n4\nfin.stl\n-1\n0\n0\n0\n0\n0\n0\n0\n", "t.cfg"); },
+        test::requireError([&] { parseLegacyToolFile("1\n4\nfin.stl\n-1\n0\n0\n0\n0\n0\n0\n0\n", "t.cfg"); },
                      {"t.cfg:line 11", "angle 3", "truncated"});
     }
     SECTION("wrong type") {
         std::string bad = text;
         bad.replace(bad.find("-0.00169"), 8, "left");
-        requireError([&] { parseLegacyToolFile(bad, "w.cfg"); }, {"w.cfg:line 4", "x-coordinate", "'left'"});
+        test::requireError([&] { parseLegacyToolFile(bad, "w.cfg"); }, {"w.cfg:line 4", "x-coordinate", "'left'"});
     }
     SECTION("NaN") {
         std::string bad = text;
         bad.replace(bad.find("0.009666"), 8, "nan");
-        requireError([&] { parseLegacyToolFile(bad, "n.cfg"); }, {"n.cfg:line 7", "not finite"});
+        test::requireError([&] { parseLegacyToolFile(bad, "n.cfg"); }, {"n.cfg:line 7", "not finite"});
     }
     SECTION("huge count") {
         std::string bad = "1000000000 --> tools\n" + text.substr(text.find('\n') + 1);
-        requireError([&] { parseLegacyToolFile(bad, "h.cfg"); }, {"h.cfg:line 1", "declares 1000000000"});
+        test::requireError([&] { parseLegacyToolFile(bad, "h.cfg"); }, {"h.cfg:line 1", "declares 1000000000"});
     }
     SECTION("unknown tool type and operation") {
         std::string bad = text;
         bad.replace(bad.find("2       --> Tool 1"), 1, "7");
-        requireError([&] { parseLegacyToolFile(bad, "u.cfg"); }, {"u.cfg:line 2", "type 7 unknown"});
+        test::requireError([&] { parseLegacyToolFile(bad, "u.cfg"); }, {"u.cfg:line 2", "type 7 unknown"});
         std::string badOp = text;
         badOp.replace(badOp.find("-1      --> Tool 1"), 2, "0 ");
-        requireError([&] { parseLegacyToolFile(badOp, "o.cfg"); }, {"o.cfg:line 3", "operation 0"});
+        test::requireError([&] { parseLegacyToolFile(badOp, "o.cfg"); }, {"o.cfg:line 3", "operation 0"});
     }
     SECTION("negative radius") {
         std::string bad = text;
         bad.replace(bad.find("0.009666"), 8, "-0.1");
-        requireError([&] { parseLegacyToolFile(bad, "r.cfg"); }, {"r.cfg", "radius must be positive"});
+        test::requireError([&] { parseLegacyToolFile(bad, "r.cfg"); }, {"r.cfg", "radius must be positive"});
     }
     SECTION("garbage") {
-        requireError([&] { parseLegacyToolFile("\x01\x02garbage\n", "g.cfg"); }, {"g.cfg:line 1"});
-        requireError([&] { parseLegacyToolFile("", "e.cfg"); }, {"e.cfg", "truncated"});
+        test::requireError([&] { parseLegacyToolFile("\x01\x02garbage\n", "g.cfg"); }, {"g.cfg:line 1"});
+        test::requireError([&] { parseLegacyToolFile("", "e.cfg"); }, {"e.cfg", "truncated"});
     }
     SECTION("trailing values") {
-        requireError([&] { parseLegacyToolFile(text + "5\n", "x.cfg"); }, {"x.cfg", "unexpected values"});
+        test::requireError([&] { parseLegacyToolFile(text + "5\n", "x.cfg"); }, {"x.cfg", "unexpected values"});
     }
     SECTION("what the legacy format cannot hold") {
         Tool cap;
@@ -163,17 +151,17 @@ blend = 0.01
     CHECK(tools[0].shape == ToolShape::Cylinder);
     CHECK(tools[0].operation == ToolOperation::Remove);
     CHECK(tools[0].blend == 0.01);
-    requireError([] { parseTomlTools("[[tool]]\nshape = \"cone\"\nradius = 1\n", "a.toml"); }, {"a.toml:line 2", "cone"});
-    requireError([] { parseTomlTools("[[tool]]\nshape = \"sphere\"\nradius = \"big\"\n", "b.toml"); },
+    test::requireError([] { parseTomlTools("[[tool]]\nshape = \"cone\"\nradius = 1\n", "a.toml"); }, {"a.toml:line 2", "cone"});
+    test::requireError([] { parseTomlTools("[[tool]]\nshape = \"sphere\"\nradius = \"big\"\n", "b.toml"); },
                  {"b.toml:line 3", "tool[1].radius", "number"});
-    requireError([] { parseTomlTools("[[tool]]\nshape = \"sphere\"\nradius = 1\ncentre = [0,0,0]\n", "c.toml"); },
+    test::requireError([] { parseTomlTools("[[tool]]\nshape = \"sphere\"\nradius = 1\ncentre = [0,0,0]\n", "c.toml"); },
                  {"c.toml:line 4", "unknown key 'tool[1].centre'"});
-    requireError([] { parseTomlTools("[[tool]]\nshape = \"sphere\"\nradius = nan\n", "d.toml"); },
+    test::requireError([] { parseTomlTools("[[tool]]\nshape = \"sphere\"\nradius = nan\n", "d.toml"); },
                  {"d.toml:line 3", "finite"});
-    requireError([] { parseTomlTools("[[tool]]\nshape = \"sphere\"\ncenter = [0, 0]\nradius = 1\n", "e.toml"); },
+    test::requireError([] { parseTomlTools("[[tool]]\nshape = \"sphere\"\ncenter = [0, 0]\nradius = 1\n", "e.toml"); },
                  {"e.toml:line 3", "three numbers"});
-    requireError([] { parseTomlTools("[[tool]\nshape = \n", "f.toml"); }, {"f.toml:line 1"});
-    requireError([] { parseTomlTools("[[tool]]\nshape = \"box\"\nradius = 1\n", "g.toml"); }, {"g.toml", "length must be positive"});
+    test::requireError([] { parseTomlTools("[[tool]\nshape = \n", "f.toml"); }, {"f.toml:line 1"});
+    test::requireError([] { parseTomlTools("[[tool]]\nshape = \"box\"\nradius = 1\n", "g.toml"); }, {"g.toml", "length must be positive"});
 }
 
 TEST_CASE("document: undo restores the voxels exactly, redo re-applies", "[document]") {

@@ -25,18 +25,6 @@ namespace {
 
 const std::string kChannel = std::string(FLOWSCULPT_SOURCE_DIR) + "/tests/data/morph/channel.msh";
 
-template <class F>
-void requireError(F&& f, std::initializer_list<std::string> fragments) {
-    try {
-        f();
-        FAIL("expected an error");
-    } catch (const Error& e) {
-        const std::string msg = e.what();
-        INFO("message: " << msg);
-        for (const auto& frag : fragments) CHECK(msg.find(frag) != std::string::npos);
-    }
-}
-
 double choose(int n, int k) { return std::tgamma(n + 1.0) / (std::tgamma(k + 1.0) * std::tgamma(n - k + 1.0)); }
 
 /// The bump on the channel's bottom wall, control points lifted by `lift`.
@@ -163,7 +151,7 @@ TEST_CASE("layers: flagging finds the graded layers blockMesh built; the pointer
     // Both walls: 13 node rows, the middle one reached from both sides belongs to one.
     const LayerFlags two = flagLayers(mesh, shapes, {"bottom", "top"}, 8);
     CHECK(two.countPerLevel() == std::vector<std::int64_t>{210, 210, 210, 210, 210, 210, 105, 0});
-    requireError([&] { flagLayers(mesh, shapes, {"blade"}, 3); }, {"blade", "bottom"});
+    test::requireError([&] { flagLayers(mesh, shapes, {"blade"}, 3); }, {"blade", "bottom"});
 
     test::TempDir dir;
     const std::string ptr = dir.file("channel.msh.layers");
@@ -174,15 +162,15 @@ TEST_CASE("layers: flagging finds the graded layers blockMesh built; the pointer
     CHECK(back.walls == one.walls);
     VolumeMesh moved = mesh;
     moved.points[5].x += 1e-9;
-    requireError([&] { readLayerFile(ptr, moved); }, {ptr, "line 2", "another mesh"});
+    test::requireError([&] { readLayerFile(ptr, moved); }, {ptr, "line 2", "another mesh"});
     const std::string text = test::readText(ptr);
     test::writeText(dir.file("cut.layers"), text.substr(0, text.rfind('\n', text.size() / 2) + 1));
     test::writeText(dir.file("midline.layers"), text.substr(0, text.size() / 2 + 3));
-    requireError([&] { readLayerFile(dir.file("midline.layers"), mesh); }, {"midline.layers", "line"});
-    requireError([&] { readLayerFile(dir.file("cut.layers"), mesh); }, {"cut.layers", "ends early"});
+    test::requireError([&] { readLayerFile(dir.file("midline.layers"), mesh); }, {"midline.layers", "line"});
+    test::requireError([&] { readLayerFile(dir.file("cut.layers"), mesh); }, {"cut.layers", "ends early"});
     test::writeText(dir.file("garbage.layers"), "hash zz\n");
-    requireError([&] { readLayerFile(dir.file("garbage.layers"), mesh); }, {"garbage.layers", "line 1", "hash"});
-    requireError([&] { readLayerFile(dir.file("missing.layers"), mesh); }, {"missing.layers", "morph flag"});
+    test::requireError([&] { readLayerFile(dir.file("garbage.layers"), mesh); }, {"garbage.layers", "line 1", "hash"});
+    test::requireError([&] { readLayerFile(dir.file("missing.layers"), mesh); }, {"missing.layers", "morph flag"});
 }
 
 TEST_CASE("morph: identity FFD leaves the mesh bit for bit; a bump morphs with layers following; the optimiser repairs", "[morph][apply]") {
@@ -281,22 +269,22 @@ TEST_CASE("morph: identity FFD leaves the mesh bit for bit; a bump morphs with l
 TEST_CASE("FFD files: broken input names the file, the line and the key", "[morph][ffd][errors]") {
     const std::string good = bumpFfd(0.05);
     CHECK_NOTHROW(parseFfd(good, "good.toml"));
-    requireError([] { parseFfd("edges = [[1,0,0],[0,1,0],[0,0,1]]\nresolution = [2,2,2]\n", "a.toml"); }, {"a.toml", "origin"});
-    requireError([] { parseFfd("origin = [0,0,0]\nedges = [[1,0,0],[0,1,0],[0,0,1]]\nresolution = [2,\"x\",2]\n", "b.toml"); },
+    test::requireError([] { parseFfd("edges = [[1,0,0],[0,1,0],[0,0,1]]\nresolution = [2,2,2]\n", "a.toml"); }, {"a.toml", "origin"});
+    test::requireError([] { parseFfd("origin = [0,0,0]\nedges = [[1,0,0],[0,1,0],[0,0,1]]\nresolution = [2,\"x\",2]\n", "b.toml"); },
                  {"b.toml", "line 3", "resolution", "integers"});
-    requireError([] { parseFfd("origin = [0,0,0]\nedges = [[1,0,0],[0,1,0],[0,0,1]]\nresolution = [2,2,1000000]\n", "c.toml"); },
+    test::requireError([] { parseFfd("origin = [0,0,0]\nedges = [[1,0,0],[0,1,0],[0,0,1]]\nresolution = [2,2,1000000]\n", "c.toml"); },
                  {"c.toml", "resolution", "2 to 64"});
-    requireError([] { parseFfd("origin = [0,0,0]\nedges = [[1,0,0],[0,1,0],[2,0,0]]\nresolution = [2,2,2]\n", "d.toml"); }, {"d.toml", "coplanar"});
-    requireError([] { parseFfd("origin = [0,0,0]\nedges = [[1,0,0],[0,1,0],[0,0,1]]\nresolution = [2,2,2]\n[[move]]\nindex = [0,5,0]\ndelta = [0,0,0]\n", "e.toml"); },
+    test::requireError([] { parseFfd("origin = [0,0,0]\nedges = [[1,0,0],[0,1,0],[2,0,0]]\nresolution = [2,2,2]\n", "d.toml"); }, {"d.toml", "coplanar"});
+    test::requireError([] { parseFfd("origin = [0,0,0]\nedges = [[1,0,0],[0,1,0],[0,0,1]]\nresolution = [2,2,2]\n[[move]]\nindex = [0,5,0]\ndelta = [0,0,0]\n", "e.toml"); },
                  {"e.toml", "line 5", "move[1].index", "outside the lattice"});
-    requireError([] { parseFfd("origin = [0,0,0]\nedges = [[1,0,0],[0,1,0],[0,0,1]]\nresolution = [2,2,2]\n[[move]]\nindex = [0,0,0]\ndelta = [nan,0,0]\n", "f.toml"); },
+    test::requireError([] { parseFfd("origin = [0,0,0]\nedges = [[1,0,0],[0,1,0],[0,0,1]]\nresolution = [2,2,2]\n[[move]]\nindex = [0,0,0]\ndelta = [nan,0,0]\n", "f.toml"); },
                  {"f.toml", "line 6", "delta"});
-    requireError([] { parseFfd("origin = [0,0,0]\nedges = [[1,0,0],[0,1,0],[0,0,nan]]\nresolution = [2,2,2]\n", "g.toml"); }, {"g.toml", "edges", "finite"});
-    requireError([] { parseFfd("origin = [0,0,0]\nbias = [1, -2, 1]\nedges = [[1,0,0],[0,1,0],[0,0,1]]\nresolution = [2,2,2]\n", "h.toml"); }, {"h.toml", "line 2", "bias"});
-    requireError([] { parseFfd("\x01\x02 garbage [[[", "i.toml"); }, {"i.toml", "line 1"});
-    requireError([] { parseFfd(bumpFfd(0.05) + "colour = 3\n", "j.toml"); }, {"j.toml", "colour"});
-    requireError([&] { parseFfd(good.substr(0, good.find("resolution") + 14), "k.toml"); }, {"k.toml"});
-    requireError([] { readFfdFile("/nonexistent/ffd.toml"); }, {"/nonexistent/ffd.toml", "cannot open"});
+    test::requireError([] { parseFfd("origin = [0,0,0]\nedges = [[1,0,0],[0,1,0],[0,0,nan]]\nresolution = [2,2,2]\n", "g.toml"); }, {"g.toml", "edges", "finite"});
+    test::requireError([] { parseFfd("origin = [0,0,0]\nbias = [1, -2, 1]\nedges = [[1,0,0],[0,1,0],[0,0,1]]\nresolution = [2,2,2]\n", "h.toml"); }, {"h.toml", "line 2", "bias"});
+    test::requireError([] { parseFfd("\x01\x02 garbage [[[", "i.toml"); }, {"i.toml", "line 1"});
+    test::requireError([] { parseFfd(bumpFfd(0.05) + "colour = 3\n", "j.toml"); }, {"j.toml", "colour"});
+    test::requireError([&] { parseFfd(good.substr(0, good.find("resolution") + 14), "k.toml"); }, {"k.toml"});
+    test::requireError([] { readFfdFile("/nonexistent/ffd.toml"); }, {"/nonexistent/ffd.toml", "cannot open"});
 }
 
 TEST_CASE("morph CLI: flag, apply with a stack, quality against the original", "[morph][cli]") {

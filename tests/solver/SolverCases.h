@@ -87,6 +87,19 @@ double bilinear(int nx, int ny, double x, double y, const solver::FvMesh& m, Get
 }
 
 /// Rows of a CSV file below its header line ('#' lines are comments).
+/// The lid-driven cavity's flow settings (Ghia et al. 1982) as a one-cell-thick slab: lid moving
+/// at 1 in x, symmetric z faces, the other walls no-slip; Re from the viscosity.
+inline solver::FlowSettings cavitySettings(double Re) {
+    solver::FlowSettings fs;
+    fs.viscosity = 1.0 / Re;
+    fs.maxIterations = 6000;
+    fs.tolerance = 1e-6;
+    fs.boundary["lid"] = bc(solver::BoundaryType::Wall, {1, 0, 0});
+    fs.boundary["front"] = bc(solver::BoundaryType::Symmetry);
+    fs.boundary["back"] = bc(solver::BoundaryType::Symmetry);
+    return fs;
+}
+
 inline std::vector<std::vector<std::string>> readCsvRows(const std::string& path) {
     std::ifstream in(path);
     if (!in) throw std::runtime_error("cannot read " + path);

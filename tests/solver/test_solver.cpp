@@ -93,13 +93,7 @@ namespace {
 double cavityRms(int n, double Re, int* iterations = nullptr) {
     MesherSettings s = test::slab(0, 1, 0, 1, n, n, {"left", "right", "bottom", "lid"});
     FvMesh mesh = buildFvMesh(fluidRegion(buildOctreeMesh(test::emptyGeometry(), s)));
-    FlowSettings fs;
-    fs.viscosity = 1.0 / Re;
-    fs.maxIterations = 6000;
-    fs.tolerance = 1e-6;
-    fs.boundary["lid"] = test::bc(BoundaryType::Wall, {1, 0, 0});
-    fs.boundary["front"] = test::bc(BoundaryType::Symmetry);
-    fs.boundary["back"] = test::bc(BoundaryType::Symmetry);
+    FlowSettings fs = test::cavitySettings(Re);
     FlowSolver solver(std::move(mesh), fs);
     const SolverStatus st = solver.solve();
     INFO("Re " << Re << " n " << n << ": " << solver.message() << " after " << solver.iteration() << " iterations");

@@ -2,12 +2,15 @@
 // temporary folders, fixture paths, and outside tools that may skip locally but never in CI.
 #pragma once
 
+#include "engine/Error.h"
+
 #include <catch2/catch.hpp>
 
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <initializer_list>
 #include <sstream>
 #include <string>
 
@@ -37,6 +40,20 @@ private:
 };
 inline NearMatcher Near(double reference, double abs, double rel) { return {reference, abs, rel}; }
 inline NearMatcher NearRel(double reference, double rel) { return {reference, 0.0, rel}; }
+
+/// Runs f, which must throw an `Exception` whose message holds every fragment (file, line,
+/// key ...).
+template <class Exception = flowsculpt::Error, class F>
+void requireError(F&& f, std::initializer_list<std::string> fragments) {
+    try {
+        f();
+        FAIL("expected an error");
+    } catch (const Exception& e) {
+        const std::string msg = e.what();
+        INFO("message: " << msg);
+        for (const auto& frag : fragments) CHECK(msg.find(frag) != std::string::npos);
+    }
+}
 
 /// A fresh folder under the system temp dir, removed at scope exit.
 class TempDir {
