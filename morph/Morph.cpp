@@ -60,13 +60,13 @@ std::vector<Vec3> morphPoints(const VolumeMesh& mesh, const CellShapes& shapes, 
                     role[n] = Moving;
                     wallNormal0[n] += area;
                 } else if (isSlidingPatch(p)) {
-                    if (role[n] == Interior) role[n] = Sliding;
+                    if (role[n] == Interior) role[n] = Sliding;  // a fixed or moving boundary wins
                     const Vec3 nrm = normalized(area);
                     bool known = false;
                     for (const Vec3& q : planes[n]) known = known || std::fabs(dot(q, nrm)) > 1 - 1e-6;
                     if (!known) planes[n].push_back(nrm);
-                } else if (role[n] == Interior) {
-                    role[n] = Fixed;
+                } else if (role[n] == Interior || role[n] == Sliding) {
+                    role[n] = Fixed;  // whatever the order of the patches, a fixed boundary wins over a plane
                 }
             }
         }

@@ -204,6 +204,8 @@ TEST_CASE("morph: identity FFD leaves the mesh bit for bit; a bump morphs with l
                 CHECK(p[n].y > p[root].y);
             }
             if (mesh.points[n].z == 0.0) CHECK(p[n].z == 0.0);  // symmetry nodes stay in their plane
+            // Inlet and outlet nodes stay, also where the symmetry planes meet them.
+            if (mesh.points[n].x == 0.0 || mesh.points[n].x == 1.0) CHECK(p[n] == mesh.points[n]);
         }
         const MeshQuality q = meshQuality(mesh, shapes, faces, p);
         CHECK(q.negativeCells == 0);
