@@ -6,14 +6,17 @@ add_library(flowsculpt_app STATIC
   ConsoleProgress.cpp
   MeshCommand.cpp
   MorphCommand.cpp
+  MorphSession.cpp
   Report.cpp
   SculptCommand.cpp
   SolveCommand.cpp
   gui/Camera.cpp
   gui/FlowWorker.cpp
+  gui/MorphView.cpp
   gui/Project.cpp
   gui/Script.cpp
   gui/Viewer.cpp
+  gui/ViewerMorph.cpp
   render/Png.cpp
 )
 target_include_directories(flowsculpt_app PUBLIC ${PROJECT_SOURCE_DIR})

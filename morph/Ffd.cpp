@@ -1,9 +1,12 @@
 #include "morph/Ffd.h"
 
 #include "engine/Error.h"
+#include "engine/AtomicFile.h"
 #include "engine/TomlSupport.h"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <sstream>
 
@@ -70,6 +73,18 @@ Vec3 FfdBox::displacement(const Vec3& stu, double scale) const {
         d += (w * scale) * mv.delta;
     }
     return d;
+}
+
+Vec3 FfdBox::deltaAt(const std::array<int, 3>& index) const {
+    Vec3 d;
+    for (const FfdMove& mv : moves)
+        if (mv.index == index) d += mv.delta;
+    return d;
+}
+
+void FfdBox::setDelta(const std::array<int, 3>& index, const Vec3& delta) {
+    moves.erase(std::remove_if(moves.begin(), moves.end(), [&](const FfdMove& mv) { return mv.index == index; }), moves.end());
+    if (delta.x != 0 || delta.y != 0 || delta.z != 0) moves.push_back({index, delta, 0});
 }
 
 bool FfdBox::invert(const Vec3& x, Vec3& stu, double tolerance) const {
@@ -199,6 +214,36 @@ FfdBox readFfdFile(const std::string& path) {
     std::ostringstream s;
     s << in.rdbuf();
     return parseFfd(s.str(), path);
+}
+
+std::string formatFfd(const FfdBox& box) {
+    auto num = [](double x) { return toml_support::formatNumber(x); };
+    auto vec = [&](const Vec3& v) { return "[" + num(v.x) + ", " + num(v.y) + ", " + num(v.z) + "]"; };
+    std::ostringstream o;
+    o << "# FlowSculpt FFD box\n";
+    o << "origin = " << vec(box.origin) << "\n";
+    o << "edges = [" << vec(box.edges[0]) << ", " << vec(box.edges[1]) << ", " << vec(box.edges[2]) << "]\n";
+    o << "resolution = [" << box.resolution[0] << ", " << box.resolution[1] << ", " << box.resolution[2] << "]\n";
+    o << "bias = [" << num(box.bias[0]) << ", " << num(box.bias[1]) << ", " << num(box.bias[2]) << "]\n";
+    if (!box.walls.empty()) {
+        o << "walls = [";
+        for (std::size_t i = 0; i < box.walls.size(); ++i) {
+            std::string quoted;
+            for (char c : box.walls[i]) quoted += (c == '"' || c == '\\') ? std::string("\\") + c : std::string(1, c);
+            o << (i ? ", " : "") << '"' << quoted << '"';
+        }
+        o << "]\n";
+    }
+    if (box.levels > 0) o << "levels = " << box.levels << "\n";
+    for (const FfdMove& mv : box.moves)
+        o << "\n[[move]]\nindex = [" << mv.index[0] << ", " << mv.index[1] << ", " << mv.index[2] << "]\ndelta = " << vec(mv.delta) << "\n";
+    return o.str();
+}
+
+void writeFfdFile(const std::string& path, const FfdBox& box) {
+    box.validate(path);
+    const std::string text = formatFfd(box);
+    writeFileAtomically(path, [&](std::ostream& out) { out << text; }, true);
 }
 
 }  // namespace flowsculpt::morph

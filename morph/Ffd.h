@@ -48,6 +48,10 @@ struct FfdBox {
     static bool inside(const Vec3& stu, double slack = 1e-10) {
         return stu.x >= -slack && stu.x <= 1 + slack && stu.y >= -slack && stu.y <= 1 + slack && stu.z >= -slack && stu.z <= 1 + slack;
     }
+    /// Displacement of control point `index` (the sum of its moves).
+    Vec3 deltaAt(const std::array<int, 3>& index) const;
+    /// Replaces the moves of control point `index` by one move of `delta` (none when zero).
+    void setDelta(const std::array<int, 3>& index, const Vec3& delta);
     /// Checks sizes, finite numbers, move indices; throws ConfigError naming `file`.
     void validate(const std::string& file) const;
 };
@@ -60,5 +64,9 @@ double bernsteinDerivative(int i, int n, double x);
 /// walls and levels. Errors name the file, the line and the key.
 FfdBox readFfdFile(const std::string& path);
 FfdBox parseFfd(const std::string& text, const std::string& file);
+/// The FFD file text of a box (numbers written so that reading them back is exact), and the
+/// file itself, written atomically.
+std::string formatFfd(const FfdBox& box);
+void writeFfdFile(const std::string& path, const FfdBox& box);
 
 }  // namespace flowsculpt::morph

@@ -36,6 +36,7 @@ Key keyOf(int key) {
     case GLFW_KEY_A: return Key::A;
     case GLFW_KEY_D: return Key::D;
     case GLFW_KEY_F: return Key::F;
+    case GLFW_KEY_M: return Key::M;
     case GLFW_KEY_N: return Key::N;
     case GLFW_KEY_P: return Key::P;
     case GLFW_KEY_S: return Key::S;

@@ -25,6 +25,10 @@ void menus(Viewer& v, PanelState& s) {
     if (ImGui::BeginMenu("File")) {
         if (ImGui::MenuItem("Open surface, case or project...", "drop a file"))
             s.dialog.open("Open", false, {".stl", ".obj", ".gz", ".toml", ".vdb"}, [&v](const std::string& p) { v.open(p); });
+        if (ImGui::MenuItem("Open volume mesh to morph...", "Fluent .msh, .vtu, OpenFOAM case"))
+            s.dialog.open("Open volume mesh", false, {".msh", ".vtu"}, [&v](const std::string& p) { v.open(p); });
+        if (ImGui::MenuItem("Open FFD file...", nullptr, false, v.morph() != nullptr))
+            s.dialog.open("Open FFD file", false, {".toml"}, [&v](const std::string& p) { v.openFfd(p); });
         if (ImGui::MenuItem("Import tool file...", nullptr, false, v.hasGeometry()))
             s.dialog.open("Import tool file", false, {".cfg", ".txt", ".dat"}, [&v](const std::string& p) { v.open(p); });
         ImGui::Separator();
@@ -161,6 +165,125 @@ void editPanel(Viewer& v) {
     ImGui::End();
 }
 
+void morphPanel(Viewer& v, PanelState& s) {
+    MorphState* m = v.morph();
+    if (!m) return;
+    const app::MorphMesh& mesh = *m->mesh;
+    ImGui::SetNextWindowPos(ImVec2(8, 28), ImGuiCond_FirstUseEver);
+    ImGui::SetNextWindowSize(ImVec2(330, 660), ImGuiCond_FirstUseEver);
+    ImGui::Begin("Morph");
+    const auto counts = mesh.shapes.counts();
+    ImGui::TextWrapped("%s", mesh.path.c_str());
+    ImGui::Text("%d cells: %lld hex, %lld prism, %lld other", mesh.mesh.cellCount, (long long)counts[std::size_t(morph::CellKind::Hex)],
+                (long long)counts[std::size_t(morph::CellKind::Prism)],
+                (long long)(counts[std::size_t(morph::CellKind::Tet)] + counts[std::size_t(morph::CellKind::Pyramid)] +
+                            counts[std::size_t(morph::CellKind::Polyhedron)]));
+    if (!v.busy() && !mesh.layers.root.empty()) {
+        std::string perLevel;
+        for (std::int64_t n : mesh.layers.countPerLevel()) perLevel += (perLevel.empty() ? "" : " ") + std::to_string(n);
+        ImGui::TextWrapped("layers (%s): %d levels, nodes per level %s", mesh.layerSource.c_str(), mesh.layers.levels, perLevel.c_str());
+    }
+    if (ImGui::TreeNode("Patches (walls move with the lattice)")) {
+        for (const BoundaryPatch& p : mesh.mesh.patches) {
+            auto toggle = [&](std::vector<std::string>& list, const char* label) {
+                bool on = std::find(list.begin(), list.end(), p.name) != list.end();
+                if (ImGui::Checkbox((std::string(label) + "##" + p.name).c_str(), &on)) {
+                    if (on) list.push_back(p.name);
+                    else list.erase(std::remove(list.begin(), list.end(), p.name), list.end());
+                }
+            };
+            toggle(m->walls, "wall");
+            ImGui::SameLine();
+            toggle(m->moving, "moves");
+            ImGui::SameLine();
+            ImGui::Text("%s (%s, %lld faces)", p.name.c_str(), p.type.c_str(), (long long)p.size);
+        }
+        ImGui::TreePop();
+    }
+    ImGui::Separator();
+    static int resolution[3] = {4, 4, 3};
+    if (m->hasBox) {
+        ImGui::Text("lattice %d x %d x %d, %d control points moved", m->box.resolution[0], m->box.resolution[1], m->box.resolution[2],
+                    m->movedControlPoints());
+        if (!m->ffdPath.empty()) ImGui::TextWrapped("from %s", m->ffdPath.c_str());
+    }
+    ImGui::InputInt3("##res", resolution);
+    ImGui::SameLine();
+    if (ImGui::Button("New lattice")) v.newLattice({resolution[0], resolution[1], resolution[2]}, m->walls);
+    if (m->hasBox) {
+        ImGui::TextUnformatted("Drag a control point (Morph mode, M); Del resets it");
+        int index[3] = {0, 0, 0};
+        if (m->selected) index[0] = (*m->selected)[0], index[1] = (*m->selected)[1], index[2] = (*m->selected)[2];
+        if (ImGui::InputInt3("control point", index))
+            v.selectControlPoint(ControlIndex{std::clamp(index[0], 0, m->box.resolution[0] - 1), std::clamp(index[1], 0, m->box.resolution[1] - 1),
+                                              std::clamp(index[2], 0, m->box.resolution[2] - 1)});
+        if (m->selected) {
+            const Vec3 d = m->box.deltaAt(*m->selected);
+            double a[3] = {d.x, d.y, d.z};
+            if (ImGui::InputScalarN("delta", ImGuiDataType_Double, a, 3, nullptr, nullptr, "%.5g", ImGuiInputTextFlags_EnterReturnsTrue))
+                v.setControlDelta(*m->selected, Vec3{a[0], a[1], a[2]});
+            if (ImGui::Button("Reset point")) v.setControlDelta(*m->selected, Vec3{});
+            ImGui::SameLine();
+        }
+        if (ImGui::Button("Reset all")) {
+            m->box.moves.clear();
+            ++m->boxVersion;
+            v.runMorph();
+        }
+    }
+    ImGui::Separator();
+    ImGui::Checkbox("optimise", &m->settings.optimise);
+    ImGui::SameLine();
+    ImGui::Checkbox("re-run on release", &m->settings.autoRun);
+    ImGui::InputDouble("optimiser seconds", &m->settings.optimiseSeconds, 0, 0, "%.3g");
+    ImGui::InputDouble("spring exponent", &m->settings.stiffnessExponent, 0, 0, "%.3g");
+    if (ImGui::Button("Morph now", ImVec2(-1, 0))) v.runMorph();
+    if (v.busy()) {
+        ImGui::TextWrapped("%s", v.job.stage().c_str());
+    } else if (m->result) {
+        const app::MorphResult& r = *m->result;
+        const morph::OptimiserReport& op = r.report.optimiser;
+        double worst = 0;
+        std::size_t above = 0;
+        for (double d : r.delta) worst = std::max(worst, d), above += d > 2.0;
+        ImGui::Text("wall nodes moved %lld, layer nodes %lld", (long long)r.report.wallNodesMoved, (long long)r.report.layerNodesMoved);
+        ImGui::Text("springs: %d CG iterations", r.report.springs.iterations);
+        ImGui::Text("inverted cells: springs %lld -> %lld", (long long)op.negativeBefore, (long long)r.quality.negativeCells);
+        ImGui::Text("worst dRPI: springs %.3g -> %.3g (%zu cells > 2)", op.worstDeltaRpiBefore, worst, above);
+        ImGui::Text("flagged nodes %lld -> %lld in %zu steps%s", (long long)op.flaggedBefore, (long long)op.flaggedAfter, op.steps.size(),
+                    op.timedOut ? " (time limit)" : "");
+        ImGui::Text("worst warpage %.1f deg", r.quality.worstWarpage * 180.0 / M_PI);
+        if (m->resultVersion != m->boxVersion) ImGui::TextColored(ImVec4(1, 0.85f, 0.3f, 1), "the lattice changed since this morph");
+    }
+    ImGui::Separator();
+    if (ImGui::Checkbox("crystal cut (slice)", &v.slice.visible)) v.markSliceChanged();
+    if (v.slice.visible) {
+        const char* axes[] = {"x", "y", "z"};
+        if (ImGui::Combo("axis", &v.slice.axis, axes, 3)) v.markSliceChanged();
+        float pos = float(v.slice.position);
+        if (ImGui::SliderFloat("position (Alt+drag)", &pos, 0.0f, 1.0f)) { v.slice.position = pos; v.markSliceChanged(); }
+        ImGui::Text("%zu cells cut, coloured by dRPI (0 blue .. 2 red)", v.morphCutCells());
+    }
+    ImGui::Separator();
+    static bool formats[3] = {true, false, false};
+    ImGui::Checkbox("Fluent", &formats[0]);
+    ImGui::SameLine();
+    ImGui::Checkbox("VTU", &formats[1]);
+    ImGui::SameLine();
+    ImGui::Checkbox("OpenFOAM", &formats[2]);
+    if (ImGui::Button("Export morphed mesh...")) {
+        std::vector<std::string> f;
+        if (formats[0]) f.push_back("fluent");
+        if (formats[1]) f.push_back("vtu");
+        if (formats[2]) f.push_back("openfoam");
+        s.dialog.open("Export to folder", true, {}, [&v, f](const std::string& p) { v.exportMorph(p, f); }, "morphed");
+    }
+    ImGui::SameLine();
+    if (ImGui::Button("Save FFD...") && m->hasBox)
+        s.dialog.open("Save FFD file", true, {".toml"}, [&v](const std::string& p) { v.saveFfd(p); }, "ffd.toml");
+    ImGui::End();
+}
+
 void flowPanel(Viewer& v) {
     FlowWorker* flow = v.flow();
     if (!flow) return;
@@ -239,6 +362,7 @@ void statusBar(Viewer& v, const PanelState& s) {
 
 void progressPopup(Viewer& v) {
     if (!v.busy()) return;
+    if (v.morph() && v.job.stage().rfind("morph", 0) == 0) return;  // shown in the morph panel; the view stays usable
     const ImGuiIO& io = ImGui::GetIO();
     ImGui::SetNextWindowPos(ImVec2(io.DisplaySize.x * 0.5f, io.DisplaySize.y * 0.5f), ImGuiCond_Always, ImVec2(0.5f, 0.5f));
     ImGui::SetNextWindowSize(ImVec2(420, 0));
@@ -259,7 +383,8 @@ void helpWindow(PanelState& s) {
         "W: wireframe   A / D / S: add, remove, smooth brush   T: place tool   N/Esc: navigate\n"
         "[ ]: brush radius   Shift+[ ]: strength   Ctrl+wheel: radius\n"
         "Ctrl+Z: undo   Ctrl+Shift+Z or Ctrl+Y: redo   F12: screenshot\n"
-        "Alt+drag: move the slice plane   Drop a file on the window to open it");
+        "Alt+drag: move the slice plane   Drop a file on the window to open it\n"
+        "Morph (a volume mesh open): M: morph mode, left drag a control point, Del: reset it");
     ImGui::End();
 }
 
@@ -300,7 +425,7 @@ void overlays(Viewer& v) {
         dl->AddText(tip, colours[a], names[a]);
     }
     // Colour legend.
-    if (v.surfaceColour != SurfaceColour::Plain && v.hasGeometry()) {
+    if ((v.surfaceColour != SurfaceColour::Plain && v.hasGeometry()) || v.morph()) {
         const float x = float(cam.width) - 60, y0 = 360, y1 = std::max(400.0f, float(cam.height) - 190);
         for (int i = 0; i < 32; ++i) {
             const float t0 = float(i) / 32, t1 = float(i + 1) / 32;
@@ -312,12 +437,14 @@ void overlays(Viewer& v) {
             dl->AddRectFilled(ImVec2(x, y1 - (y1 - y0) * t1), ImVec2(x + 18, y1 - (y1 - y0) * t0), ImGui::ColorConvertFloat4ToU32(cw(0.5f * (t0 + t1))));
         }
         char buf[64];
-        const auto range = v.surfaceRange();
+        const auto range = v.morph() ? std::pair<double, double>(0.0, 2.0) : v.surfaceRange();
         std::snprintf(buf, sizeof buf, "%+.3g", range.second);
         dl->AddText(ImVec2(x - 56, y0 - 6), IM_COL32(230, 230, 230, 255), buf);
         std::snprintf(buf, sizeof buf, "%+.3g", range.first);
         dl->AddText(ImVec2(x - 56, y1 - 6), IM_COL32(230, 230, 230, 255), buf);
-        if (v.surfaceColour == SurfaceColour::Distance) {
+        if (v.morph()) {
+            dl->AddText(ImVec2(x - 130, y1 + 8), IM_COL32(230, 230, 230, 255), "dRPI (node: worst cell)");
+        } else if (v.surfaceColour == SurfaceColour::Distance) {
             dl->AddText(ImVec2(x - 130, y1 + 8), IM_COL32(230, 230, 230, 255), "distance to original");
             dl->AddText(ImVec2(x - 130, y1 + 22), IM_COL32(230, 230, 230, 255), "(+ added, - removed)");
         } else {
@@ -330,8 +457,12 @@ void overlays(Viewer& v) {
 
 void drawPanels(Viewer& v, PanelState& s) {
     menus(v, s);
-    sculptPanel(v);
-    editPanel(v);
+    if (v.morph()) {
+        morphPanel(v, s);
+    } else {
+        sculptPanel(v);
+        editPanel(v);
+    }
     flowPanel(v);
     messagePanel(v);
     statusBar(v, s);

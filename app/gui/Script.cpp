@@ -22,7 +22,7 @@ const std::map<std::string, Arity>& commandTable() {
         {"tool", {2, 4}},   {"apply-tool", {0, 0}}, {"undo", {0, 0}},     {"redo", {0, 0}},      {"goto", {1, 1}},
         {"slice", {1, 2}},  {"wait", {1, 1}},       {"wait-idle", {0, 0}}, {"save-project", {1, 1}},
         {"screenshot", {1, 1}}, {"window-shot", {1, 1}}, {"record", {2, 2}}, {"measure-frames", {1, 1}}, {"expect", {1, 2}},
-        {"print", {1, 1}}, {"echo", {0, 100}}, {"quit", {0, 0}},       {"colour", {1, 1}}, {"slice-field", {1, 1}}, {"wait-flow", {1, 1}}, {"flow", {1, 1}},   {"wireframe", {1, 1}}, {"view", {1, 1}},
+        {"print", {1, 1}}, {"echo", {0, 100}}, {"quit", {0, 0}},       {"colour", {1, 1}}, {"slice-field", {1, 1}}, {"wait-flow", {1, 1}}, {"flow", {1, 1}},   {"wireframe", {1, 1}}, {"view", {1, 1}}, {"morph", {1, 4}},
     };
     return table;
 }
@@ -55,7 +55,7 @@ bool keyOf(std::string s, Key& key, Modifiers& mods) {
     }
     static const std::map<std::string, Key> keys = {
         {"a", Key::A}, {"d", Key::D}, {"f", Key::F}, {"n", Key::N}, {"p", Key::P}, {"s", Key::S}, {"t", Key::T},
-        {"w", Key::W}, {"x", Key::X}, {"y", Key::Y}, {"z", Key::Z}, {"0", Key::Zero}, {"[", Key::LeftBracket},
+        {"w", Key::W}, {"x", Key::X}, {"y", Key::Y}, {"z", Key::Z}, {"0", Key::Zero}, {"m", Key::M}, {"[", Key::LeftBracket},
         {"]", Key::RightBracket}, {"f12", Key::F12}, {"escape", Key::Escape}, {"enter", Key::Enter}, {"delete", Key::Delete}};
     auto it = keys.find(s);
     if (it == keys.end()) return false;
@@ -118,6 +118,7 @@ bool ScriptRunner::step(Viewer& v, int& w, int& h, bool& resize) {
     if (waitIdle_) {
         if (v.busy()) return true;
         v.update();
+        if (v.busy()) return true;  // the update started queued work (a pending morph)
         waitIdle_ = false;
     }
     if (waitFrames_ > 0) {
@@ -191,7 +192,7 @@ bool ScriptRunner::run(const ScriptCommand& c, Viewer& v, int& w, int& h, bool& 
         return false;
     }
     if (cmd == "mode") {
-        const std::map<std::string, Key> modes = {{"add", Key::A}, {"remove", Key::D}, {"smooth", Key::S}, {"navigate", Key::N}, {"tool", Key::T}};
+        const std::map<std::string, Key> modes = {{"add", Key::A}, {"remove", Key::D}, {"smooth", Key::S}, {"navigate", Key::N}, {"tool", Key::T}, {"morph", Key::M}};
         auto it = modes.find(c.words[1]);
         if (it == modes.end()) throw InputError(name_, lineRef(c.line), "unknown mode '" + c.words[1] + "'");
         v.key(it->second, {});
@@ -264,6 +265,57 @@ bool ScriptRunner::run(const ScriptCommand& c, Viewer& v, int& w, int& h, bool& 
         else throw InputError(name_, lineRef(c.line), "flow takes run, pause or reset");
         return true;
     }
+    if (cmd == "morph") {
+        const std::string& what = c.words[1];
+        auto need = [&](std::size_t n) {
+            if (c.words.size() != n + 2) throw InputError(name_, lineRef(c.line), "morph " + what + " takes " + std::to_string(n) + " arguments");
+        };
+        if (what == "select") {
+            need(3);
+            v.selectControlPoint(ControlIndex{int(num(2)), int(num(3)), int(num(4))});
+            return true;
+        }
+        if (what == "delta") {
+            need(3);
+            if (!v.morph() || !v.morph()->selected) throw InputError(name_, lineRef(c.line), "morph delta: no control point selected");
+            v.setControlDelta(*v.morph()->selected, Vec3{num(2), num(3), num(4)});
+            waitIdle_ = true;
+            return false;
+        }
+        if (what == "lattice") {
+            need(3);
+            v.newLattice(ControlIndex{int(num(2)), int(num(3)), int(num(4))}, {});
+            return true;
+        }
+        if (what == "run") {
+            need(0);
+            v.runMorph();
+            waitIdle_ = true;
+            return false;
+        }
+        if (what == "optimise-seconds") {
+            need(1);
+            if (v.morph()) v.morph()->settings.optimiseSeconds = num(2);
+            return true;
+        }
+        if (what == "export") {
+            if (c.words.size() != 3 && c.words.size() != 4) throw InputError(name_, lineRef(c.line), "morph export takes DIR [FORMAT,FORMAT]");
+            std::vector<std::string> formats;
+            if (c.words.size() == 4) {
+                std::istringstream list(c.words[3]);
+                for (std::string f; std::getline(list, f, ',');)
+                    if (!f.empty()) formats.push_back(f);
+            }
+            v.exportMorph(c.words[2], formats);
+            return true;
+        }
+        if (what == "save-ffd") {
+            need(1);
+            v.saveFfd(c.words[2]);
+            return true;
+        }
+        throw InputError(name_, lineRef(c.line), "unknown morph command '" + what + "' (select, delta, lattice, run, optimise-seconds, export, save-ffd)");
+    }
     if (cmd == "wireframe") { v.wireframe = c.words[1] == "on"; return true; }
     if (cmd == "view") {
         const std::map<std::string, Camera::AxisView> views = {{"iso", Camera::AxisView::Iso}, {"x", Camera::AxisView::X},
@@ -329,6 +381,27 @@ bool ScriptRunner::run(const ScriptCommand& c, Viewer& v, int& w, int& h, bool& 
         } else if (what == "flow-iterations") {
             const FlowSnapshot* snap = v.flowSnapshot();
             if (!snap || snap->iteration < int(num(2))) fail(c, "expected at least " + c.words[2] + " flow iterations, found " + std::to_string(snap ? snap->iteration : 0));
+        } else if (what == "morph-negative" || what == "morph-worst-below" || what == "morph-moved") {
+            const MorphState* m = v.morph();
+            if (!m) {
+                fail(c, "expected a mesh open for morphing");
+                return true;
+            }
+            if (what == "morph-moved") {
+                if (m->movedControlPoints() != int(num(2))) fail(c, "expected " + c.words[2] + " moved control points, found " + std::to_string(m->movedControlPoints()));
+                return true;
+            }
+            if (!m->result) {
+                fail(c, "expected a morph result");
+                return true;
+            }
+            if (what == "morph-negative" && m->result->quality.negativeCells != std::int64_t(num(2)))
+                fail(c, "expected " + c.words[2] + " inverted cells, found " + std::to_string(m->result->quality.negativeCells));
+            if (what == "morph-worst-below") {
+                double worst = 0;
+                for (double d : m->result->delta) worst = std::max(worst, d);
+                if (!(worst < num(2))) fail(c, "expected worst dRPI below " + c.words[2] + ", found " + std::to_string(worst));
+            }
         } else if (what == "volume" || what == "volume-differs") {
             auto it = recorded_.find(c.words[2]);
             if (it == recorded_.end()) throw InputError(name_, lineRef(c.line), "no recorded volume '" + c.words[2] + "'");

@@ -16,6 +16,9 @@
 //   colour plain|distance|pressure   slice-field distance|speed|ux|uy|uz|pressure
 //   flow run|pause|reset   wait-flow N (a field of the current geometry after N iterations)
 //   print flow-timing
+//   mode morph   morph select I J K | delta DX DY DZ | lattice L M N | run | optimise-seconds S
+//                | export DIR [fluent,vtu,openfoam] | save-ffd PATH    (open MESH.msh, then open FFD.toml)
+//   expect morph-negative N | expect morph-worst-below X | expect morph-moved N
 // A failed expect prints the line and makes the session exit with status 1.
 #pragma once
 

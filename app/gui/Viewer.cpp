@@ -3,6 +3,7 @@
 #include "app/Case.h"
 #include "app/render/Png.h"
 #include "engine/Error.h"
+#include "engine/TomlSupport.h"
 #include "engine/ToolFile.h"
 
 #include <algorithm>
@@ -10,6 +11,8 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
+#include <sstream>
 
 namespace flowsculpt::gui {
 
@@ -91,6 +94,25 @@ std::size_t drawLine(render::SliceImage& img, glm::vec2 from, glm::vec2 to, cons
     return written;
 }
 
+/// An FFD file rather than a case or a project: a TOML table with a lattice resolution and edges.
+bool looksLikeFfdFile(const std::string& path) {
+    try {
+        std::ifstream in(path, std::ios::binary);
+        std::ostringstream text;
+        text << in.rdbuf();
+        const toml::table t = toml_support::parseDocument(text.str(), path);
+        return t.contains("resolution") && t.contains("edges") && !t.contains("project");
+    } catch (const std::exception&) {
+        return false;
+    }
+}
+
+bool isVolumeMeshPath(const std::string& path, const std::string& ext) {
+    if (ext == ".msh" || ext == ".vtu") return true;
+    const fs::path p(path);
+    return fs::is_directory(p) && (fs::exists(p / "constant" / "polyMesh" / "owner") || fs::exists(p / "owner"));
+}
+
 }  // namespace
 
 const char* toString(SliceField f) {
@@ -112,6 +134,7 @@ const char* toString(Mode m) {
     case Mode::BrushRemove: return "remove brush";
     case Mode::BrushSmooth: return "smooth brush";
     case Mode::PlaceTool: return "place tool";
+    case Mode::Morph: return "morph (drag control points)";
     }
     return "?";
 }
@@ -193,7 +216,7 @@ void Viewer::finishJob() {
 }
 
 bool Viewer::needsFrame() const {
-    if (job.running() || job.thread_.joinable()) return true;
+    if (job.running() || job.thread_.joinable() || morphSceneDirty_ || (morph_ && morph_->pending)) return true;
     if (!flow_) return false;
     const auto snap = flow_->snapshot();
     return snap && snap != flowShown_;
@@ -204,6 +227,7 @@ void Viewer::update() {
         job.thread_.join();
         finishJob();
     }
+    if (morph_ && morph_->pending && !busy()) startMorphJob();
     if (!flow_) return;
     auto snap = flow_->snapshot();
     if (!snap || snap == flowShown_) return;
@@ -234,6 +258,14 @@ void Viewer::open(const std::string& path, bool wait) {
     if (ext == ".gz") ext = fs::path(path).stem().extension().string() + ".gz";
     if (!fs::exists(path)) {
         error(path + ": no such file");
+        return;
+    }
+    if (isVolumeMeshPath(path, ext)) {
+        openMorphMesh(path, wait);
+        return;
+    }
+    if (ext == ".toml" && looksLikeFfdFile(path)) {
+        openFfd(path, wait);
         return;
     }
     if (ext == ".cfg" || ext == ".txt" || ext == ".dat") {
@@ -278,6 +310,7 @@ void Viewer::open(const std::string& path, bool wait) {
         };
     }
     startJob("open " + fs::path(path).filename().string(), work, [this, loaded, view, caseFile, path] {
+        closeMorph();
         flow_.reset();
         flowShown_.reset();
         vertexCells_.clear();
@@ -476,6 +509,7 @@ void Viewer::uploadAll() {
     renderer_->clearChunks();
     for (const auto& [k, m] : chunks_.chunks()) renderer_->setChunk(k, batchOf(m));
     sliceDirty_ = overlayDirty_ = true;
+    morphSceneDirty_ = morph_ != nullptr;
 }
 
 void Viewer::geometryChanged(const Aabb& region) {
@@ -733,6 +767,7 @@ std::optional<glm::dvec2> Viewer::toolHandle() const {
 }
 
 void Viewer::render() {
+    if (morph_ && (morphSceneDirty_ || sliceDirty_)) refreshMorphScene();
     if (!busy()) {
         if (sliceDirty_) refreshSlice();
         if (overlayDirty_) refreshOverlay();
@@ -749,6 +784,12 @@ void Viewer::render() {
     p.fieldMin = float(range.first);
     p.fieldMax = float(range.second);
     p.colourMap = 0;
+    if (morph_) {
+        // ΔRPI from 0 (blue) to the optimiser's limit 2 (red).
+        p.colour = render::ColourMode::Field;
+        p.fieldMin = 0.0f;
+        p.fieldMax = 2.0f;
+    }
     if (slice.visible && slice.clip && hasGeometry()) {
         const Aabb box = doc.geometry().bounds().padded(0.1 * doc.geometry().bounds().largestExtent());
         const int a = std::clamp(slice.axis, 0, 2);
@@ -810,6 +851,10 @@ void Viewer::mouseButton(MouseButton b, bool pressed, Modifiers mods) {
                 pushGeometryToFlow();
             }
             movingTool_ = movingSlice_ = false;
+            if (movingControl_) {
+                movingControl_ = false;
+                if (controlMoved_ && morph_ && morph_->settings.autoRun) runMorph();
+            }
         }
         return;
     }
@@ -839,6 +884,18 @@ void Viewer::mouseButton(MouseButton b, bool pressed, Modifiers mods) {
                 return;
             }
         }
+    }
+    if (b == MouseButton::Left && mode == Mode::Morph && morph_ && morph_->hasBox && !mods.alt && !mods.shift) {
+        // Control points can be dragged while a morph runs: the next one starts when it ends.
+        if (auto picked = pickControlPoint(morph_->box, camera, mouseX, mouseY)) {
+            morph_->selected = picked;
+            movingControl_ = true;
+            controlMoved_ = false;
+            refreshLattice();
+            return;
+        }
+    }
+    if (b == MouseButton::Left && !busy()) {
         if (mode == Mode::PlaceTool) {
             if (auto handle = toolHandle(); handle && glm::length(*handle - glm::dvec2(mouseX, mouseY)) < 14.0) {
                 movingTool_ = true;
@@ -867,6 +924,19 @@ void Viewer::mouseMove(double x, double y) {
         const double s = camera.pixelSize() * depth / camera.distance;
         placedTool.center = fromGlm(c + camera.right() * (dx * s) - camera.up() * (dy * s));
         overlayDirty_ = true;
+        return;
+    }
+    if (movingControl_ && morph_ && morph_->selected) {
+        // Move the control point in the view plane through it.
+        const ControlIndex index = *morph_->selected;
+        const glm::dvec3 c = toGlm(controlPosition(morph_->box, index));
+        const double depth = camera.orthographic ? camera.distance : glm::dot(c - camera.eye(), camera.forward());
+        const double s = camera.pixelSize() * depth / camera.distance;
+        const Vec3 step = fromGlm(camera.right() * (dx * s) - camera.up() * (dy * s));
+        morph_->box.setDelta(index, morph_->box.deltaAt(index) + step);
+        ++morph_->boxVersion;
+        controlMoved_ = true;
+        refreshLattice();
         return;
     }
     if (movingSlice_) {
@@ -905,6 +975,14 @@ void Viewer::key(Key k, Modifiers mods) {
     case Key::Zero: camera.setView(Camera::AxisView::Iso); break;
     case Key::F:
         if (hasGeometry()) camera.frame(doc.geometry().bounds());
+        else if (morph_) camera.frame(morph_->bounds);
+        break;
+    case Key::M:
+        if (morph_) setMode(Mode::Morph);
+        break;
+    case Key::Delete:
+        // Morph mode: the selected control point goes back to its place.
+        if (mode == Mode::Morph && morph_ && morph_->selected) setControlDelta(*morph_->selected, Vec3{});
         break;
     case Key::P: camera.orthographic = !camera.orthographic; break;
     case Key::W: wireframe = !wireframe; break;

@@ -6,6 +6,7 @@
 
 #include "app/gui/Camera.h"
 #include "app/gui/FlowWorker.h"
+#include "app/gui/MorphView.h"
 #include "app/gui/Project.h"
 #include "app/render/Renderer.h"
 
@@ -28,13 +29,14 @@
 
 namespace flowsculpt::gui {
 
-enum class Key { None, A, D, F, N, P, S, T, W, X, Y, Z, Zero, LeftBracket, RightBracket, F12, Escape, Enter, Delete };
+enum class Key { None, A, D, F, M, N, P, S, T, W, X, Y, Z, Zero, LeftBracket, RightBracket, F12, Escape, Enter, Delete };
 enum class MouseButton { Left, Middle, Right };
 struct Modifiers {
     bool ctrl = false, shift = false, alt = false;
 };
 
-enum class Mode { Navigate, BrushAdd, BrushRemove, BrushSmooth, PlaceTool };
+/// Morph: drag the FFD lattice's control points (a volume mesh is open for morphing).
+enum class Mode { Navigate, BrushAdd, BrushRemove, BrushSmooth, PlaceTool, Morph };
 const char* toString(Mode m);
 
 struct Message {
@@ -152,6 +154,29 @@ public:
 
     bool hasGeometry() const { return !doc.geometry().empty(); }
 
+    // ---- morph mode: a volume mesh from another code and an FFD lattice -------------------
+    /// Opens a volume mesh (Fluent .msh, .vtu, OpenFOAM case or polyMesh folder) for
+    /// morphing; the sculpt geometry and the flow close. Layers come from the pointer file
+    /// next to the mesh when there is one.
+    void openMorphMesh(const std::string& path, bool wait = false);
+    /// Opens an FFD file for the open mesh and morphs it.
+    void openFfd(const std::string& path, bool wait = false);
+    /// A new lattice of `resolution` control points round the wall patches `walls` (the
+    /// pointer file's or every wall-type patch when empty).
+    void newLattice(const ControlIndex& resolution, const std::vector<std::string>& walls);
+    void selectControlPoint(const std::optional<ControlIndex>& index);
+    /// Sets a control point's displacement; the morph re-runs when auto-run is on.
+    void setControlDelta(const ControlIndex& index, const Vec3& delta);
+    /// FFD, layers, springs and optimiser in the background (after the running job, if any).
+    void runMorph(bool wait = false);
+    /// The morphed mesh in `formats` (fluent, vtu, openfoam), quality.vtu and report.json in `dir`.
+    void exportMorph(const std::string& dir, const std::vector<std::string>& formats);
+    void saveFfd(const std::string& path);
+    MorphState* morph() { return morph_.get(); }
+    const MorphState* morph() const { return morph_.get(); }
+    /// Cells the crystal cut shows (0 when the slice is off).
+    std::size_t morphCutCells() const { return morphCutCells_; }
+
     // ---- flow ----------------------------------------------------------------------------------
     /// Takes a document built elsewhere (batch runs) as the current geometry.
     void adoptDocument(Document&& d);
@@ -200,6 +225,10 @@ private:
     void dabAt(const RayHit& hit);
     void afterLoad();
     void guarded(const std::string& what, const std::function<void()>& f);
+    void closeMorph();
+    void refreshMorphScene();
+    void refreshLattice();
+    void startMorphJob();
 
     render::Renderer* renderer_;
     SurfaceChunks chunks_{16};
@@ -226,6 +255,9 @@ private:
     std::chrono::steady_clock::time_point editTime_{};
     std::uint64_t editVersion_ = 0;
     bool waitingFirstField_ = false, waitingConverged_ = false;
+    std::unique_ptr<MorphState> morph_;
+    bool movingControl_ = false, controlMoved_ = false, morphSceneDirty_ = false;
+    std::size_t morphCutCells_ = 0;
 };
 
 }  // namespace flowsculpt::gui

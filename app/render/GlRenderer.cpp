@@ -7,6 +7,7 @@
 #include <GL/glext.h>
 #include <glm/gtc/type_ptr.hpp>
 
+#include <algorithm>
 #include <cstring>
 #include <map>
 
@@ -99,11 +100,54 @@ struct Mesh {
     }
 };
 
+/// Vertices with a position and an RGBA colour, drawn as GL_LINES or GL_POINTS.
+struct ColouredVertices {
+    GLuint vao = 0, vbo[2] = {0, 0};
+    GLsizei count = 0;
+    void upload(const std::vector<float>& pos, const std::vector<float>& rgba) {
+        if (!vao) {
+            glGenVertexArrays(1, &vao);
+            glGenBuffers(2, vbo);
+        }
+        glBindVertexArray(vao);
+        glBindBuffer(GL_ARRAY_BUFFER, vbo[0]);
+        glBufferData(GL_ARRAY_BUFFER, GLsizeiptr(pos.size() * sizeof(float)), pos.data(), GL_STATIC_DRAW);
+        glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, 0, nullptr);
+        glEnableVertexAttribArray(0);
+        glBindBuffer(GL_ARRAY_BUFFER, vbo[1]);
+        glBufferData(GL_ARRAY_BUFFER, GLsizeiptr(rgba.size() * sizeof(float)), rgba.data(), GL_STATIC_DRAW);
+        glVertexAttribPointer(1, 4, GL_FLOAT, GL_FALSE, 0, nullptr);
+        glEnableVertexAttribArray(1);
+        glBindVertexArray(0);
+        count = GLsizei(std::min(pos.size() / 3, rgba.size() / 4));
+    }
+    void draw(GLenum primitive) const {
+        if (!count) return;
+        glBindVertexArray(vao);
+        glDrawArrays(primitive, 0, count);
+    }
+    void release() {
+        if (vao) {
+            glDeleteVertexArrays(1, &vao);
+            glDeleteBuffers(2, vbo);
+        }
+        vao = 0;
+        count = 0;
+    }
+};
+
+struct LineLayer {
+    ColouredVertices segments, points;
+    float pointSize = 10;
+    bool onTop = false;
+};
+
 }  // namespace
 
 struct GlRenderer::Impl {
     bool offscreen = false;
-    GLuint surfaceProgram = 0, sliceProgram = 0;
+    GLuint surfaceProgram = 0, sliceProgram = 0, lineProgram = 0;
+    std::map<int, LineLayer> lineLayers;
     std::map<std::int64_t, Mesh> chunks;
     Mesh overlay;
     bool overlayVisible = false;
@@ -209,6 +253,25 @@ struct GlRenderer::Impl {
             glDisable(GL_BLEND);
             glUniform1i(glGetUniformLocation(surfaceProgram, "uUseColour"), 0);
         }
+        if (!lineLayers.empty()) {
+            glUseProgram(lineProgram);
+            glUniformMatrix4fv(glGetUniformLocation(lineProgram, "uView"), 1, GL_FALSE, glm::value_ptr(p.view));
+            glUniformMatrix4fv(glGetUniformLocation(lineProgram, "uProjection"), 1, GL_FALSE, glm::value_ptr(p.projection));
+            glEnable(GL_BLEND);
+            glBlendFunc(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA);
+            glEnable(GL_PROGRAM_POINT_SIZE);
+            for (const auto& [key, layer] : lineLayers) {
+                if (layer.onTop) glDisable(GL_DEPTH_TEST);
+                glUniform1i(glGetUniformLocation(lineProgram, "uRoundPoints"), 0);
+                layer.segments.draw(GL_LINES);
+                glUniform1i(glGetUniformLocation(lineProgram, "uRoundPoints"), 1);
+                glUniform1f(glGetUniformLocation(lineProgram, "uPointSize"), layer.pointSize);
+                layer.points.draw(GL_POINTS);
+                glEnable(GL_DEPTH_TEST);
+            }
+            glDisable(GL_PROGRAM_POINT_SIZE);
+            glDisable(GL_BLEND);
+        }
         glBindVertexArray(0);
         glUseProgram(0);
     }
@@ -218,6 +281,7 @@ GlRenderer::GlRenderer(bool offscreen) : impl_(std::make_unique<Impl>()) {
     impl_->offscreen = offscreen;
     impl_->surfaceProgram = program("surface.vert", "surface.frag");
     impl_->sliceProgram = program("slice.vert", "slice.frag");
+    impl_->lineProgram = program("lines.vert", "lines.frag");
     glGenVertexArrays(1, &impl_->sliceVao);
     glGenBuffers(1, &impl_->sliceVbo);
     glGenTextures(1, &impl_->sliceTexture);
@@ -226,6 +290,8 @@ GlRenderer::GlRenderer(bool offscreen) : impl_(std::make_unique<Impl>()) {
 GlRenderer::~GlRenderer() {
     for (auto& [k, m] : impl_->chunks) m.release();
     impl_->overlay.release();
+    for (auto& [k, l] : impl_->lineLayers) l.segments.release(), l.points.release();
+    glDeleteProgram(impl_->lineProgram);
     glDeleteProgram(impl_->surfaceProgram);
     glDeleteProgram(impl_->sliceProgram);
     glDeleteVertexArrays(1, &impl_->sliceVao);
@@ -267,6 +333,23 @@ void GlRenderer::setOverlay(const OverlayMesh* o) {
         impl_->overlay.upload(o->positions, o->normals, nullptr, o->indices);
         impl_->overlayColour = o->colour;
     }
+}
+
+void GlRenderer::setLines(int layer, const LineSet* l) {
+    auto it = impl_->lineLayers.find(layer);
+    if (!l) {
+        if (it != impl_->lineLayers.end()) {
+            it->second.segments.release();
+            it->second.points.release();
+            impl_->lineLayers.erase(it);
+        }
+        return;
+    }
+    LineLayer& target = impl_->lineLayers[layer];
+    target.segments.upload(l->positions, l->colours);
+    target.points.upload(l->pointPositions, l->pointColours);
+    target.pointSize = l->pointSize;
+    target.onTop = l->onTop;
 }
 
 void GlRenderer::setSlice(const SliceImage& s) {

@@ -19,6 +19,7 @@ public:
     void clearChunks() override;
     void setOverlay(const OverlayMesh* overlay) override;
     void setSlice(const SliceImage& slice) override;
+    void setLines(int layer, const LineSet* lines) override;
     void render(const FrameParams& params) override;
     std::vector<std::uint8_t> readPixels(int width, int height) override;
     std::vector<std::uint8_t> renderToImage(const FrameParams& params) override;

@@ -27,6 +27,18 @@ struct OverlayMesh {
     glm::vec4 colour{0.2f, 0.5f, 1.0f, 0.35f};
 };
 
+/// Line segments and round points (the FFD lattice and its control points, cell edges).
+struct LineSet {
+    std::vector<float> positions;       ///< xyz per vertex, two vertices per segment
+    std::vector<float> colours;         ///< rgba per vertex
+    std::vector<float> pointPositions;  ///< xyz per point
+    std::vector<float> pointColours;    ///< rgba per point
+    float pointSize = 10;               ///< pixels
+    bool onTop = false;                 ///< drawn without depth test (seen through the geometry)
+    std::size_t segments() const { return positions.size() / 6; }
+    std::size_t points() const { return pointPositions.size() / 3; }
+};
+
 /// A coloured, axis-aligned slice quad (RGBA8 image on the rectangle corners).
 struct SliceImage {
     int width = 0, height = 0;
@@ -60,6 +72,8 @@ public:
     virtual void clearChunks() = 0;
     virtual void setOverlay(const OverlayMesh* overlay) = 0;  ///< null hides it
     virtual void setSlice(const SliceImage& slice) = 0;
+    /// Line layer `layer` (drawn in increasing order after the surface); null removes it.
+    virtual void setLines(int layer, const LineSet* lines) = 0;
     /// Draws the scene into the current framebuffer (or the offscreen one for headless).
     virtual void render(const FrameParams& params) = 0;
     /// RGBA8 pixels of the last frame, top row first.
@@ -85,6 +99,11 @@ public:
     void clearChunks() override { chunkTriangles.clear(); }
     void setOverlay(const OverlayMesh* o) override { overlayVisible = o != nullptr; }
     void setSlice(const SliceImage& s) override { slice = s; }
+    std::map<int, LineSet> lines;
+    void setLines(int layer, const LineSet* l) override {
+        if (l) lines[layer] = *l;
+        else lines.erase(layer);
+    }
     void render(const FrameParams& p) override { lastFrame = p; ++frames; }
     std::vector<std::uint8_t> readPixels(int w, int h) override { return std::vector<std::uint8_t>(std::size_t(w) * std::size_t(h) * 4, 0); }
     std::vector<std::uint8_t> renderToImage(const FrameParams& p) override {

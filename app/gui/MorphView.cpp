@@ -1,0 +1,229 @@
+#include "app/gui/MorphView.h"
+
+#include "engine/Error.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace flowsculpt::gui {
+
+using morph::FfdBox;
+
+int MorphState::movedControlPoints() const {
+    if (!hasBox) return 0;
+    std::vector<ControlIndex> seen;
+    for (const morph::FfdMove& mv : box.moves)
+        if (std::find(seen.begin(), seen.end(), mv.index) == seen.end()) {
+            const Vec3 d = box.deltaAt(mv.index);
+            if (d.x != 0 || d.y != 0 || d.z != 0) seen.push_back(mv.index);
+        }
+    return int(seen.size());
+}
+
+Vec3 controlPosition(const FfdBox& box, const ControlIndex& index) {
+    return box.controlPoint(index[0], index[1], index[2]) + box.deltaAt(index);
+}
+
+namespace {
+
+void pushVertex(std::vector<float>& out, const Vec3& p) {
+    out.insert(out.end(), {float(p.x), float(p.y), float(p.z)});
+}
+void pushColour(std::vector<float>& out, const glm::vec4& c) { out.insert(out.end(), {c.r, c.g, c.b, c.a}); }
+
+}  // namespace
+
+render::LineSet latticeLines(const FfdBox& box, const std::optional<ControlIndex>& selected) {
+    render::LineSet lines;
+    lines.onTop = true;
+    lines.pointSize = 11;
+    const auto& r = box.resolution;
+    std::vector<Vec3> pos(std::size_t(r[0]) * std::size_t(r[1]) * std::size_t(r[2]));
+    std::vector<char> moved(pos.size(), 0);
+    auto at = [&](int i, int j, int k) { return (std::size_t(k) * std::size_t(r[1]) + std::size_t(j)) * std::size_t(r[0]) + std::size_t(i); };
+    for (int k = 0; k < r[2]; ++k)
+        for (int j = 0; j < r[1]; ++j)
+            for (int i = 0; i < r[0]; ++i) {
+                const Vec3 d = box.deltaAt({i, j, k});
+                pos[at(i, j, k)] = box.controlPoint(i, j, k) + d;
+                moved[at(i, j, k)] = d.x != 0 || d.y != 0 || d.z != 0;
+            }
+    const glm::vec4 edge(0.55f, 0.80f, 1.0f, 0.75f);
+    for (int k = 0; k < r[2]; ++k)
+        for (int j = 0; j < r[1]; ++j)
+            for (int i = 0; i < r[0]; ++i) {
+                const int next[3][3] = {{i + 1, j, k}, {i, j + 1, k}, {i, j, k + 1}};
+                for (const auto& n : next) {
+                    if (n[0] >= r[0] || n[1] >= r[1] || n[2] >= r[2]) continue;
+                    pushVertex(lines.positions, pos[at(i, j, k)]);
+                    pushVertex(lines.positions, pos[at(n[0], n[1], n[2])]);
+                    pushColour(lines.colours, edge);
+                    pushColour(lines.colours, edge);
+                }
+                const bool isSelected = selected && *selected == ControlIndex{i, j, k};
+                pushVertex(lines.pointPositions, pos[at(i, j, k)]);
+                pushColour(lines.pointColours, isSelected ? glm::vec4(1.0f, 0.92f, 0.2f, 1.0f)
+                                                          : moved[at(i, j, k)] ? glm::vec4(1.0f, 0.55f, 0.15f, 1.0f)
+                                                                               : glm::vec4(0.92f, 0.95f, 1.0f, 0.95f));
+            }
+    return lines;
+}
+
+std::optional<ControlIndex> pickControlPoint(const FfdBox& box, const Camera& camera, double x, double y, double radiusPixels) {
+    std::optional<ControlIndex> best;
+    double bestDistance = radiusPixels;
+    for (int k = 0; k < box.resolution[2]; ++k)
+        for (int j = 0; j < box.resolution[1]; ++j)
+            for (int i = 0; i < box.resolution[0]; ++i) {
+                glm::dvec2 px;
+                if (!camera.project(toGlm(controlPosition(box, {i, j, k})), px)) continue;
+                const double d = glm::length(px - glm::dvec2(x, y));
+                if (d <= bestDistance) bestDistance = d, best = ControlIndex{i, j, k};
+            }
+    return best;
+}
+
+namespace {
+
+std::vector<char> chosenPatches(const VolumeMesh& mesh, const std::vector<std::string>& patches) {
+    std::vector<char> use(mesh.patches.size(), 0);
+    for (std::size_t p = 0; p < mesh.patches.size(); ++p) {
+        const BoundaryPatch& bp = mesh.patches[p];
+        use[p] = patches.empty() ? bp.type == "wall" : std::find(patches.begin(), patches.end(), bp.name) != patches.end();
+    }
+    return use;
+}
+
+/// Newell's area vector of face f on `points`.
+Vec3 areaVector(const VolumeMesh& mesh, const std::vector<Vec3>& points, std::int64_t f) {
+    const std::int32_t* fp = mesh.face(f);
+    const int n = mesh.facePointCount(f);
+    Vec3 a;
+    for (int i = 0; i < n; ++i) a += cross(points[std::size_t(fp[i])], points[std::size_t(fp[(i + 1) % n])]);
+    return 0.5 * a;
+}
+
+}  // namespace
+
+render::SurfaceBatch patchBatch(const VolumeMesh& mesh, const std::vector<Vec3>& points, const std::vector<std::string>& patches,
+                                const std::vector<double>& nodeValues) {
+    render::SurfaceBatch b;
+    const std::vector<char> use = chosenPatches(mesh, patches);
+    std::vector<std::int32_t> local(points.size(), -1);
+    std::vector<Vec3> normal;
+    std::vector<std::int32_t> used;
+    for (std::size_t p = 0; p < mesh.patches.size(); ++p) {
+        if (!use[p]) continue;
+        const BoundaryPatch& bp = mesh.patches[p];
+        for (std::int64_t f = bp.start; f < bp.start + bp.size; ++f) {
+            const std::int32_t* fp = mesh.face(f);
+            const int n = mesh.facePointCount(f);
+            const Vec3 a = areaVector(mesh, points, f);
+            for (int i = 0; i < n; ++i) {
+                std::int32_t& l = local[std::size_t(fp[i])];
+                if (l < 0) {
+                    l = std::int32_t(used.size());
+                    used.push_back(fp[i]);
+                    normal.emplace_back();
+                }
+                normal[std::size_t(l)] += a;
+            }
+            for (int i = 1; i + 1 < n; ++i)
+                b.indices.insert(b.indices.end(), {std::uint32_t(local[std::size_t(fp[0])]), std::uint32_t(local[std::size_t(fp[i])]),
+                                                   std::uint32_t(local[std::size_t(fp[i + 1])])});
+        }
+    }
+    for (std::size_t l = 0; l < used.size(); ++l) {
+        const std::size_t node = std::size_t(used[l]);
+        pushVertex(b.positions, points[node]);
+        pushVertex(b.normals, normalized(normal[l]));
+        b.scalars.push_back(node < nodeValues.size() ? float(std::min(nodeValues[node], 1e30)) : 0.0f);
+    }
+    return b;
+}
+
+render::SurfaceBatch crystalCut(const VolumeMesh& mesh, const morph::CellFaces& faces, const std::vector<Vec3>& points, int axis,
+                                double coordinate, const std::vector<double>& cellValues, render::LineSet* edges, std::size_t* cutCells) {
+    const int a = std::clamp(axis, 0, 2);
+    std::vector<char> cut(std::size_t(mesh.cellCount), 0);
+    std::size_t count = 0;
+    for (std::int32_t c = 0; c < mesh.cellCount; ++c) {
+        double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+        for (std::int64_t k = faces.offsets[std::size_t(c)]; k < faces.offsets[std::size_t(c) + 1]; ++k) {
+            const std::int64_t f = faces.faces[std::size_t(k)];
+            const std::int32_t* fp = mesh.face(f);
+            for (int i = 0; i < mesh.facePointCount(f); ++i) {
+                const double x = points[std::size_t(fp[i])][a];
+                lo = std::min(lo, x);
+                hi = std::max(hi, x);
+            }
+        }
+        if (lo <= coordinate && coordinate <= hi) cut[std::size_t(c)] = 1, ++count;
+    }
+    if (cutCells) *cutCells = count;
+    render::SurfaceBatch b;
+    if (edges) {
+        *edges = render::LineSet{};
+        edges->onTop = false;
+    }
+    const glm::vec4 edgeColour(0.05f, 0.05f, 0.08f, 0.7f);
+    for (std::int64_t f = 0; f < mesh.faceCount(); ++f) {
+        const std::int32_t o = mesh.owner[std::size_t(f)];
+        const bool internal = f < mesh.internalFaceCount();
+        const std::int32_t nb = internal ? mesh.neighbour[std::size_t(f)] : -1;
+        const bool ownerCut = cut[std::size_t(o)] != 0, neighbourCut = nb >= 0 && cut[std::size_t(nb)] != 0;
+        if (ownerCut == neighbourCut) continue;  // inside the cut set or outside it
+        const std::int32_t c = ownerCut ? o : nb;
+        const double value = std::size_t(c) < cellValues.size() ? cellValues[std::size_t(c)] : 0.0;
+        const float scalar = std::isfinite(value) ? float(std::min(value, 1e30)) : 1e30f;
+        Vec3 n = normalized(areaVector(mesh, points, f));
+        if (!ownerCut) n = -1.0 * n;
+        const std::int32_t* fp = mesh.face(f);
+        const int count3 = mesh.facePointCount(f);
+        const std::uint32_t first = std::uint32_t(b.positions.size() / 3);
+        for (int i = 0; i < count3; ++i) {
+            pushVertex(b.positions, points[std::size_t(fp[i])]);
+            pushVertex(b.normals, n);
+            b.scalars.push_back(scalar);
+            if (edges) {
+                pushVertex(edges->positions, points[std::size_t(fp[i])]);
+                pushVertex(edges->positions, points[std::size_t(fp[(i + 1) % count3])]);
+                pushColour(edges->colours, edgeColour);
+                pushColour(edges->colours, edgeColour);
+            }
+        }
+        for (int i = 1; i + 1 < count3; ++i) {
+            // Wound outward of the cut cell.
+            if (ownerCut) b.indices.insert(b.indices.end(), {first, first + std::uint32_t(i), first + std::uint32_t(i + 1)});
+            else b.indices.insert(b.indices.end(), {first, first + std::uint32_t(i + 1), first + std::uint32_t(i)});
+        }
+    }
+    return b;
+}
+
+FfdBox latticeAround(const VolumeMesh& mesh, const std::vector<std::string>& walls, const ControlIndex& resolution, double padding) {
+    const std::vector<char> use = chosenPatches(mesh, walls);
+    Aabb box, all;
+    for (const Vec3& p : mesh.points) all.expand(p);
+    for (std::size_t p = 0; p < mesh.patches.size(); ++p) {
+        if (!use[p]) continue;
+        const BoundaryPatch& bp = mesh.patches[p];
+        for (std::int64_t f = bp.start; f < bp.start + bp.size; ++f)
+            for (int i = 0; i < mesh.facePointCount(f); ++i) box.expand(mesh.points[std::size_t(mesh.face(f)[i])]);
+    }
+    if (box.empty()) throw ConfigError("new lattice: none of the patches " + (walls.empty() ? std::string("of type wall") : std::string("named")) + " has faces");
+    FfdBox ffd;
+    const Vec3 extent = box.extent();
+    const double least = 0.01 * all.largestExtent();
+    Vec3 pad;
+    for (int d = 0; d < 3; ++d) pad[d] = std::max(padding * extent[d], least);
+    ffd.origin = box.min - pad;
+    const Vec3 size = extent + 2.0 * pad;
+    ffd.edges = {Vec3{size.x, 0, 0}, Vec3{0, size.y, 0}, Vec3{0, 0, size.z}};
+    for (int d = 0; d < 3; ++d) ffd.resolution[std::size_t(d)] = std::clamp(resolution[std::size_t(d)], 2, 64);
+    ffd.walls = walls;
+    return ffd;
+}
+
+}  // namespace flowsculpt::gui
