@@ -86,7 +86,7 @@ void runMorphApply(const MorphOptions& o) {
     for (int k = 1; k <= o.stack; ++k) {
         MorphSettings settings;
         settings.walls = walls;
-        settings.moving = o.moving;
+        settings.moving = !o.moving.empty() ? o.moving : box.moving;
         settings.scale = double(k) / double(o.stack);
         settings.stiffnessExponent = o.stiffnessExponent;
         settings.optimise = o.optimise;

@@ -134,7 +134,7 @@ FfdBox parseFfd(const std::string& text, const std::string& file) {
     using toml_support::TableReader;
     const toml::table doc = toml_support::parseDocument(text, file);
     TableReader top(doc, file, "");
-    top.allowOnly({"origin", "edges", "resolution", "bias", "move", "walls", "levels"});
+    top.allowOnly({"origin", "edges", "resolution", "bias", "move", "walls", "moving", "levels"});
     FfdBox box;
     box.origin = top.requireVec3("origin");
     auto triple = [&](std::string_view key, auto convert) {
@@ -166,15 +166,18 @@ FfdBox parseFfd(const std::string& text, const std::string& file) {
             if (!x || !std::isfinite(*x) || *x <= 0) top.fail("bias", "must hold positive finite numbers");
             box.bias[i] = *x;
         });
-    if (top.has("walls")) {
-        const toml::array* a = top.node("walls")->as_array();
-        if (!a) top.fail("walls", "must be an array of patch names");
+    auto names = [&](std::string_view key, std::vector<std::string>& out) {
+        if (!top.has(key)) return;
+        const toml::array* a = top.node(key)->as_array();
+        if (!a) top.fail(key, "must be an array of patch names");
         for (const toml::node& v : *a) {
             const auto s = v.value<std::string>();
-            if (!s) top.fail("walls", "must hold strings");
-            box.walls.push_back(*s);
+            if (!s) top.fail(key, "must hold strings");
+            out.push_back(*s);
         }
-    }
+    };
+    names("walls", box.walls);
+    names("moving", box.moving);
     if (auto levels = top.integer("levels")) {
         if (*levels < 0 || *levels > 1000) top.fail("levels", "must be 0 to 1000");
         box.levels = int(*levels);
@@ -225,15 +228,18 @@ std::string formatFfd(const FfdBox& box) {
     o << "edges = [" << vec(box.edges[0]) << ", " << vec(box.edges[1]) << ", " << vec(box.edges[2]) << "]\n";
     o << "resolution = [" << box.resolution[0] << ", " << box.resolution[1] << ", " << box.resolution[2] << "]\n";
     o << "bias = [" << num(box.bias[0]) << ", " << num(box.bias[1]) << ", " << num(box.bias[2]) << "]\n";
-    if (!box.walls.empty()) {
-        o << "walls = [";
-        for (std::size_t i = 0; i < box.walls.size(); ++i) {
+    auto names = [&](const char* key, const std::vector<std::string>& list) {
+        if (list.empty()) return;
+        o << key << " = [";
+        for (std::size_t i = 0; i < list.size(); ++i) {
             std::string quoted;
-            for (char c : box.walls[i]) quoted += (c == '"' || c == '\\') ? std::string("\\") + c : std::string(1, c);
+            for (char c : list[i]) quoted += (c == '"' || c == '\\') ? std::string("\\") + c : std::string(1, c);
             o << (i ? ", " : "") << '"' << quoted << '"';
         }
         o << "]\n";
-    }
+    };
+    names("walls", box.walls);
+    names("moving", box.moving);
     if (box.levels > 0) o << "levels = " << box.levels << "\n";
     for (const FfdMove& mv : box.moves)
         o << "\n[[move]]\nindex = [" << mv.index[0] << ", " << mv.index[1] << ", " << mv.index[2] << "]\ndelta = " << vec(mv.delta) << "\n";

@@ -31,6 +31,7 @@ struct FfdBox {
     std::vector<FfdMove> moves;
     // Optional morph settings carried by the FFD file.
     std::vector<std::string> walls;
+    std::vector<std::string> moving;  ///< other patches whose nodes move with the FFD
     int levels = 0;
 
     /// Parameter of control plane i of direction d (0 .. 1, geometric with ratio bias[d]).
@@ -61,7 +62,7 @@ double bernstein(int i, int n, double x);
 double bernsteinDerivative(int i, int n, double x);
 
 /// Reads an FFD file (TOML): origin, edges, resolution, bias, [[move]] index/delta, optional
-/// walls and levels. Errors name the file, the line and the key.
+/// walls, moving and levels. Errors name the file, the line and the key.
 FfdBox readFfdFile(const std::string& path);
 FfdBox parseFfd(const std::string& text, const std::string& file);
 /// The FFD file text of a box (numbers written so that reading them back is exact), and the

@@ -35,7 +35,7 @@ flowsculpt_test(test_solver
 
 if(FLOWSCULPT_BUILD_GUI)
   flowsculpt_test(test_app
-    SOURCES app/test_viewer.cpp app/test_gui.cpp app/test_flow.cpp
+    SOURCES app/test_viewer.cpp app/test_gui.cpp app/test_flow.cpp app/test_morph_view.cpp
     LIBS flowsculpt_app)
 endif()
 

@@ -61,12 +61,15 @@ render::LineSet latticeLines(const FfdBox& box, const std::optional<ControlIndex
                     pushColour(lines.colours, edge);
                     pushColour(lines.colours, edge);
                 }
-                const bool isSelected = selected && *selected == ControlIndex{i, j, k};
+                if (selected && *selected == ControlIndex{i, j, k}) continue;
                 pushVertex(lines.pointPositions, pos[at(i, j, k)]);
-                pushColour(lines.pointColours, isSelected ? glm::vec4(1.0f, 0.92f, 0.2f, 1.0f)
-                                                          : moved[at(i, j, k)] ? glm::vec4(1.0f, 0.55f, 0.15f, 1.0f)
-                                                                               : glm::vec4(0.92f, 0.95f, 1.0f, 0.95f));
+                pushColour(lines.pointColours, moved[at(i, j, k)] ? glm::vec4(1.0f, 0.55f, 0.15f, 1.0f) : glm::vec4(0.92f, 0.95f, 1.0f, 0.95f));
             }
+    // The selected point last, so it is drawn over its neighbours.
+    if (selected && (*selected)[0] < r[0] && (*selected)[1] < r[1] && (*selected)[2] < r[2]) {
+        pushVertex(lines.pointPositions, pos[at((*selected)[0], (*selected)[1], (*selected)[2])]);
+        pushColour(lines.pointColours, glm::vec4(1.0f, 0.92f, 0.2f, 1.0f));
+    }
     return lines;
 }
 
@@ -107,8 +110,9 @@ Vec3 areaVector(const VolumeMesh& mesh, const std::vector<Vec3>& points, std::in
 }  // namespace
 
 render::SurfaceBatch patchBatch(const VolumeMesh& mesh, const std::vector<Vec3>& points, const std::vector<std::string>& patches,
-                                const std::vector<double>& nodeValues) {
+                                const std::vector<double>& nodeValues, render::LineSet* edges) {
     render::SurfaceBatch b;
+    const glm::vec4 edgeColour(0.05f, 0.05f, 0.08f, 0.45f);
     const std::vector<char> use = chosenPatches(mesh, patches);
     std::vector<std::int32_t> local(points.size(), -1);
     std::vector<Vec3> normal;
@@ -120,6 +124,13 @@ render::SurfaceBatch patchBatch(const VolumeMesh& mesh, const std::vector<Vec3>&
             const std::int32_t* fp = mesh.face(f);
             const int n = mesh.facePointCount(f);
             const Vec3 a = areaVector(mesh, points, f);
+            if (edges)
+                for (int i = 0; i < n; ++i) {
+                    pushVertex(edges->positions, points[std::size_t(fp[i])]);
+                    pushVertex(edges->positions, points[std::size_t(fp[(i + 1) % n])]);
+                    pushColour(edges->colours, edgeColour);
+                    pushColour(edges->colours, edgeColour);
+                }
             for (int i = 0; i < n; ++i) {
                 std::int32_t& l = local[std::size_t(fp[i])];
                 if (l < 0) {
@@ -129,15 +140,17 @@ render::SurfaceBatch patchBatch(const VolumeMesh& mesh, const std::vector<Vec3>&
                 }
                 normal[std::size_t(l)] += a;
             }
+            // Boundary faces point out of the fluid; the walls are seen from the fluid side,
+            // so wind them the other way (back faces are culled).
             for (int i = 1; i + 1 < n; ++i)
-                b.indices.insert(b.indices.end(), {std::uint32_t(local[std::size_t(fp[0])]), std::uint32_t(local[std::size_t(fp[i])]),
-                                                   std::uint32_t(local[std::size_t(fp[i + 1])])});
+                b.indices.insert(b.indices.end(), {std::uint32_t(local[std::size_t(fp[0])]), std::uint32_t(local[std::size_t(fp[i + 1])]),
+                                                   std::uint32_t(local[std::size_t(fp[i])])});
         }
     }
     for (std::size_t l = 0; l < used.size(); ++l) {
         const std::size_t node = std::size_t(used[l]);
         pushVertex(b.positions, points[node]);
-        pushVertex(b.normals, normalized(normal[l]));
+        pushVertex(b.normals, -1.0 * normalized(normal[l]));
         b.scalars.push_back(node < nodeValues.size() ? float(std::min(nodeValues[node], 1e30)) : 0.0f);
     }
     return b;
@@ -212,7 +225,11 @@ FfdBox latticeAround(const VolumeMesh& mesh, const std::vector<std::string>& wal
         for (std::int64_t f = bp.start; f < bp.start + bp.size; ++f)
             for (int i = 0; i < mesh.facePointCount(f); ++i) box.expand(mesh.points[std::size_t(mesh.face(f)[i])]);
     }
-    if (box.empty()) throw ConfigError("new lattice: none of the patches " + (walls.empty() ? std::string("of type wall") : std::string("named")) + " has faces");
+    if (box.empty()) {
+        std::string names;
+        for (const std::string& w : walls) names += (names.empty() ? "" : ", ") + w;
+        throw ConfigError("new lattice: no faces on " + (walls.empty() ? std::string("any patch of type wall") : "the patches " + names));
+    }
     FfdBox ffd;
     const Vec3 extent = box.extent();
     const double least = 0.01 * all.largestExtent();

@@ -51,16 +51,17 @@ struct MorphState {
 Vec3 controlPosition(const morph::FfdBox& box, const ControlIndex& index);
 
 /// The lattice: edges between neighbouring control points (their moved positions), the
-/// control points (moved ones orange, the selected one yellow), drawn on top of the scene.
+/// control points in lattice order (moved ones orange; the selected one yellow, listed last),
+/// drawn on top of the scene.
 render::LineSet latticeLines(const morph::FfdBox& box, const std::optional<ControlIndex>& selected);
 
 /// The nearest control point whose screen position lies within `radiusPixels` of (x, y).
 std::optional<ControlIndex> pickControlPoint(const morph::FfdBox& box, const Camera& camera, double x, double y, double radiusPixels = 12);
 
 /// Faces of the patches `patches` (all wall-type patches when empty) on `points`, smooth,
-/// with one value per mesh node as the colour scalar.
+/// with one value per mesh node as the colour scalar; the face edges go to `edges` when given.
 render::SurfaceBatch patchBatch(const VolumeMesh& mesh, const std::vector<Vec3>& points, const std::vector<std::string>& patches,
-                                const std::vector<double>& nodeValues);
+                                const std::vector<double>& nodeValues, render::LineSet* edges = nullptr);
 
 /// The crystal cut: every cell that the plane x[axis] = coordinate passes through, drawn whole
 /// (the faces of the set that no other cut cell shares), flat, coloured by its cell value;

@@ -354,9 +354,13 @@ void statusBar(Viewer& v, const PanelState& s) {
     ImGui::SetNextWindowPos(ImVec2(0, io.DisplaySize.y - 24));
     ImGui::SetNextWindowSize(ImVec2(io.DisplaySize.x, 24));
     ImGui::Begin("##status", nullptr, ImGuiWindowFlags_NoDecoration | ImGuiWindowFlags_NoInputs | ImGuiWindowFlags_NoSavedSettings);
-    ImGui::Text("%s | %s | %zu triangles | %llu voxels (voxel %.4g) | brush r %.4g | %.1f ms/frame", toString(v.mode),
-                v.camera.orthographic ? "ortho" : "persp", v.surface().triangleCount(),
-                (unsigned long long)v.doc.geometry().activeVoxelCount(), v.doc.voxelSize(), v.brush.radius, s.frameMs);
+    if (const MorphState* m = v.morph())
+        ImGui::Text("%s | %s | %d cells | %d control points moved | %.1f ms/frame", toString(v.mode), v.camera.orthographic ? "ortho" : "persp",
+                    m->mesh->mesh.cellCount, m->movedControlPoints(), s.frameMs);
+    else
+        ImGui::Text("%s | %s | %zu triangles | %llu voxels (voxel %.4g) | brush r %.4g | %.1f ms/frame", toString(v.mode),
+                    v.camera.orthographic ? "ortho" : "persp", v.surface().triangleCount(),
+                    (unsigned long long)v.doc.geometry().activeVoxelCount(), v.doc.voxelSize(), v.brush.radius, s.frameMs);
     ImGui::End();
 }
 

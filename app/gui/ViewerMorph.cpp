@@ -19,7 +19,7 @@ namespace {
 // Renderer keys of the morph scene, far from the surface chunks' keys.
 constexpr std::int64_t kMorphWallsChunk = std::int64_t(1) << 60;
 constexpr std::int64_t kMorphCutChunk = kMorphWallsChunk + 1;
-constexpr int kCutEdgeLines = 0, kLatticeLines = 1;
+constexpr int kMeshEdgeLines = 0, kLatticeLines = 1;
 
 std::string describeResult(const app::MorphResult& r) {
     const morph::OptimiserReport& op = r.report.optimiser;
@@ -40,7 +40,7 @@ void Viewer::closeMorph() {
     if (renderer_) {
         renderer_->removeChunk(kMorphWallsChunk);
         renderer_->removeChunk(kMorphCutChunk);
-        renderer_->setLines(kCutEdgeLines, nullptr);
+        renderer_->setLines(kMeshEdgeLines, nullptr);
         renderer_->setLines(kLatticeLines, nullptr);
     }
     morphCutCells_ = 0;
@@ -92,9 +92,16 @@ void Viewer::openFfd(const std::string& path, bool wait) {
         morph_->hasBox = true;
         morph_->ffdPath = path;
         if (!morph_->box.walls.empty()) morph_->walls = morph_->box.walls;
+        morph_->moving = morph_->box.moving;
         morph_->selected.reset();
         ++morph_->boxVersion;
         refreshLattice();
+        // Frame the lattice: that is where the mesh will change (F frames the whole mesh).
+        Aabb lattice;
+        for (int corner = 0; corner < 8; ++corner)
+            lattice.expand(morph_->box.origin + double(corner & 1) * morph_->box.edges[0] + double((corner >> 1) & 1) * morph_->box.edges[1] +
+                           double((corner >> 2) & 1) * morph_->box.edges[2]);
+        camera.frame(lattice);
         info("opened FFD " + path + ": " + std::to_string(morph_->box.resolution[0]) + "x" + std::to_string(morph_->box.resolution[1]) + "x" +
              std::to_string(morph_->box.resolution[2]) + " control points, " + std::to_string(morph_->movedControlPoints()) + " moved");
         runMorph(wait);
@@ -139,8 +146,12 @@ void Viewer::setControlDelta(const ControlIndex& index, const Vec3& delta) {
     guarded("move control point", [&] {
         if (!morph_ || !morph_->hasBox) throw Error("no FFD lattice: open an FFD file or make a new lattice");
         if (!std::isfinite(delta.x) || !std::isfinite(delta.y) || !std::isfinite(delta.z)) throw Error("the displacement must be finite");
+        for (int d = 0; d < 3; ++d)
+            if (index[std::size_t(d)] < 0 || index[std::size_t(d)] >= morph_->box.resolution[std::size_t(d)])
+                throw Error("control point (" + std::to_string(index[0]) + ", " + std::to_string(index[1]) + ", " + std::to_string(index[2]) +
+                            ") is outside the " + std::to_string(morph_->box.resolution[0]) + "x" + std::to_string(morph_->box.resolution[1]) + "x" +
+                            std::to_string(morph_->box.resolution[2]) + " lattice");
         morph_->box.setDelta(index, delta);
-        morph_->box.validate("lattice");
         ++morph_->boxVersion;
         refreshLattice();
         if (morph_->settings.autoRun) runMorph();
@@ -224,7 +235,12 @@ void Viewer::exportMorph(const std::string& dir, const std::vector<std::string>&
         report["before"] = app::qualitySummary(morph_->mesh->mesh, morph_->mesh->shapes, morph_->mesh->original, nullptr);
         report["morphs"] = nlohmann::json::array({app::morphResultJson(*morph_->mesh, *r)});
         app::writeJson((fs::path(dir) / "report.json").string(), report);
-        if (morph_->hasBox) morph::writeFfdFile((fs::path(dir) / "ffd.toml").string(), morph_->box);
+        if (morph_->hasBox) {
+            morph::FfdBox box = morph_->box;
+            box.walls = morph_->walls;
+            box.moving = morph_->moving;
+            morph::writeFfdFile((fs::path(dir) / "ffd.toml").string(), box);
+        }
         info("wrote the morphed mesh, quality.vtu, report.json and ffd.toml to " + dir);
     });
 }
@@ -233,6 +249,7 @@ void Viewer::saveFfd(const std::string& path) {
     guarded("save FFD " + path, [&] {
         if (!morph_ || !morph_->hasBox) throw Error("no FFD lattice to save");
         morph_->box.walls = morph_->walls;
+        morph_->box.moving = morph_->moving;
         morph::writeFfdFile(path, morph_->box);
         morph_->ffdPath = path;
         info("wrote " + path);
@@ -258,18 +275,21 @@ void Viewer::refreshMorphScene() {
     std::vector<double> cellDelta = morph_->result ? morph_->result->delta : std::vector<double>(std::size_t(m.mesh.cellCount), 0.0);
     for (double& d : cellDelta) d = std::isfinite(d) ? std::min(d, 1e30) : 1e30;
     const std::vector<double> nodeDelta = morph::nodeWorst(m.shapes, cellDelta, true);
-    renderer_->setChunk(kMorphWallsChunk, patchBatch(m.mesh, points, morph_->walls, nodeDelta));
+    // Mesh edges of the walls and of the cut, depth-tested, in one line layer.
+    render::LineSet edges;
+    renderer_->setChunk(kMorphWallsChunk, patchBatch(m.mesh, points, morph_->walls, nodeDelta, &edges));
     morphCutCells_ = 0;
     if (slice.visible) {
         const int a = std::clamp(slice.axis, 0, 2);
         const double coordinate = morph_->bounds.min[a] + std::clamp(slice.position, 0.0, 1.0) * morph_->bounds.extent()[a];
-        render::LineSet edges;
-        renderer_->setChunk(kMorphCutChunk, crystalCut(m.mesh, m.faces, points, a, coordinate, cellDelta, &edges, &morphCutCells_));
-        renderer_->setLines(kCutEdgeLines, &edges);
+        render::LineSet cutEdges;
+        renderer_->setChunk(kMorphCutChunk, crystalCut(m.mesh, m.faces, points, a, coordinate, cellDelta, &cutEdges, &morphCutCells_));
+        edges.positions.insert(edges.positions.end(), cutEdges.positions.begin(), cutEdges.positions.end());
+        edges.colours.insert(edges.colours.end(), cutEdges.colours.begin(), cutEdges.colours.end());
     } else {
         renderer_->removeChunk(kMorphCutChunk);
-        renderer_->setLines(kCutEdgeLines, nullptr);
     }
+    renderer_->setLines(kMeshEdgeLines, &edges);
     refreshLattice();
 }
 

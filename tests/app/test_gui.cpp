@@ -152,3 +152,51 @@ TEST_CASE("scripted session under Xvfb: sculpt, place, undo, redo, save, reload,
     CHECK(test::run("xvfb-run -a -s '-screen 0 640x480x24' " + kExe + " gui --script " + dir.file("fail.txt"), &log) == 1);
     CHECK(log.find("fail.txt:line 2") != std::string::npos);
 }
+
+TEST_CASE("scripted morph session under Xvfb: the lattice, the ΔRPI-coloured mesh and its cut on screen", "[gui][xvfb][morph-view]") {
+    if (!test::haveTool("xvfb-run")) return;
+    test::TempDir dir;
+    const std::string d = dir.path().string();
+    fs::copy_file(std::string(FLOWSCULPT_SOURCE_DIR) + "/tests/data/morph/blade.msh", d + "/blade.msh");
+    const std::string script = dir.file("morph.txt");
+    test::writeText(script,
+                    "window 1280 720\n"
+                    "open " + d + "/blade.msh\n"
+                    "open " + std::string(FLOWSCULPT_SOURCE_DIR) + "/tests/data/morph/blade_fillet.toml\n"
+                    "wait-idle\n"
+                    "expect morph-negative 0\n"
+                    "slice on\nslice axis y\nslice position 0.5\n"
+                    "wait 2\n"
+                    "screenshot " + d + "/fillet.png\n"
+                    "morph select 2 2 0\n"
+                    "morph delta 0 0 0.004\n"
+                    "expect morph-negative 0\n"
+                    "wait 2\n"
+                    "screenshot " + d + "/higher.png\n"
+                    "morph export " + d + "/out fluent\n"
+                    "expect errors 0\n");
+    std::string log;
+    const int status = test::run("xvfb-run -a -s '-screen 0 1280x720x24' " + kExe + " gui --script " + script, &log);
+    INFO(log);
+    REQUIRE(status == 0);
+    const Image fillet = load(d + "/fillet.png"), higher = load(d + "/higher.png");
+    // The view frames the lattice, so the mesh fills it: a shaded picture, not a blank one.
+    REQUIRE(fillet.width == 1280);
+    REQUIRE(fillet.height == 720);
+    std::set<std::uint32_t> colours;
+    for (int y = 0; y < fillet.height; y += 3)
+        for (int x = 0; x < fillet.width; x += 3) colours.insert(fillet.at(x, y));
+    CHECK(colours.size() > 200);
+    // The moved control points are drawn orange, the selected one yellow, over the scene.
+    auto count = [](const Image& im, auto pred) {
+        int n = 0;
+        for (std::size_t i = 0; i < im.rgba.size(); i += 4) n += pred(im.rgba[i], im.rgba[i + 1], im.rgba[i + 2]);
+        return n;
+    };
+    auto orange = [](int r, int g, int b) { return r > 230 && g > 110 && g < 170 && b < 70; };
+    auto yellow = [](int r, int g, int b) { return r > 230 && g > 210 && b < 90; };
+    CHECK(count(fillet, orange) > 9 * 20);
+    CHECK(count(higher, yellow) > 20);
+    CHECK(differingFraction(fillet, higher) > 0.001);
+    CHECK(fs::exists(d + "/out/mesh.msh"));
+}

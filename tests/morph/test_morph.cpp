@@ -287,6 +287,43 @@ TEST_CASE("FFD files: broken input names the file, the line and the key", "[morp
     test::requireError([] { parseFfd(bumpFfd(0.05) + "colour = 3\n", "j.toml"); }, {"j.toml", "colour"});
     test::requireError([&] { parseFfd(good.substr(0, good.find("resolution") + 14), "k.toml"); }, {"k.toml"});
     test::requireError([] { readFfdFile("/nonexistent/ffd.toml"); }, {"/nonexistent/ffd.toml", "cannot open"});
+    test::requireError([] { parseFfd("moving = [\"top\", 3]\n" + bumpFfd(0.05), "l.toml"); }, {"l.toml", "moving", "strings"});
+    test::requireError([] { parseFfd("moving = \"top\"\n" + bumpFfd(0.05), "m.toml"); }, {"m.toml", "moving", "array"});
+}
+
+TEST_CASE("FFD files: what formatFfd writes reads back exactly", "[morph][ffd]") {
+    FfdBox box;
+    box.origin = Vec3{0.1, -1.0 / 3.0, 2e-17};
+    box.edges = {Vec3{1.0 / 7.0, 0, 0.01}, Vec3{0, 2.5, 0}, Vec3{0, 1e-3, M_PI}};
+    box.resolution = {4, 3, 2};
+    box.bias = {1.0, 1.3, 1.0 / 1.7};
+    box.walls = {"blade", "hub \"1\""};
+    box.moving = {"tip"};
+    box.levels = 4;
+    box.setDelta({1, 2, 0}, Vec3{0, 1.0 / 9.0, -3e-5});
+    box.setDelta({3, 0, 1}, Vec3{1e-300, 0, 0});
+    box.setDelta({1, 2, 0}, Vec3{0, 0.5, 0});  // replaces the earlier move of the same point
+    box.setDelta({0, 0, 0}, Vec3{});           // zero: no move
+    CHECK(box.moves.size() == 2);
+    CHECK(box.deltaAt({1, 2, 0}) == Vec3{0, 0.5, 0});
+    const FfdBox back = parseFfd(formatFfd(box), "written.toml");
+    CHECK(back.origin == box.origin);
+    CHECK(back.edges == box.edges);
+    CHECK(back.resolution == box.resolution);
+    CHECK(back.bias == box.bias);
+    CHECK(back.walls == box.walls);
+    CHECK(back.moving == box.moving);
+    CHECK(back.levels == box.levels);
+    REQUIRE(back.moves.size() == box.moves.size());
+    for (const FfdMove& mv : box.moves) CHECK(back.deltaAt(mv.index) == mv.delta);
+    test::TempDir dir;
+    writeFfdFile(dir.file("box.toml"), box);
+    CHECK(readFfdFile(dir.file("box.toml")).deltaAt({3, 0, 1}) == Vec3{1e-300, 0, 0});
+    // An invalid box is refused before anything is written.
+    FfdBox bad = box;
+    bad.edges[2] = bad.edges[0];
+    test::requireError([&] { writeFfdFile(dir.file("bad.toml"), bad); }, {"bad.toml", "coplanar"});
+    CHECK_FALSE(std::filesystem::exists(dir.file("bad.toml")));
 }
 
 TEST_CASE("morph CLI: flag, apply with a stack, quality against the original", "[morph][cli]") {
