@@ -108,7 +108,11 @@ void runMorphApply(const MorphOptions& o) {
                         r.report.optimiser.worstDeltaRpiBefore, j["after"]["worst_delta_rpi"].get<double>());
     }
     report["morphs"] = stack;
-    report["seconds"] = timer.seconds();
+    nlohmann::json seconds = timer.seconds();
+    // Reading the FFD file and the mesh, then the cell shapes and the original quality.
+    seconds["read"] = seconds.value("read", 0.0) - m.seconds["cells"];
+    seconds["cells"] = m.seconds["cells"];
+    report["seconds"] = seconds;
     writeJson((fs::path(o.outDir) / "report.json").string(), report);
 }
 

@@ -83,10 +83,18 @@ void writeQualityVtu(const std::string& path, const VolumeMesh& mesh, const Cell
 MorphMesh openMorphMesh(const std::string& path) {
     MorphMesh m;
     m.path = path;
+    auto t0 = std::chrono::steady_clock::now();
+    auto lap = [&](const char* stage) {
+        const auto t = std::chrono::steady_clock::now();
+        m.seconds[stage] = std::chrono::duration<double>(t - t0).count();
+        t0 = t;
+    };
     m.mesh = readMesh(path);
+    lap("read");
     m.shapes = classifyCells(m.mesh);
     m.faces = cellFaces(m.mesh);
     m.original = meshQuality(m.mesh, m.shapes, m.faces, m.mesh.points);
+    lap("cells");
     return m;
 }
 
@@ -107,7 +115,9 @@ std::vector<std::string> prepareLayers(MorphMesh& m, std::vector<std::string> wa
 MorphResult morphOnce(const MorphMesh& m, const FfdBox& box, const MorphSettings& settings, const LayerFlags* layers) {
     if (!layers) layers = &m.layers;
     MorphResult r;
-    r.points = morphPoints(m.mesh, m.shapes, m.faces, layers->root.empty() ? nullptr : layers, box, settings, r.report);
+    MorphSettings s = settings;
+    s.originalQuality = &m.original;
+    r.points = morphPoints(m.mesh, m.shapes, m.faces, layers->root.empty() ? nullptr : layers, box, s, r.report);
     const auto t0 = std::chrono::steady_clock::now();
     r.quality = meshQuality(m.mesh, m.shapes, m.faces, r.points);
     r.delta = deltaRpi(m.original.rpi, r.quality.rpi);
@@ -123,7 +133,9 @@ nlohmann::json morphResultJson(const MorphMesh& m, const MorphResult& r) {
     j["layer_nodes_moved"] = mr.layerNodesMoved;
     j["sliding_nodes"] = mr.slidingNodes;
     j["newton_failures"] = mr.newtonFailures;
-    j["springs"] = {{"unknowns", mr.springs.unknowns}, {"edges", mr.springs.edges}, {"iterations", mr.springs.iterations}, {"relative_residual", mr.springs.error}};
+    j["springs"] = {{"unknowns", mr.springs.unknowns}, {"edges", mr.springs.edges}, {"iterations", mr.springs.iterations},
+                    {"relative_residual", mr.springs.error}, {"amg_levels", mr.springs.amgLevels},
+                    {"seconds", {{"assemble", mr.springs.assembleSeconds}, {"preconditioner", mr.springs.preconditionerSeconds}, {"cg", mr.springs.cgSeconds}}}};
     const OptimiserReport& op = mr.optimiser;
     nlohmann::json steps = nlohmann::json::array();
     for (const OptimiserStep& s : op.steps)

@@ -13,6 +13,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <map>
 #include <string>
 #include <vector>
 
@@ -26,6 +27,7 @@ struct MorphMesh {
     morph::MeshQuality original;
     morph::LayerFlags layers;        ///< empty until prepareLayers()
     std::string layerSource = "none";
+    std::map<std::string, double> seconds;  ///< "read" and "cells" (shapes and original quality)
 };
 
 /// Reads a Fluent .msh, OpenFOAM polyMesh or VTU mesh and measures its quality.

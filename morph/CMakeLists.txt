@@ -2,6 +2,7 @@
 # tabu optimiser. Builds on engine (VolumeMesh and its readers/writers); Eigen for the springs.
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 add_library(morph STATIC
+  AggregationAmg.cpp
   CellShapes.cpp
   Ffd.cpp
   Layers.cpp
@@ -12,4 +13,5 @@ add_library(morph STATIC
   Springs.cpp
 )
 target_include_directories(morph PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(morph PUBLIC engine TBB::tbb PRIVATE Eigen3::Eigen flowsculpt_warnings)
+# Eigen is public: the AMG preconditioner's header is an Eigen preconditioner.
+target_link_libraries(morph PUBLIC engine TBB::tbb Eigen3::Eigen PRIVATE flowsculpt_warnings)

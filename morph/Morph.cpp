@@ -145,13 +145,17 @@ std::vector<Vec3> morphPoints(const VolumeMesh& mesh, const CellShapes& shapes, 
             ++report.slidingNodes;
         } else problem.motion[n] = NodeMotion::Free;
     }
-    report.springs = solveSprings(mesh, meshEdges(mesh), problem, 1e-10, settings.stiffnessExponent);
+    const auto edgesStart = std::chrono::steady_clock::now();
+    const auto edges = meshEdges(mesh);
+    report.seconds["springs_edges"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - edgesStart).count();
+    report.springs = solveSprings(mesh, edges, problem, 1e-10, settings.stiffnessExponent);
     report.springUnknowns = report.springs.unknowns;
     for (std::size_t n = 0; n < nn; ++n) points[n] = mesh.points[n] + problem.displacement[n];
     stage("springs");
 
     if (settings.optimise) {
-        const MeshQuality original = meshQuality(mesh, shapes, faces, mesh.points);
+        const MeshQuality measured = settings.originalQuality ? MeshQuality{} : meshQuality(mesh, shapes, faces, mesh.points);
+        const MeshQuality& original = settings.originalQuality ? *settings.originalQuality : measured;
         std::vector<char> movable(nn, 0);
         std::vector<std::vector<Vec3>> slide(nn);
         for (std::size_t n = 0; n < nn; ++n) {

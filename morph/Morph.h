@@ -9,6 +9,7 @@
 #include "morph/Ffd.h"
 #include "morph/Layers.h"
 #include "morph/Optimiser.h"
+#include "morph/Quality.h"
 #include "morph/Springs.h"
 
 #include <map>
@@ -24,6 +25,8 @@ struct MorphSettings {
     double stiffnessExponent = 1.0;   ///< spring stiffness = length^-exponent (1: Batina)
     bool optimise = true;
     OptimiserSettings optimiser;
+    /// The original mesh's quality when the caller has it already (else measured again).
+    const MeshQuality* originalQuality = nullptr;
 };
 
 struct MorphReport {

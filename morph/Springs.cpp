@@ -1,6 +1,7 @@
 #include "morph/Springs.h"
 
 #include "engine/Error.h"
+#include "morph/AggregationAmg.h"
 
 #include <Eigen/IterativeLinearSolvers>
 #include <Eigen/Sparse>
@@ -9,43 +10,96 @@
 
 #include <algorithm>
 #include <array>
+#include <chrono>
 #include <cmath>
 
 namespace flowsculpt::morph {
 
 std::vector<std::array<std::int32_t, 2>> meshEdges(const VolumeMesh& mesh) {
-    std::vector<std::array<std::int32_t, 2>> edges;
-    edges.reserve(mesh.facePoints.size());
+    // Bucket each face edge under its smaller end (counting sort), then dedupe the short
+    // bucket of every point: linear, where one sort of all face edges is not.
+    const std::size_t nn = mesh.points.size();
+    std::vector<std::int64_t> start(nn + 1, 0);
+    for (std::int64_t f = 0; f < mesh.faceCount(); ++f) {
+        const int n = mesh.facePointCount(f);
+        const std::int32_t* p = mesh.face(f);
+        for (int i = 0; i < n; ++i) ++start[std::size_t(std::min(p[i], p[(i + 1) % n])) + 1];
+    }
+    for (std::size_t i = 0; i < nn; ++i) start[i + 1] += start[i];
+    std::vector<std::int32_t> other(static_cast<std::size_t>(start[nn]));
+    std::vector<std::int64_t> fill(start.begin(), start.end() - 1);
     for (std::int64_t f = 0; f < mesh.faceCount(); ++f) {
         const int n = mesh.facePointCount(f);
         const std::int32_t* p = mesh.face(f);
         for (int i = 0; i < n; ++i) {
             const std::int32_t a = p[i], b = p[(i + 1) % n];
-            edges.push_back({std::min(a, b), std::max(a, b)});
+            other[std::size_t(fill[std::size_t(std::min(a, b))]++)] = std::max(a, b);
         }
     }
-    std::sort(edges.begin(), edges.end());
-    edges.erase(std::unique(edges.begin(), edges.end()), edges.end());
+    std::vector<std::array<std::int32_t, 2>> edges;
+    edges.reserve(other.size() / 2 + 1);
+    for (std::size_t a = 0; a < nn; ++a) {
+        auto first = other.begin() + start[a], last = other.begin() + start[a + 1];
+        std::sort(first, last);
+        last = std::unique(first, last);
+        for (auto it = first; it != last; ++it) edges.push_back({std::int32_t(a), *it});
+    }
     return edges;
 }
 
 namespace {
 
-/// Conjugate gradients with an incomplete-Cholesky preconditioner on one spring system.
-Eigen::VectorXd solveSpd(const std::vector<Eigen::Triplet<double>>& triplets, const Eigen::VectorXd& rhs, double tolerance,
-                         SpringReport& report) {
-    const Eigen::Index n = rhs.size();
+/// Conjugate gradients on one spring system, preconditioned by smoothed-aggregation AMG (the
+/// iteration count hardly grows with the mesh, where incomplete Cholesky's grows with its
+/// diameter); incomplete Cholesky if the hierarchy cannot be built.
+std::vector<Eigen::VectorXd> solveSpd(const std::vector<Eigen::Triplet<double>>& triplets, const std::vector<Eigen::VectorXd>& rhs,
+                                      double tolerance, SpringReport& report) {
+    using Clock = std::chrono::steady_clock;
+    auto seconds = [](Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); };
+    const auto t0 = Clock::now();
+    const Eigen::Index n = rhs.front().size();
     Eigen::SparseMatrix<double> K(n, n);
     K.setFromTriplets(triplets.begin(), triplets.end());
-    Eigen::ConjugateGradient<Eigen::SparseMatrix<double>, Eigen::Lower | Eigen::Upper, Eigen::IncompleteCholesky<double>> cg;
-    cg.setTolerance(tolerance);
-    cg.setMaxIterations(std::max<Eigen::Index>(1000, n / 10));
-    cg.compute(K);
-    if (cg.info() != Eigen::Success) throw Error("springs: the preconditioner could not be built");
-    Eigen::VectorXd q = cg.solve(rhs);
-    report.iterations = int(cg.iterations());
-    report.error = cg.error();
-    return q;
+    const auto t1 = Clock::now();
+    report.assembleSeconds += seconds(t0, t1);
+    const Eigen::Index maxIterations = std::max<Eigen::Index>(1000, n / 10);
+    std::vector<Eigen::VectorXd> out(rhs.size());
+    {
+        Eigen::ConjugateGradient<Eigen::SparseMatrix<double>, Eigen::Lower | Eigen::Upper, SmoothedAggregationAmg> cg;
+        cg.setTolerance(tolerance);
+        cg.setMaxIterations(maxIterations);
+        cg.compute(K);
+        const auto t2 = Clock::now();
+        report.preconditionerSeconds += seconds(t1, t2);
+        bool ok = cg.preconditioner().info() == Eigen::Success;
+        for (std::size_t r = 0; r < rhs.size() && ok; ++r) {
+            out[r] = cg.solve(rhs[r]);
+            report.iterations = std::max(report.iterations, int(cg.iterations()));
+            report.error = std::max(report.error, cg.error());
+            ok = cg.info() == Eigen::Success;
+        }
+        report.cgSeconds += seconds(t2, Clock::now());
+        report.amgLevels = int(cg.preconditioner().levelSizes().size());
+        if (ok) return out;
+    }
+    const auto t3 = Clock::now();
+    Eigen::ConjugateGradient<Eigen::SparseMatrix<double>, Eigen::Lower | Eigen::Upper, Eigen::IncompleteCholesky<double>> ic;
+    ic.setTolerance(tolerance);
+    ic.setMaxIterations(maxIterations);
+    ic.compute(K);
+    if (ic.info() != Eigen::Success) throw Error("springs: the preconditioner could not be built");
+    const auto t4 = Clock::now();
+    report.preconditionerSeconds += seconds(t3, t4);
+    report.iterations = 0;
+    report.error = 0;
+    report.amgLevels = 0;
+    for (std::size_t r = 0; r < rhs.size(); ++r) {
+        out[r] = ic.solve(rhs[r]);
+        report.iterations = std::max(report.iterations, int(ic.iterations()));
+        report.error = std::max(report.error, ic.error());
+    }
+    report.cgSeconds += seconds(t4, Clock::now());
+    return out;
 }
 
 /// The springs with every sliding plane axis-aligned: per component c, the unknowns are the
@@ -63,23 +117,44 @@ SpringReport solveSpringsByComponent(const VolumeMesh& mesh, const std::vector<s
     std::array<SpringReport, 3> parts;
     std::array<std::vector<double>, 3> solved;
     std::array<std::vector<std::int64_t>, 3> indexOf;
-    tbb::parallel_for(0, 3, [&](int c) {
+    std::array<std::vector<double>, 3> fixedValue;
+    std::array<std::int64_t, 3> unknownsOf{};
+    for (int c = 0; c < 3; ++c) {
         std::vector<std::int64_t>& index = indexOf[std::size_t(c)];
         index.assign(nn, -1);
-        std::vector<double> fixedValue(nn, 0.0);
+        fixedValue[std::size_t(c)].assign(nn, 0.0);
         std::int64_t unknowns = 0;
         for (std::size_t i = 0; i < nn; ++i) {
             bool held = problem.motion[i] == NodeMotion::Prescribed;
-            if (held) fixedValue[i] = problem.displacement[i][c];
+            if (held) fixedValue[std::size_t(c)][i] = problem.displacement[i][c];
             if (problem.motion[i] == NodeMotion::Sliding)
                 for (const Vec3& n : problem.planes[i]) held = held || std::fabs(n[c]) > 0.5;  // normal along c: held at 0
             if (!held) index[i] = unknowns++;
         }
+        unknownsOf[std::size_t(c)] = unknowns;
         parts[std::size_t(c)].unknowns = unknowns;
-        if (unknowns == 0) return;
+    }
+    // Components with the same unknowns have the same matrix: one matrix and one AMG
+    // hierarchy serve all of them (with no sliding planes, all three).
+    std::array<int, 3> group{0, 1, 2};
+    for (int c = 1; c < 3; ++c)
+        for (int g = 0; g < c; ++g)
+            if (group[std::size_t(g)] == g && indexOf[std::size_t(g)] == indexOf[std::size_t(c)]) {
+                group[std::size_t(c)] = g;
+                break;
+            }
+    for (int g = 0; g < 3; ++g) {
+        if (group[std::size_t(g)] != g) continue;
+        const std::vector<std::int64_t>& index = indexOf[std::size_t(g)];
+        const std::int64_t unknowns = unknownsOf[std::size_t(g)];
+        std::vector<int> members;
+        for (int c = 0; c < 3; ++c)
+            if (group[std::size_t(c)] == g) members.push_back(c);
+        for (int c : members) solved[std::size_t(c)].assign(std::size_t(unknowns), 0.0);
+        if (unknowns == 0) continue;
         std::vector<Eigen::Triplet<double>> triplets;
         triplets.reserve(edges.size() * 4);
-        Eigen::VectorXd rhs = Eigen::VectorXd::Zero(unknowns);
+        std::vector<Eigen::VectorXd> rhs(members.size(), Eigen::VectorXd::Zero(unknowns));
         for (std::size_t e = 0; e < edges.size(); ++e) {
             if (k[e] == 0) continue;
             const std::size_t a = std::size_t(edges[e][0]), b = std::size_t(edges[e][1]);
@@ -90,17 +165,22 @@ SpringReport solveSpringsByComponent(const VolumeMesh& mesh, const std::vector<s
                 triplets.emplace_back(ia, ib, -k[e]);
                 triplets.emplace_back(ib, ia, -k[e]);
             } else if (ia >= 0) {
-                rhs[ia] += k[e] * fixedValue[b];
+                for (std::size_t m = 0; m < members.size(); ++m) rhs[m][ia] += k[e] * fixedValue[std::size_t(members[m])][b];
             } else if (ib >= 0) {
-                rhs[ib] += k[e] * fixedValue[a];
+                for (std::size_t m = 0; m < members.size(); ++m) rhs[m][ib] += k[e] * fixedValue[std::size_t(members[m])][a];
             }
         }
-        std::vector<double>& out = solved[std::size_t(c)];
-        out.assign(std::size_t(unknowns), 0.0);
-        if (rhs.squaredNorm() == 0) return;  // nothing prescribed moves along c: exactly zero
-        const Eigen::VectorXd q = solveSpd(triplets, rhs, tolerance, parts[std::size_t(c)]);
-        for (std::int64_t i = 0; i < unknowns; ++i) out[std::size_t(i)] = q[i];
-    });
+        // Nothing prescribed moves along a component: its answer is exactly zero.
+        std::vector<int> active;
+        std::vector<Eigen::VectorXd> activeRhs;
+        for (std::size_t m = 0; m < members.size(); ++m)
+            if (rhs[m].squaredNorm() > 0) active.push_back(members[m]), activeRhs.push_back(std::move(rhs[m]));
+        if (active.empty()) continue;
+        SpringReport& part = parts[std::size_t(g)];
+        const std::vector<Eigen::VectorXd> q = solveSpd(triplets, activeRhs, tolerance, part);
+        for (std::size_t m = 0; m < active.size(); ++m)
+            for (std::int64_t i = 0; i < unknowns; ++i) solved[std::size_t(active[m])][std::size_t(i)] = q[m][i];
+    }
     for (std::size_t i = 0; i < nn; ++i) {
         if (problem.motion[i] == NodeMotion::Prescribed) continue;
         Vec3 d;
@@ -109,6 +189,10 @@ SpringReport solveSpringsByComponent(const VolumeMesh& mesh, const std::vector<s
         problem.displacement[i] = d;
     }
     for (const SpringReport& part : parts) {
+        report.assembleSeconds += part.assembleSeconds;
+        report.preconditionerSeconds += part.preconditionerSeconds;
+        report.cgSeconds += part.cgSeconds;
+        report.amgLevels = std::max(report.amgLevels, part.amgLevels);
         report.unknowns += part.unknowns;
         report.iterations = std::max(report.iterations, part.iterations);
         report.error = std::max(report.error, part.error);
@@ -202,7 +286,7 @@ SpringReport solveSprings(const VolumeMesh& mesh, const std::vector<std::array<s
             if (problem.motion[i] != NodeMotion::Prescribed) problem.displacement[i] = Vec3{};
         return report;
     }
-    const Eigen::VectorXd q = solveSpd(triplets, rhs, tolerance, report);
+    const Eigen::VectorXd q = solveSpd(triplets, {rhs}, tolerance, report).front();
     for (std::size_t i = 0; i < nn; ++i) {
         if (problem.motion[i] == NodeMotion::Prescribed) continue;
         Vec3 d;

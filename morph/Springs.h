@@ -2,7 +2,7 @@
 // airfoil solutions using unstructured dynamic meshes", AIAA J. 28(8)): every mesh edge is a
 // spring of stiffness 1/length; the displacements of the free nodes minimise the spring
 // energy given the prescribed ones. Solved as one sparse SPD system (Eigen's conjugate
-// gradients with an incomplete Cholesky preconditioner) rather than by Jacobi sweeps.
+// gradients preconditioned by smoothed-aggregation AMG) rather than by Jacobi sweeps.
 #pragma once
 
 #include "engine/VolumeMesh.h"
@@ -29,6 +29,8 @@ struct SpringReport {
     double error = 0;     ///< CG's relative residual
     std::int64_t unknowns = 0;
     std::int64_t edges = 0;
+    int amgLevels = 0;  ///< levels of the AMG hierarchy (0: incomplete Cholesky was used)
+    double assembleSeconds = 0, preconditionerSeconds = 0, cgSeconds = 0;  ///< summed over the systems
 };
 
 /// The unique edges of the mesh's faces (pairs of point indices, smaller first).

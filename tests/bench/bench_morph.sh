@@ -77,7 +77,9 @@ s = m["seconds"]
 print(f"  FlowSculpt flag: {t1 - t0:.2f} s (whole command, reading the mesh included); layers per level {r['layers']['nodes_per_level']}")
 print(f"  FlowSculpt apply: {t2 - t1:.2f} s whole command (read {r['seconds'].get('read', 0):.2f} s, cells+quality {r['seconds'].get('cells', 0):.2f} s, "
       f"ffd {s.get('ffd', 0):.3f} s, layers {s.get('layers', 0):.3f} s, springs {s.get('springs', 0):.2f} s "
-      f"({m['springs']['unknowns']} unknowns, {m['springs']['iterations']} CG iterations), optimise {s.get('optimise', 0):.2f} s, write {s.get('write', 0):.2f} s)")
+      f"({m['springs']['unknowns']} unknowns, {m['springs']['iterations']} CG iterations, {m['springs'].get('amg_levels', 0)} AMG levels; "
+      f"edges {s.get('springs_edges', 0):.2f} s, assemble {m['springs'].get('seconds', {}).get('assemble', 0):.2f} s, "
+      f"preconditioner {m['springs'].get('seconds', {}).get('preconditioner', 0):.2f} s, CG {m['springs'].get('seconds', {}).get('cg', 0):.2f} s), optimise {s.get('optimise', 0):.2f} s, write {s.get('write', 0):.2f} s)")
 o = m["optimiser"]
 print(f"  FlowSculpt quality: negative cells {m['after']['negative_cells']}, worst dRPI {m['after']['worst_delta_rpi']:.3g} "
       f"(springs alone {o['worst_delta_rpi_before']:.3g}, {o['flagged_before']} flagged nodes -> {o['flagged_after']}, "
