@@ -4,8 +4,10 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
+#include <stdexcept>
 
 namespace flowsculpt::morph {
 
@@ -35,11 +37,22 @@ double warpageOf(const Vec3* p, int n) {
     if (n != 4) return 0;
     Vec3 normal[4];
     for (int i = 0; i < 4; ++i) normal[i] = normalized(cross(p[(i + 1) % 4] - p[i], p[(i + 3) % 4] - p[i]));
-    double worst = 0;
+    // acos falls monotonically: the worst angle is the acos of the smallest cosine.
+    double least = 1;
     for (int i = 0; i < 4; ++i)
-        for (int j = i + 1; j < 4; ++j) worst = std::max(worst, std::acos(std::clamp(dot(normal[i], normal[j]), -1.0, 1.0)));
-    return worst;
+        for (int j = i + 1; j < 4; ++j) least = std::min(least, std::clamp(dot(normal[i], normal[j]), -1.0, 1.0));
+    return std::acos(least);
 }
+
+/// A standard shape's tetrahedra with their four faces as indices into the shape's distinct
+/// triangles, so each triangle's area is computed once per cell rather than once per
+/// tetrahedron that has it (56 triangles against 232 faces for a hex).
+constexpr std::size_t kMaxShapeTriangles = 256;
+
+struct ShapeTriangles {
+    std::vector<std::array<int, 3>> triangles;   ///< local nodes, in the order tetArea uses
+    std::vector<std::array<int, 4>> tetFaces;     ///< per tetrahedron of shapeTets
+};
 
 }  // namespace
 
@@ -62,6 +75,36 @@ const std::vector<std::array<int, 4>>& shapeTets(CellKind kind) {
 
 namespace {
 
+const ShapeTriangles& shapeTriangles(CellKind kind) {
+    auto build = [](CellKind k) {
+        ShapeTriangles st;
+        for (const auto& t : shapeTets(k)) {
+            // tetArea's faces of (a, b, c, d): (a,b,c), (a,b,d), (a,c,d), (b,c,d), each as
+            // cross(second - first, third - first); the same operands give the same bits.
+            const std::array<std::array<int, 3>, 4> tri = {{{t[0], t[1], t[2]}, {t[0], t[1], t[3]}, {t[0], t[2], t[3]}, {t[1], t[2], t[3]}}};
+            std::array<int, 4> ids{};
+            for (int f = 0; f < 4; ++f) {
+                auto it = std::find(st.triangles.begin(), st.triangles.end(), tri[std::size_t(f)]);
+                if (it == st.triangles.end()) it = st.triangles.insert(st.triangles.end(), tri[std::size_t(f)]);
+                ids[std::size_t(f)] = int(it - st.triangles.begin());
+            }
+            st.tetFaces.push_back(ids);
+        }
+        if (st.triangles.size() > kMaxShapeTriangles) throw std::logic_error("shape triangles: more than the buffer holds");
+        return st;
+    };
+    static const ShapeTriangles tet = build(CellKind::Tet), pyramid = build(CellKind::Pyramid), prism = build(CellKind::Prism),
+                                hex = build(CellKind::Hex), none;
+    switch (kind) {
+    case CellKind::Tet: return tet;
+    case CellKind::Pyramid: return pyramid;
+    case CellKind::Prism: return prism;
+    case CellKind::Hex: return hex;
+    case CellKind::Polyhedron: return none;
+    }
+    return none;
+}
+
 /// The metrics with node positions from `at(i)`.
 template <class At>
 CellMetrics evaluateWith(const VolumeMesh& mesh, const CellShapes& shapes, const CellFaces& faces, At&& at, std::int32_t c) {
@@ -77,8 +120,25 @@ CellMetrics evaluateWith(const VolumeMesh& mesh, const CellShapes& shapes, const
     const std::int32_t* nodes = shapes.cellNodes(c);
     const CellKind kind = shapes.kind[std::size_t(c)];
     if (kind != CellKind::Polyhedron) {
-        for (const auto& t : shapeTets(kind))
-            addTet(at(nodes[t[0]]), at(nodes[t[1]]), at(nodes[t[2]]), at(nodes[t[3]]));
+        const auto& tets = shapeTets(kind);
+        const ShapeTriangles& st = shapeTriangles(kind);
+        Vec3 p[8];
+        const int count = shapes.nodeCount(c);
+        for (int k = 0; k < count && k < 8; ++k) p[k] = at(nodes[k]);
+        double area[kMaxShapeTriangles];
+        for (std::size_t t = 0; t < st.triangles.size(); ++t) {
+            const auto& tr = st.triangles[t];
+            area[t] = length(cross(p[tr[1]] - p[tr[0]], p[tr[2]] - p[tr[0]]));
+        }
+        for (std::size_t t = 0; t < tets.size(); ++t) {
+            const auto& tt = tets[t];
+            const auto& f = st.tetFaces[t];
+            const double v = tetVolume(p[tt[0]], p[tt[1]], p[tt[2]], p[tt[3]]);
+            // Summed in tetArea's order, so the value is the same to the bit.
+            const double a = 0.5 * (area[f[0]] + area[f[1]] + area[f[2]] + area[f[3]]);
+            m.minTetVolume = std::min(m.minTetVolume, v);
+            m.rpi = std::min(m.rpi, a > 0 ? v * v / (a * a * a) : 0.0);
+        }
     } else {
         Vec3 centre;
         const int nn = shapes.nodeCount(c);

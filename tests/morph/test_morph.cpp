@@ -569,11 +569,15 @@ TEST_CASE("AMG preconditioner: exact solution, symmetric, iterations nearly inde
         Eigen::VectorXd x, xic;
         amgIterations.push_back(cgIterations<SmoothedAggregationAmg>(a, b, x));
         icIterations.push_back(cgIterations<Eigen::IncompleteCholesky<double>>(a, b, xic));
-        // The same solution as a direct solve.
-        Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> direct(a);
-        const Eigen::VectorXd exact = direct.solve(b);
         CAPTURE(n);
-        CHECK((x - exact).norm() <= 1e-7 * exact.norm());
+        // The same solution as a direct solve (on the two smaller grids: the direct solver's
+        // fill-in makes the largest slow), and as the incomplete-Cholesky CG's.
+        if (n <= 24) {
+            Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> direct(a);
+            const Eigen::VectorXd exact = direct.solve(b);
+            CHECK((x - exact).norm() <= 1e-7 * exact.norm());
+        }
+        CHECK((x - xic).norm() <= 1e-7 * xic.norm());
         SmoothedAggregationAmg amg(a);
         REQUIRE(amg.info() == Eigen::Success);
         const auto sizes = amg.levelSizes();
