@@ -59,13 +59,20 @@ void faceGeometry(const VolumeMesh& mesh, std::int64_t f, Vec3& area, Vec3& cent
 }
 
 void cellGeometry(const VolumeMesh& mesh, std::vector<double>& volume, std::vector<Vec3>& centroid) {
+    std::vector<Vec3> fa, fc;
+    cellGeometry(mesh, volume, centroid, fa, fc);
+}
+
+void cellGeometry(const VolumeMesh& mesh, std::vector<double>& volume, std::vector<Vec3>& centroid, std::vector<Vec3>& fa,
+                  std::vector<Vec3>& fc) {
     const std::size_t nc = std::size_t(mesh.cellCount);
     volume.assign(nc, 0.0);
     centroid.assign(nc, Vec3{});
     std::vector<Vec3> estimate(nc);
     std::vector<int> faces(nc, 0);
     const std::int64_t nf = mesh.faceCount(), ni = mesh.internalFaceCount();
-    std::vector<Vec3> fa(static_cast<std::size_t>(nf)), fc(static_cast<std::size_t>(nf));
+    fa.assign(static_cast<std::size_t>(nf), Vec3{});
+    fc.assign(static_cast<std::size_t>(nf), Vec3{});
     tbb::parallel_for(tbb::blocked_range<std::int64_t>(0, nf, 4096), [&](const auto& r) {
         for (std::int64_t f = r.begin(); f != r.end(); ++f) faceGeometry(mesh, f, fa[std::size_t(f)], fc[std::size_t(f)]);
     });

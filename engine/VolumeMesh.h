@@ -63,6 +63,9 @@ void faceGeometry(const VolumeMesh& mesh, std::int64_t f, Vec3& areaVector, Vec3
 
 /// Cell volumes and centroids (divergence theorem over the faces).
 void cellGeometry(const VolumeMesh& mesh, std::vector<double>& volume, std::vector<Vec3>& centroid);
+/// The same, also handing out every face's area vector and centroid (as faceGeometry gives them).
+void cellGeometry(const VolumeMesh& mesh, std::vector<double>& volume, std::vector<Vec3>& centroid, std::vector<Vec3>& faceArea,
+                  std::vector<Vec3>& faceCentre);
 
 /// What a quality / consistency check found (the properties tests and checkMesh look at).
 struct MeshCheck {

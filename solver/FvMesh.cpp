@@ -2,7 +2,11 @@
 
 #include "engine/Error.h"
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <map>
 
@@ -39,16 +43,17 @@ FvMesh::InternalFace makeInternal(const FvMesh& m, std::int32_t o, std::int32_t 
 FvMesh buildFvMesh(const VolumeMesh& mesh) {
     FvMesh m;
     m.cellCount = mesh.cellCount;
-    cellGeometry(mesh, m.volume, m.centre);
+    std::vector<Vec3> faceArea, faceCentre;  // faceGeometry of every face, computed once
+    cellGeometry(mesh, m.volume, m.centre, faceArea, faceCentre);
     for (std::int32_t c = 0; c < mesh.cellCount; ++c)
         if (!(m.volume[std::size_t(c)] > 0)) throw Error("solver: cell " + std::to_string(c) + " has a non-positive volume");
     const std::int64_t ni = mesh.internalFaceCount();
-    m.internal.reserve(std::size_t(ni));
-    for (std::int64_t f = 0; f < ni; ++f) {
-        Vec3 s, c;
-        faceGeometry(mesh, f, s, c);
-        m.internal.push_back(makeInternal(m, mesh.owner[std::size_t(f)], mesh.neighbour[std::size_t(f)], s, c, Vec3{}));
-    }
+    m.internal.resize(std::size_t(ni));
+    tbb::parallel_for(tbb::blocked_range<std::int64_t>(0, ni, 4096), [&](const tbb::blocked_range<std::int64_t>& r) {
+        for (std::int64_t f = r.begin(); f < r.end(); ++f)
+            m.internal[std::size_t(f)] = makeInternal(m, mesh.owner[std::size_t(f)], mesh.neighbour[std::size_t(f)], faceArea[std::size_t(f)],
+                                                      faceCentre[std::size_t(f)], Vec3{});
+    });
     std::map<std::string, int> done;
     for (std::size_t pi = 0; pi < mesh.patches.size(); ++pi) {
         const BoundaryPatch& p = mesh.patches[pi];
@@ -60,9 +65,9 @@ FvMesh buildFvMesh(const VolumeMesh& mesh) {
             done[p.name] = 1;
             const BoundaryPatch& q = mesh.patches[std::size_t(other)];
             for (std::int64_t k = 0; k < p.size; ++k) {
-                Vec3 sa, ca, sb, cb;
-                faceGeometry(mesh, p.start + k, sa, ca);
-                faceGeometry(mesh, q.start + k, sb, cb);
+                const Vec3& sa = faceArea[std::size_t(p.start + k)];
+                const Vec3& ca = faceCentre[std::size_t(p.start + k)];
+                const Vec3& cb = faceCentre[std::size_t(q.start + k)];
                 const Vec3 shift = ca - cb;  // moves the partner's cells next to this half
                 std::int32_t o = mesh.owner[std::size_t(p.start + k)], n = mesh.owner[std::size_t(q.start + k)];
                 m.internal.push_back(makeInternal(m, o, n, sa, ca, shift));
@@ -72,19 +77,26 @@ FvMesh buildFvMesh(const VolumeMesh& mesh) {
         FvMesh::Patch fp;
         fp.name = p.name;
         fp.type = p.type;
-        for (std::int64_t f = p.start; f < p.start + p.size; ++f) {
-            FvMesh::BoundaryFace b;
-            b.owner = mesh.owner[std::size_t(f)];
-            b.patch = int(m.patches.size());
-            faceGeometry(mesh, f, b.area, b.centre);
-            b.distance = std::fabs(dot(b.centre - m.centre[std::size_t(b.owner)], normalized(b.area)));
-            b.wallNormal = -normalized(b.area);
-            b.shearArea = length(b.area);
-            b.wallPoint = b.centre;
-            b.meshFace = f;
-            fp.faces.push_back(std::int32_t(m.boundary.size()));
-            m.boundary.push_back(b);
-        }
+        const std::size_t first = m.boundary.size();
+        m.boundary.resize(first + std::size_t(p.size));
+        fp.faces.resize(std::size_t(p.size));
+        const int patchIndex = int(m.patches.size());
+        tbb::parallel_for(tbb::blocked_range<std::int64_t>(0, p.size, 2048), [&](const tbb::blocked_range<std::int64_t>& r) {
+            for (std::int64_t k = r.begin(); k < r.end(); ++k) {
+                const std::int64_t f = p.start + k;
+                FvMesh::BoundaryFace& b = m.boundary[first + std::size_t(k)];
+                b.owner = mesh.owner[std::size_t(f)];
+                b.patch = patchIndex;
+                b.area = faceArea[std::size_t(f)];
+                b.centre = faceCentre[std::size_t(f)];
+                b.distance = std::fabs(dot(b.centre - m.centre[std::size_t(b.owner)], normalized(b.area)));
+                b.wallNormal = -normalized(b.area);
+                b.shearArea = length(b.area);
+                b.wallPoint = b.centre;
+                b.meshFace = f;
+                fp.faces[std::size_t(k)] = std::int32_t(first + std::size_t(k));
+            }
+        });
         m.patches.push_back(std::move(fp));
     }
     // Cell -> faces (CSR).
@@ -104,7 +116,9 @@ FvMesh buildFvMesh(const VolumeMesh& mesh) {
     for (std::size_t b = 0; b < m.boundary.size(); ++b) m.cellFaces[std::size_t(fill[std::size_t(m.boundary[b].owner)]++)] = ~std::int64_t(b);
     // Least-squares matrices (all faces, weight 1/|d|²).
     m.lsInverse.resize(std::size_t(m.cellCount));
-    for (std::int32_t c = 0; c < m.cellCount; ++c) {
+    std::atomic<std::int32_t> singular{-1};
+    tbb::parallel_for(tbb::blocked_range<std::int32_t>(0, m.cellCount, 2048), [&](const tbb::blocked_range<std::int32_t>& r) {
+    for (std::int32_t c = r.begin(); c < r.end(); ++c) {
         double a[9] = {0};
         for (std::int64_t k = m.cellFaceStart[std::size_t(c)]; k < m.cellFaceStart[std::size_t(c) + 1]; ++k) {
             const std::int64_t ref = m.cellFaces[std::size_t(k)];
@@ -117,7 +131,10 @@ FvMesh buildFvMesh(const VolumeMesh& mesh) {
         }
         const double det = a[0] * (a[4] * a[8] - a[5] * a[7]) - a[1] * (a[3] * a[8] - a[5] * a[6]) + a[2] * (a[3] * a[7] - a[4] * a[6]);
         auto& g = m.lsInverse[std::size_t(c)];
-        if (std::fabs(det) < 1e-300) throw Error("solver: cell " + std::to_string(c) + " has a singular least-squares gradient");
+        if (std::fabs(det) < 1e-300) {
+            singular = c;
+            continue;
+        }
         g[0] = (a[4] * a[8] - a[5] * a[7]) / det;
         g[1] = (a[2] * a[7] - a[1] * a[8]) / det;
         g[2] = (a[1] * a[5] - a[2] * a[4]) / det;
@@ -128,6 +145,8 @@ FvMesh buildFvMesh(const VolumeMesh& mesh) {
         g[7] = (a[1] * a[6] - a[0] * a[7]) / det;
         g[8] = (a[0] * a[4] - a[1] * a[3]) / det;
     }
+    });
+    if (singular >= 0) throw Error("solver: cell " + std::to_string(singular.load()) + " has a singular least-squares gradient");
     return m;
 }
 

@@ -214,8 +214,14 @@ void FlowWorker::loop() {
                 const OctreeMesh octree = buildOctreeMesh(*geometry, mesher_);
                 stages.mesh = secondsSince(t);
                 t = Clock::now();
-                solver::FvMesh fv = solver::buildFvMesh(fluidRegion(octree));
+                VolumeMesh region = fluidRegion(octree);
+                stages.region = secondsSince(t);
+                auto t1 = Clock::now();
+                solver::FvMesh fv = solver::buildFvMesh(region);
+                stages.fvMesh = secondsSince(t1);
+                t1 = Clock::now();
                 solver::applyImmersedWallDistances(fv, "wall", *geometry, periodicShifts(mesher_));
+                stages.wallDistances = secondsSince(t1);
                 stages.walls = secondsSince(t);
                 t = Clock::now();
                 auto newCells = std::make_shared<CellLocator>(fv.centre);

@@ -60,6 +60,7 @@ struct FlowSnapshot {
     /// mapping the old solution, first iteration.
     struct Stages {
         double wait = 0, mesh = 0, walls = 0, setup = 0, map = 0, firstIteration = 0;
+        double region = 0, fvMesh = 0, wallDistances = 0;  ///< the parts of `walls`
     } stages;
 };
 

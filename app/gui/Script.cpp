@@ -346,9 +346,10 @@ bool ScriptRunner::run(const ScriptCommand& c, Viewer& v, int& w, int& h, bool& 
                         snap ? snap->cellCount : 0, snap ? solver::statusName(snap->status) : "no field",
                         snap && !snap->message.empty() ? ": " : "", snap ? snap->message.c_str() : "");
             if (snap)
-                std::printf("flow: stages wait %.3f s, mesh %.3f s, walls %.3f s, set-up %.3f s, map %.3f s, first iteration %.3f s\n",
-                            snap->stages.wait, snap->stages.mesh, snap->stages.walls, snap->stages.setup, snap->stages.map,
-                            snap->stages.firstIteration);
+                std::printf("flow: stages wait %.3f s, mesh %.3f s, walls %.3f s (fluid region %.3f, FV mesh %.3f, wall distances %.3f), "
+                            "set-up %.3f s, map %.3f s, first iteration %.3f s\n",
+                            snap->stages.wait, snap->stages.mesh, snap->stages.walls, snap->stages.region, snap->stages.fvMesh,
+                            snap->stages.wallDistances, snap->stages.setup, snap->stages.map, snap->stages.firstIteration);
             std::fflush(stdout);
         } else {
             throw InputError(name_, lineRef(c.line), "print takes flow-timing");
