@@ -112,12 +112,13 @@ std::vector<std::string> prepareLayers(MorphMesh& m, std::vector<std::string> wa
     return walls;
 }
 
-MorphResult morphOnce(const MorphMesh& m, const FfdBox& box, const MorphSettings& settings, const LayerFlags* layers) {
+MorphResult morphOnce(const MorphMesh& m, const FfdBox& box, const MorphSettings& settings, const LayerFlags* layers, Progress* progress) {
     if (!layers) layers = &m.layers;
     MorphResult r;
     MorphSettings s = settings;
     s.originalQuality = &m.original;
-    r.points = morphPoints(m.mesh, m.shapes, m.faces, layers->root.empty() ? nullptr : layers, box, s, r.report);
+    r.points = morphPoints(m.mesh, m.shapes, m.faces, layers->root.empty() ? nullptr : layers, box, s, r.report, progress);
+    progress::checkCancelled(progress);
     const auto t0 = std::chrono::steady_clock::now();
     r.quality = meshQuality(m.mesh, m.shapes, m.faces, r.points);
     r.delta = deltaRpi(m.original.rpi, r.quality.rpi);

@@ -49,7 +49,7 @@ struct MorphResult {
 /// One morph of the mesh (the topology is shared, the points are new).
 /// @param layers the layers to use instead of m.layers (flagged elsewhere), or null
 MorphResult morphOnce(const MorphMesh& m, const morph::FfdBox& box, const morph::MorphSettings& settings,
-                      const morph::LayerFlags* layers = nullptr);
+                      const morph::LayerFlags* layers = nullptr, Progress* progress = nullptr);
 
 /// Cell counts, negative cells, worst values and the ten worst cells (with ΔRPI when given).
 nlohmann::json qualitySummary(const VolumeMesh& mesh, const morph::CellShapes& shapes, const morph::MeshQuality& q,

@@ -31,7 +31,7 @@ bool isSlidingPatch(const BoundaryPatch& p) { return p.type == "symmetry" || p.t
 }  // namespace
 
 std::vector<Vec3> morphPoints(const VolumeMesh& mesh, const CellShapes& shapes, const CellFaces& faces, const LayerFlags* layers,
-                              const FfdBox& box, const MorphSettings& settings, MorphReport& report) {
+                              const FfdBox& box, const MorphSettings& settings, MorphReport& report, Progress* progress) {
     auto t = Clock::now();
     auto stage = [&](const char* name) {
         const auto now = Clock::now();
@@ -148,7 +148,8 @@ std::vector<Vec3> morphPoints(const VolumeMesh& mesh, const CellShapes& shapes, 
     const auto edgesStart = std::chrono::steady_clock::now();
     const auto edges = meshEdges(mesh);
     report.seconds["springs_edges"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - edgesStart).count();
-    report.springs = solveSprings(mesh, edges, problem, 1e-10, settings.stiffnessExponent);
+    progress::stage(progress, "springs");
+    report.springs = solveSprings(mesh, edges, problem, 1e-10, settings.stiffnessExponent, progress);
     report.springUnknowns = report.springs.unknowns;
     for (std::size_t n = 0; n < nn; ++n) points[n] = mesh.points[n] + problem.displacement[n];
     stage("springs");
@@ -162,7 +163,8 @@ std::vector<Vec3> morphPoints(const VolumeMesh& mesh, const CellShapes& shapes, 
             movable[n] = role[n] == Interior || role[n] == Sliding;
             if (role[n] == Sliding) slide[n] = planes[n];
         }
-        report.optimiser = optimiseQuality(mesh, shapes, faces, original, movable, slide, points, settings.optimiser);
+        progress::stage(progress, "quality optimiser");
+        report.optimiser = optimiseQuality(mesh, shapes, faces, original, movable, slide, points, settings.optimiser, progress);
         stage("optimise");
     }
     return points;

@@ -39,7 +39,8 @@ struct MorphReport {
 
 /// Morphs the mesh's points; the topology is unchanged.
 /// @param layers flagged layers (may be null: no layer nodes)
+/// @param progress stages and cancel (a cancel throws CancelledError)
 std::vector<Vec3> morphPoints(const VolumeMesh& mesh, const CellShapes& shapes, const CellFaces& faces, const LayerFlags* layers,
-                              const FfdBox& box, const MorphSettings& settings, MorphReport& report);
+                              const FfdBox& box, const MorphSettings& settings, MorphReport& report, Progress* progress = nullptr);
 
 }  // namespace flowsculpt::morph

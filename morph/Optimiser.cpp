@@ -157,7 +157,7 @@ struct Workspace {
 
 OptimiserReport optimiseQuality(const VolumeMesh& mesh, const CellShapes& shapes, const CellFaces& faces, const MeshQuality& original,
                                 const std::vector<char>& movable, const std::vector<std::vector<Vec3>>& slideNormals,
-                                std::vector<Vec3>& points, const OptimiserSettings& settings) {
+                                std::vector<Vec3>& points, const OptimiserSettings& settings, const Progress* progress) {
     const auto started = std::chrono::steady_clock::now();
     Workspace w(mesh, shapes, faces, original, movable, slideNormals, points);
     w.target = settings.targetDeltaRpi;
@@ -179,7 +179,9 @@ OptimiserReport optimiseQuality(const VolumeMesh& mesh, const CellShapes& shapes
         record("negative", pass, std::int64_t(nodes.size()));
         if (nodes.empty() || w.negativeCells() == 0) break;
         bool improved = false;
-        for (std::int32_t n : nodes) {
+        for (std::size_t k = 0; k < nodes.size(); ++k) {
+            if (k % 256 == 0) progress::checkCancelled(progress);
+            const std::int32_t n = nodes[k];
             // Best = the largest smallest-tetrahedron volume around the node, relative to each
             // cell's original, so fixing one cell never crushes another.
             double bestRelative = w.evaluate(n, points[std::size_t(n)], 1.0).relative;
@@ -216,6 +218,7 @@ OptimiserReport optimiseQuality(const VolumeMesh& mesh, const CellShapes& shapes
     };
     int sinceBest = 0, previousMode = 0;
     for (int step = 0; step < settings.maxSteps; ++step) {
+        progress::checkCancelled(progress);
         std::vector<std::int32_t> nodes = w.flagged(badRpi);
         record("tabu", step, std::int64_t(nodes.size()));
         if (nodes.empty()) break;

@@ -14,6 +14,7 @@
 //     previous worst and the search restarts. Deterministic for a given seed.
 #pragma once
 
+#include "engine/Progress.h"
 #include "engine/VolumeMesh.h"
 #include "morph/CellShapes.h"
 #include "morph/Quality.h"
@@ -55,8 +56,9 @@ struct OptimiserReport {
 /// Repairs `points` in place. Only nodes with `movable` set move (not wall nodes, not fixed
 /// boundaries); `slideNormals` (per node, may be empty) keeps symmetry nodes in their plane.
 /// @param original per-cell quality of the mesh before the morph (RPI, smallest tet volumes)
+/// @param progress asked between steps; a cancel throws CancelledError (points then hold a partial repair)
 OptimiserReport optimiseQuality(const VolumeMesh& mesh, const CellShapes& shapes, const CellFaces& faces, const MeshQuality& original,
                                 const std::vector<char>& movable, const std::vector<std::vector<Vec3>>& slideNormals,
-                                std::vector<Vec3>& points, const OptimiserSettings& settings = {});
+                                std::vector<Vec3>& points, const OptimiserSettings& settings = {}, const Progress* progress = nullptr);
 
 }  // namespace flowsculpt::morph

@@ -53,7 +53,7 @@ namespace {
 /// iteration count hardly grows with the mesh, where incomplete Cholesky's grows with its
 /// diameter); incomplete Cholesky if the hierarchy cannot be built.
 std::vector<Eigen::VectorXd> solveSpd(const std::vector<Eigen::Triplet<double>>& triplets, const std::vector<Eigen::VectorXd>& rhs,
-                                      double tolerance, SpringReport& report) {
+                                      double tolerance, SpringReport& report, const Progress* progress) {
     using Clock = std::chrono::steady_clock;
     auto seconds = [](Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); };
     const auto t0 = Clock::now();
@@ -68,11 +68,13 @@ std::vector<Eigen::VectorXd> solveSpd(const std::vector<Eigen::Triplet<double>>&
         Eigen::ConjugateGradient<Eigen::SparseMatrix<double>, Eigen::Lower | Eigen::Upper, SmoothedAggregationAmg> cg;
         cg.setTolerance(tolerance);
         cg.setMaxIterations(maxIterations);
+        progress::checkCancelled(progress);
         cg.compute(K);
         const auto t2 = Clock::now();
         report.preconditionerSeconds += seconds(t1, t2);
         bool ok = cg.preconditioner().info() == Eigen::Success;
         for (std::size_t r = 0; r < rhs.size() && ok; ++r) {
+            progress::checkCancelled(progress);
             out[r] = cg.solve(rhs[r]);
             report.iterations = std::max(report.iterations, int(cg.iterations()));
             report.error = std::max(report.error, cg.error());
@@ -105,7 +107,7 @@ std::vector<Eigen::VectorXd> solveSpd(const std::vector<Eigen::Triplet<double>>&
 /// The springs with every sliding plane axis-aligned: per component c, the unknowns are the
 /// free nodes and the sliding nodes whose planes do not have normal c (those hold c at 0).
 SpringReport solveSpringsByComponent(const VolumeMesh& mesh, const std::vector<std::array<std::int32_t, 2>>& edges, SpringProblem& problem,
-                                     double tolerance, double stiffnessExponent) {
+                                     double tolerance, double stiffnessExponent, const Progress* progress) {
     const std::size_t nn = mesh.points.size();
     std::vector<double> k(edges.size());
     for (std::size_t e = 0; e < edges.size(); ++e) {
@@ -177,7 +179,7 @@ SpringReport solveSpringsByComponent(const VolumeMesh& mesh, const std::vector<s
             if (rhs[m].squaredNorm() > 0) active.push_back(members[m]), activeRhs.push_back(std::move(rhs[m]));
         if (active.empty()) continue;
         SpringReport& part = parts[std::size_t(g)];
-        const std::vector<Eigen::VectorXd> q = solveSpd(triplets, activeRhs, tolerance, part);
+        const std::vector<Eigen::VectorXd> q = solveSpd(triplets, activeRhs, tolerance, part, progress);
         for (std::size_t m = 0; m < active.size(); ++m)
             for (std::int64_t i = 0; i < unknowns; ++i) solved[std::size_t(active[m])][std::size_t(i)] = q[m][i];
     }
@@ -203,7 +205,7 @@ SpringReport solveSpringsByComponent(const VolumeMesh& mesh, const std::vector<s
 }  // namespace
 
 SpringReport solveSprings(const VolumeMesh& mesh, const std::vector<std::array<std::int32_t, 2>>& edges, SpringProblem& problem,
-                          double tolerance, double stiffnessExponent) {
+                          double tolerance, double stiffnessExponent, const Progress* progress) {
     const std::size_t nn = mesh.points.size();
     if (problem.motion.size() != nn || problem.displacement.size() != nn) throw Error("springs: problem size does not match the mesh");
     problem.planes.resize(nn);
@@ -214,7 +216,7 @@ SpringReport solveSprings(const VolumeMesh& mesh, const std::vector<std::array<s
         if (problem.motion[i] == NodeMotion::Sliding)
             for (const Vec3& n : problem.planes[i])
                 axisAligned = axisAligned && std::max({std::fabs(n.x), std::fabs(n.y), std::fabs(n.z)}) > 1 - 1e-12;
-    if (axisAligned) return solveSpringsByComponent(mesh, edges, problem, tolerance, stiffnessExponent);
+    if (axisAligned) return solveSpringsByComponent(mesh, edges, problem, tolerance, stiffnessExponent, progress);
     // Reduced unknowns: 3 per free node, 3 - (independent plane normals) per sliding node,
     // each expressed in an orthonormal basis of the allowed directions.
     std::vector<std::int64_t> first(nn, -1);
@@ -286,7 +288,7 @@ SpringReport solveSprings(const VolumeMesh& mesh, const std::vector<std::array<s
             if (problem.motion[i] != NodeMotion::Prescribed) problem.displacement[i] = Vec3{};
         return report;
     }
-    const Eigen::VectorXd q = solveSpd(triplets, {rhs}, tolerance, report).front();
+    const Eigen::VectorXd q = solveSpd(triplets, {rhs}, tolerance, report, progress).front();
     for (std::size_t i = 0; i < nn; ++i) {
         if (problem.motion[i] == NodeMotion::Prescribed) continue;
         Vec3 d;

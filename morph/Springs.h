@@ -5,6 +5,7 @@
 // gradients preconditioned by smoothed-aggregation AMG) rather than by Jacobi sweeps.
 #pragma once
 
+#include "engine/Progress.h"
 #include "engine/VolumeMesh.h"
 
 #include <vector>
@@ -38,9 +39,10 @@ std::vector<std::array<std::int32_t, 2>> meshEdges(const VolumeMesh& mesh);
 
 /// Solves for the free and sliding displacements in place.
 /// @param tolerance relative residual of the conjugate gradients
+/// @param progress asked before each preconditioner set-up and each solve (a cancel throws CancelledError)
 /// @param stiffnessExponent spring stiffness = length^-exponent (1: Batina's springs; 2 makes
 ///        the small cells near a wall stiffer still, so they move more rigidly)
 SpringReport solveSprings(const VolumeMesh& mesh, const std::vector<std::array<std::int32_t, 2>>& edges, SpringProblem& problem,
-                          double tolerance = 1e-10, double stiffnessExponent = 1.0);
+                          double tolerance = 1e-10, double stiffnessExponent = 1.0, const Progress* progress = nullptr);
 
 }  // namespace flowsculpt::morph

@@ -240,6 +240,7 @@ void morphPanel(Viewer& v, PanelState& s) {
     if (ImGui::Button("Morph now", ImVec2(-1, 0))) v.runMorph();
     if (v.busy()) {
         ImGui::TextWrapped("%s", v.job.stage().c_str());
+        if (ImGui::Button("Cancel")) v.job.cancel();
     } else if (m->result) {
         const app::MorphResult& r = *m->result;
         const morph::OptimiserReport& op = r.report.optimiser;

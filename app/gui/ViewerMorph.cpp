@@ -195,8 +195,8 @@ void Viewer::startMorphJob() {
             p.stage("flagging the viscous layers");
             *layers = morph::flagLayers(mesh->mesh, mesh->shapes, settings.walls, levels);
         }
-        p.stage("FFD, layers, springs, optimiser");
-        *result = app::morphOnce(*mesh, box, settings, needLayers ? layers.get() : nullptr);
+        p.stage("FFD and layers");
+        *result = app::morphOnce(*mesh, box, settings, needLayers ? layers.get() : nullptr, &p);
     }, [this, result, layers, needLayers, version] {
         if (!morph_) return;
         if (needLayers) {

@@ -264,6 +264,24 @@ TEST_CASE("morph view: open a mesh and an FFD file, drag a control point, the mo
     CHECK(m.resultVersion == m.boxVersion);
 }
 
+TEST_CASE("morph view: a running morph can be cancelled; the next one runs", "[morph-view][jobs]") {
+    MorphFixture f;
+    Viewer& v = f.viewer;
+    v.open(f.mesh, true);
+    REQUIRE(v.morph());
+    v.openFfd(kMorphData + "blade_fillet.toml");  // starts the morph in the background
+    CHECK(v.busy());
+    v.job.cancel();
+    v.waitForJob();
+    CHECK_FALSE(v.busy());
+    CHECK(f.lastError().find("cancelled") != std::string::npos);
+    CHECK_FALSE(v.morph()->result);
+    v.runMorph(true);
+    REQUIRE(v.morph()->result);
+    CHECK(v.morph()->result->quality.negativeCells == 0);
+    CHECK(v.morph()->resultVersion == v.morph()->boxVersion);
+}
+
 TEST_CASE("morph view: wrong order, bad files and bad values become messages", "[morph-view][errors]") {
     MorphFixture f;
     Viewer& v = f.viewer;
