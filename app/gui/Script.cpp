@@ -351,8 +351,13 @@ bool ScriptRunner::run(const ScriptCommand& c, Viewer& v, int& w, int& h, bool& 
                             snap->stages.wait, snap->stages.mesh, snap->stages.walls, snap->stages.region, snap->stages.fvMesh,
                             snap->stages.wallDistances, snap->stages.setup, snap->stages.map, snap->stages.firstIteration);
             std::fflush(stdout);
+        } else if (c.words[1] == "messages") {
+            // The messages since the last print (the morph's timings and results among them).
+            for (; printedMessages_ < v.messages.size(); ++printedMessages_)
+                std::printf("message: %s\n", v.messages[printedMessages_].text.c_str());
+            std::fflush(stdout);
         } else {
-            throw InputError(name_, lineRef(c.line), "print takes flow-timing");
+            throw InputError(name_, lineRef(c.line), "print takes flow-timing or messages");
         }
         return true;
     }

@@ -15,7 +15,7 @@
 //   expect errors N | expect hit | expect flow-iterations N    echo TEXT | quit
 //   colour plain|distance|pressure   slice-field distance|speed|ux|uy|uz|pressure
 //   flow run|pause|reset   wait-flow N (a field of the current geometry after N iterations)
-//   print flow-timing
+//   print flow-timing | print messages (those since the last print)
 //   mode morph   morph select I J K | delta DX DY DZ | lattice L M N | run | optimise-seconds S
 //                | export DIR [fluent,vtu,openfoam] | save-ffd PATH    (open MESH.msh, then open FFD.toml)
 //   expect morph-negative N | expect morph-worst-below X | expect morph-moved N
@@ -78,6 +78,7 @@ private:
     int waitFlow_ = 0;
     std::string windowShot_;
     std::vector<double> frameTimes_;
+    std::size_t printedMessages_ = 0;
 };
 
 }  // namespace flowsculpt::gui

@@ -25,10 +25,18 @@ std::string describeResult(const app::MorphResult& r) {
     const morph::OptimiserReport& op = r.report.optimiser;
     double worst = 0;
     for (double d : r.delta) worst = std::max(worst, d);
-    char buf[256];
-    std::snprintf(buf, sizeof buf, "morphed: %lld wall nodes moved, negative cells %lld -> %lld, worst dRPI %.3g (springs alone %.3g)",
-                  static_cast<long long>(r.report.wallNodesMoved), static_cast<long long>(op.negativeBefore),
-                  static_cast<long long>(r.quality.negativeCells), worst, op.worstDeltaRpiBefore);
+    double total = 0;
+    for (const auto& [stage, seconds] : r.report.seconds) total += seconds;
+    auto stageSeconds = [&](const char* name) {
+        const auto it = r.report.seconds.find(name);
+        return it == r.report.seconds.end() ? 0.0 : it->second;
+    };
+    char buf[320];
+    std::snprintf(buf, sizeof buf,
+                  "morphed in %.2f s (springs %.2f s, optimiser %.2f s): %lld wall nodes moved, negative cells %lld -> %lld, worst dRPI %.3g "
+                  "(springs alone %.3g)",
+                  total, stageSeconds("springs"), stageSeconds("optimise"), static_cast<long long>(r.report.wallNodesMoved),
+                  static_cast<long long>(op.negativeBefore), static_cast<long long>(r.quality.negativeCells), worst, op.worstDeltaRpiBefore);
     return buf;
 }
 
