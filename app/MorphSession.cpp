@@ -120,7 +120,12 @@ MorphResult morphOnce(const MorphMesh& m, const FfdBox& box, const MorphSettings
     r.points = morphPoints(m.mesh, m.shapes, m.faces, layers->root.empty() ? nullptr : layers, box, s, r.report, progress);
     progress::checkCancelled(progress);
     const auto t0 = std::chrono::steady_clock::now();
-    r.quality = meshQuality(m.mesh, m.shapes, m.faces, r.points);
+    if (r.report.hasQuality) {
+        r.quality = std::move(r.report.quality);
+        r.report.hasQuality = false;
+    } else {
+        r.quality = meshQuality(m.mesh, m.shapes, m.faces, r.points);
+    }
     r.delta = deltaRpi(m.original.rpi, r.quality.rpi);
     r.report.seconds["quality"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     return r;

@@ -164,7 +164,8 @@ std::vector<Vec3> morphPoints(const VolumeMesh& mesh, const CellShapes& shapes, 
             if (role[n] == Sliding) slide[n] = planes[n];
         }
         progress::stage(progress, "quality optimiser");
-        report.optimiser = optimiseQuality(mesh, shapes, faces, original, movable, slide, points, settings.optimiser, progress);
+        report.optimiser = optimiseQuality(mesh, shapes, faces, original, movable, slide, points, settings.optimiser, progress, &report.quality);
+        report.hasQuality = true;
         stage("optimise");
     }
     return points;

@@ -35,6 +35,9 @@ struct MorphReport {
     SpringReport springs;
     OptimiserReport optimiser;
     std::map<std::string, double> seconds;
+    /// The morphed points' quality when the optimiser ran (it has it); else empty.
+    MeshQuality quality;
+    bool hasQuality = false;
 };
 
 /// Morphs the mesh's points; the topology is unchanged.

@@ -157,7 +157,8 @@ struct Workspace {
 
 OptimiserReport optimiseQuality(const VolumeMesh& mesh, const CellShapes& shapes, const CellFaces& faces, const MeshQuality& original,
                                 const std::vector<char>& movable, const std::vector<std::vector<Vec3>>& slideNormals,
-                                std::vector<Vec3>& points, const OptimiserSettings& settings, const Progress* progress) {
+                                std::vector<Vec3>& points, const OptimiserSettings& settings, const Progress* progress,
+                                MeshQuality* finalQuality) {
     const auto started = std::chrono::steady_clock::now();
     Workspace w(mesh, shapes, faces, original, movable, slideNormals, points);
     w.target = settings.targetDeltaRpi;
@@ -295,6 +296,16 @@ OptimiserReport optimiseQuality(const VolumeMesh& mesh, const CellShapes& shapes
     report.negativeAfter = w.negativeCells();
     report.worstDeltaRpiAfter = w.worstDeltaRpi();
     report.flaggedAfter = std::int64_t(w.flagged(badRpi).size());
+    if (finalQuality) {
+        // Kept current cell by cell through every move: the same as measuring the points again.
+        *finalQuality = std::move(w.q);
+        finalQuality->negativeCells = 0;
+        finalQuality->worstWarpage = 0;
+        for (std::size_t c = 0; c < finalQuality->rpi.size(); ++c) {
+            finalQuality->negativeCells += finalQuality->minTetVolume[c] <= 0;
+            finalQuality->worstWarpage = std::max(finalQuality->worstWarpage, finalQuality->warpage[c]);
+        }
+    }
     return report;
 }
 

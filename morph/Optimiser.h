@@ -56,9 +56,11 @@ struct OptimiserReport {
 /// Repairs `points` in place. Only nodes with `movable` set move (not wall nodes, not fixed
 /// boundaries); `slideNormals` (per node, may be empty) keeps symmetry nodes in their plane.
 /// @param original per-cell quality of the mesh before the morph (RPI, smallest tet volumes)
+/// @param finalQuality receives the quality of the returned points (what meshQuality would give)
 /// @param progress asked between steps; a cancel throws CancelledError (points then hold a partial repair)
 OptimiserReport optimiseQuality(const VolumeMesh& mesh, const CellShapes& shapes, const CellFaces& faces, const MeshQuality& original,
                                 const std::vector<char>& movable, const std::vector<std::vector<Vec3>>& slideNormals,
-                                std::vector<Vec3>& points, const OptimiserSettings& settings = {}, const Progress* progress = nullptr);
+                                std::vector<Vec3>& points, const OptimiserSettings& settings = {}, const Progress* progress = nullptr,
+                                MeshQuality* finalQuality = nullptr);
 
 }  // namespace flowsculpt::morph

@@ -231,6 +231,13 @@ TEST_CASE("morph: identity FFD leaves the mesh bit for bit; a bump morphs with l
         double worst = 0;
         for (double d : deltaRpi(original.rpi, q.rpi)) worst = std::max(worst, d);
         CHECK(worst == Approx(r1.optimiser.worstDeltaRpiAfter));
+        // The quality the optimiser hands out is the points' own, to the bit.
+        REQUIRE(r1.hasQuality);
+        CHECK(r1.quality.rpi == q.rpi);
+        CHECK(r1.quality.minTetVolume == q.minTetVolume);
+        CHECK(r1.quality.warpage == q.warpage);
+        CHECK(r1.quality.negativeCells == q.negativeCells);
+        CHECK(r1.quality.worstWarpage == q.worstWarpage);
 
         // Stiffer small cells (stiffness length^-3 instead of Batina's 1/length) keep the
         // graded cells near the wall more rigid: the springs alone leave a better worst cell.
