@@ -103,7 +103,7 @@ void runMesh(const MeshOptions& options, Progress* progress) {
         report["snap"] = {{"wall_nodes", snap.wallNodes}, {"limited_nodes", snap.limitedNodes},
                           {"distance_before", {{"mean", snap.meanDistanceBefore}, {"max", snap.maxDistanceBefore}}},
                           {"distance_after", {{"mean", snap.meanDistanceAfter}, {"max", snap.maxDistanceAfter}}},
-                          {"negative_cells_after_snap", snap.negativeAfterSnap}, {"scaled_back_nodes", snap.scaledBackNodes}, {"negative_cells_after_repair", o.negativeAfter},
+                          {"negative_cells_after_snap", snap.negativeAfterSnap}, {"scaled_back_nodes", snap.scaledBackNodes}, {"skewed_faces_after_snap", snap.skewedAfterSnap}, {"skewed_faces", snap.skewedFaces}, {"max_skewness", snap.maxSkewness}, {"negative_cells_after_repair", o.negativeAfter},
                           {"worst_delta_rpi_after_repair", std::isfinite(o.worstDeltaRpiAfter) ? o.worstDeltaRpiAfter : 1e300},
                           {"optimiser_steps", o.steps.size()}};
     }

@@ -214,6 +214,40 @@ std::vector<double> deltaRpi(const std::vector<double>& original, const std::vec
     return d;
 }
 
+std::vector<double> faceSkewness(const VolumeMesh& mesh) {
+    std::vector<double> volume;
+    std::vector<Vec3> centre, area, faceCentre;
+    cellGeometry(mesh, volume, centre, area, faceCentre);
+    const std::int64_t nf = mesh.faceCount(), ni = mesh.internalFaceCount();
+    std::vector<double> skew(static_cast<std::size_t>(nf), 0.0);
+    std::vector<char> cyclic(static_cast<std::size_t>(nf), 0);
+    for (const BoundaryPatch& p : mesh.patches)
+        if (p.type == "cyclic")
+            for (std::int64_t f = p.start; f < p.start + p.size; ++f) cyclic[std::size_t(f)] = 1;
+    constexpr double tiny = 1e-150;
+    tbb::parallel_for(tbb::blocked_range<std::int64_t>(0, nf, 4096), [&](const tbb::blocked_range<std::int64_t>& r) {
+        for (std::int64_t f = r.begin(); f < r.end(); ++f) {
+            if (cyclic[std::size_t(f)]) continue;
+            const Vec3& s = area[std::size_t(f)];
+            const Vec3& cf = faceCentre[std::size_t(f)];
+            const Vec3 cpf = cf - centre[std::size_t(mesh.owner[std::size_t(f)])];
+            Vec3 d;
+            if (f < ni) d = centre[std::size_t(mesh.neighbour[std::size_t(f)])] - centre[std::size_t(mesh.owner[std::size_t(f)])];
+            else {
+                const Vec3 n = normalized(s);
+                d = dot(n, cpf) * n;
+            }
+            const Vec3 sv = cpf - (dot(s, cpf) / (dot(s, d) + tiny)) * d;
+            const Vec3 svHat = sv / (length(sv) + tiny);
+            double fd = 0.2 * length(d) + tiny;
+            const std::int32_t* p = mesh.face(f);
+            for (int k = 0; k < mesh.facePointCount(f); ++k) fd = std::max(fd, std::fabs(dot(svHat, mesh.points[std::size_t(p[k])] - cf)));
+            skew[std::size_t(f)] = length(sv) / fd;
+        }
+    });
+    return skew;
+}
+
 std::vector<double> nodeWorst(const CellShapes& shapes, const std::vector<double>& cellValues, bool largestIsWorst) {
     const std::size_t nn = shapes.cellOffsets.size() - 1;
     std::vector<double> out(nn, 0.0);

@@ -47,6 +47,13 @@ MeshQuality meshQuality(const VolumeMesh& mesh, const CellShapes& shapes, const 
 double deltaRpi(double original, double morphed);
 std::vector<double> deltaRpi(const std::vector<double>& original, const std::vector<double>& morphed);
 
+/// Face skewness as OpenFOAM's checkMesh measures it (primitiveMeshTools::faceSkewness): the
+/// distance from the face centre to where the line between the cell centres (for a boundary
+/// face: the owner centre along the face normal) meets the face plane, over the larger of 0.2 |d|
+/// and the face's extent in that direction. checkMesh calls faces above 4 highly skew.
+/// Cyclic faces are left at 0 (checkMesh couples them across the pair).
+std::vector<double> faceSkewness(const VolumeMesh& mesh);
+
 /// Node values from cell values: the worst of the cells around each node (largest when
 /// `largestIsWorst`, else smallest).
 std::vector<double> nodeWorst(const CellShapes& shapes, const std::vector<double>& cellValues, bool largestIsWorst);

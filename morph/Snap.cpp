@@ -82,8 +82,9 @@ SnapReport snapToSurface(VolumeMesh& mesh, const LevelSet& geometry, const SnapS
         x[i] = mesh.points[n];
     }
     // Repair, and where the optimiser cannot (cells whose nodes are all on the wall), scale
-    // back as snappyHexMesh does: the wall nodes of inverted cells go half way back to their
-    // castellated place; repeat until no cell is inverted.
+    // back as snappyHexMesh does: the wall nodes of inverted cells, and of cells beside a face
+    // that checkMesh would call highly skew, go half way back to their castellated place;
+    // repeat until no cell is inverted or skewed.
     std::vector<char> movable(nn, 0);
     for (std::size_t n = 0; n < nn; ++n) movable[n] = !onBoundary[n];
     {
@@ -97,10 +98,21 @@ SnapReport snapToSurface(VolumeMesh& mesh, const LevelSet& geometry, const SnapS
                 optimiseQuality(mesh, shapes, faces, castellated, movable, {}, mesh.points, quick);
                 q = meshQuality(mesh, shapes, faces, mesh.points);
             }
-            if (q.negativeCells == 0) break;
+            std::vector<char> bad(std::size_t(mesh.cellCount), 0);
+            std::int64_t badCells = 0;
+            for (std::int32_t c = 0; c < mesh.cellCount; ++c) bad[std::size_t(c)] = q.minTetVolume[std::size_t(c)] <= 0;
+            const std::vector<double> skew = faceSkewness(mesh);
+            for (std::int64_t f = 0; f < mesh.faceCount(); ++f) {
+                if (!(skew[std::size_t(f)] > settings.maxSkewness)) continue;
+                bad[std::size_t(mesh.owner[std::size_t(f)])] = 1;
+                if (f < mesh.internalFaceCount()) bad[std::size_t(mesh.neighbour[std::size_t(f)])] = 1;
+            }
+            for (char b : bad) badCells += b;
+            if (round == 0) report.skewedAfterSnap = std::int64_t(std::count_if(skew.begin(), skew.end(), [&](double s) { return s > settings.maxSkewness; }));
+            if (badCells == 0) break;
             std::vector<char> back(nn, 0);
             for (std::int32_t c = 0; c < mesh.cellCount; ++c)
-                if (q.minTetVolume[std::size_t(c)] <= 0)
+                if (bad[std::size_t(c)])
                     for (int k = 0; k < shapes.nodeCount(c); ++k) back[std::size_t(shapes.cellNodes(c)[k])] = 1;
             for (std::size_t i = 0; i < nodes.size(); ++i) {
                 const std::size_t n = std::size_t(nodes[i]);
@@ -119,6 +131,9 @@ SnapReport snapToSurface(VolumeMesh& mesh, const LevelSet& geometry, const SnapS
     if (settings.optimise) {
         report.optimiser = optimiseQuality(mesh, shapes, faces, castellated, movable, {}, mesh.points, settings.optimiser);
     }
+    const std::vector<double> skew = faceSkewness(mesh);
+    report.skewedFaces = std::int64_t(std::count_if(skew.begin(), skew.end(), [&](double s) { return s > settings.maxSkewness; }));
+    report.maxSkewness = skew.empty() ? 0.0 : *std::max_element(skew.begin(), skew.end());
     return report;
 }
 

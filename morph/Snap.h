@@ -23,6 +23,7 @@ struct SnapSettings {
     std::string wallPatch = "wall";
     double maxFraction = 0.7;  ///< largest move as a fraction of the node's shortest edge
     int newtonSteps = 3;
+    double maxSkewness = 3.5;  ///< faces above this (checkMesh's limit is 4) scale their cells' wall nodes back
     bool optimise = true;
     OptimiserSettings optimiser = limited();
 
@@ -41,6 +42,9 @@ struct SnapReport {
     double meanDistanceAfter = 0, maxDistanceAfter = 0;
     std::int64_t negativeAfterSnap = 0;  ///< inverted cells right after the full snap
     std::int64_t scaledBackNodes = 0;    ///< wall nodes moved back part way to keep cells valid
+    std::int64_t skewedAfterSnap = 0;    ///< faces above maxSkewness right after the snap (and the first repair)
+    std::int64_t skewedFaces = 0;        ///< faces above maxSkewness in the end
+    double maxSkewness = 0;              ///< worst face skewness in the end (checkMesh's measure)
     OptimiserReport optimiser;
 };
 

@@ -274,6 +274,12 @@ TEST_CASE("morph: identity FFD leaves the mesh bit for bit; a bump morphs with l
                 CHECK(log.find("hexahedra:     960") != std::string::npos);
                 CHECK(log.find("negative volume") == std::string::npos);
                 CHECK(log.find("Zero or negative cell volume") == std::string::npos);
+                // Our face skewness is checkMesh's: the same worst value.
+                const auto at = log.find("Max skewness = ");
+                REQUIRE(at != std::string::npos);
+                const double theirs = std::stod(log.substr(at + 15, 30));
+                const std::vector<double> ours = faceSkewness(morphed);
+                CHECK_THAT(*std::max_element(ours.begin(), ours.end()), test::Near(theirs, 1e-9, 1e-6));
             }
         }
     }
@@ -469,7 +475,7 @@ TEST_CASE("OpenFOAM's airFoil2D tutorial mesh: layers flagged, bent, still two-d
     }
 }
 
-TEST_CASE("snapped export: a sphere's castellated wall snapped onto the surface, cells repaired, checkMesh finds no negative volume",
+TEST_CASE("snapped export: a sphere's castellated wall snapped onto the surface, cells repaired, checkMesh passes",
           "[morph][snap]") {
     Tool t;
     t.shape = ToolShape::Sphere;
@@ -496,6 +502,8 @@ TEST_CASE("snapped export: a sphere's castellated wall snapped onto the surface,
     CHECK(r.meanDistanceAfter < 0.6 * r.meanDistanceBefore);
     CHECK(r.scaledBackNodes < r.wallNodes);
     CHECK(r.optimiser.negativeAfter == 0);
+    CHECK(r.skewedFaces == 0);
+    CHECK(r.maxSkewness <= 3.5);
     const CellShapes shapes = classifyCells(mesh);
     CHECK(meshQuality(mesh, shapes, cellFaces(mesh), mesh.points).negativeCells == 0);
     // The fluid volume moves towards the analytic one (1 - 4/3 pi r^3).
@@ -518,6 +526,8 @@ TEST_CASE("snapped export: a sphere's castellated wall snapped onto the surface,
         CHECK(log.find("cells:            " + std::to_string(mesh.cellCount)) != std::string::npos);
         CHECK(log.find("Zero or negative cell volume") == std::string::npos);
         CHECK(log.find("negative volume") == std::string::npos);
+        // No face checkMesh calls highly skew (the scale-back takes them back too): "Mesh OK".
+        CHECK(log.find("Mesh OK.") != std::string::npos);
     }
 }
 
