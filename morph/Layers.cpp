@@ -35,31 +35,21 @@ std::uint64_t meshHash(const VolumeMesh& mesh) {
     return h;
 }
 
-LayerFlags flagLayers(const VolumeMesh& mesh, const CellShapes& shapes, const std::vector<std::string>& walls, int levels) {
-    LayerFlags flags;
-    flags.walls = walls;
-    flags.levels = std::max(levels, 1);
-    flags.meshHash = meshHash(mesh);
+namespace {
+
+/// The chains of one wall: for every node its root on that wall and its level (1 on the wall,
+/// 0 where no chain of the wall reaches). Chains may run over the surface of other walls (as
+/// in a junction, along the hub from the blade's foot); they never step onto their own wall.
+void walkChains(const VolumeMesh& mesh, const CellShapes& shapes, const std::vector<char>& onWall, int levels, std::vector<std::int32_t>& rootOut,
+                std::vector<std::int32_t>& levelOut) {
     const std::size_t nn = mesh.points.size();
-    flags.root.assign(nn, -1);
-    flags.level.assign(nn, 0);
-    std::vector<char> onWall(nn, 0);
-    for (const std::string& w : walls) {
-        const int p = mesh.findPatch(w);
-        if (p < 0) {
-            std::string names;
-            for (const auto& q : mesh.patches) names += (names.empty() ? "" : ", ") + q.name;
-            throw ConfigError("walls: the mesh has no patch '" + w + "' (patches: " + names + ")");
-        }
-        const BoundaryPatch& patch = mesh.patches[std::size_t(p)];
-        for (std::int64_t f = patch.start; f < patch.start + patch.size; ++f)
-            for (int k = 0; k < mesh.facePointCount(f); ++k) onWall[std::size_t(mesh.face(f)[k])] = 1;
-    }
+    rootOut.assign(nn, -1);
+    levelOut.assign(nn, 0);
     std::vector<std::int32_t> roots;
     for (std::size_t i = 0; i < nn; ++i)
         if (onWall[i]) {
-            flags.root[i] = std::int32_t(i);
-            flags.level[i] = 1;
+            rootOut[i] = std::int32_t(i);
+            levelOut[i] = 1;
             roots.push_back(std::int32_t(i));
         }
     auto layered = [&](std::int32_t c) {
@@ -75,7 +65,7 @@ LayerFlags flagLayers(const VolumeMesh& mesh, const CellShapes& shapes, const st
     for (std::int32_t r : roots) {
         std::int32_t prev = -1, cur = r;
         chain.assign(1, r);
-        for (int level = 2; level <= flags.levels; ++level) {
+        for (int level = 2; level <= levels; ++level) {
             above.clear();
             for (std::int64_t k = shapes.cellOffsets[std::size_t(cur)]; k < shapes.cellOffsets[std::size_t(cur) + 1]; ++k) {
                 const std::int32_t c = shapes.cellsOfNode[std::size_t(k)];
@@ -115,22 +105,87 @@ LayerFlags flagLayers(const VolumeMesh& mesh, const CellShapes& shapes, const st
                 }
                 if (best < 0.5) break;  // a turn of more than 60 degrees: the layers ended
             }
-            // A node reached from two walls belongs to the nearer one (the lower level).
-            if (flags.level[std::size_t(next)] == 0 || flags.level[std::size_t(next)] > level) {
-                flags.level[std::size_t(next)] = level;
-                flags.root[std::size_t(next)] = r;
+            // Of two chains of this wall reaching a node, the lower level (then the first root) wins.
+            if (levelOut[std::size_t(next)] == 0 || levelOut[std::size_t(next)] > level) {
+                levelOut[std::size_t(next)] = level;
+                rootOut[std::size_t(next)] = r;
             }
             chain.push_back(next);
             prev = cur;
             cur = next;
         }
     }
-    return flags;
 }
 
+}  // namespace
+
+LayerFlags flagLayers(const VolumeMesh& mesh, const CellShapes& shapes, const std::vector<std::string>& walls, int levels) {
+    LayerFlags flags;
+    flags.walls = walls;
+    flags.levels = std::max(levels, 1);
+    flags.meshHash = meshHash(mesh);
+    const std::size_t nn = mesh.points.size();
+    flags.root.assign(nn, -1);
+    flags.level.assign(nn, 0);
+    std::vector<std::vector<char>> onWall(walls.size(), std::vector<char>(nn, 0));
+    std::vector<char> onAnyWall(nn, 0);
+    for (std::size_t w = 0; w < walls.size(); ++w) {
+        const int p = mesh.findPatch(walls[w]);
+        if (p < 0) {
+            std::string names;
+            for (const auto& q : mesh.patches) names += (names.empty() ? "" : ", ") + q.name;
+            throw ConfigError("walls: the mesh has no patch '" + walls[w] + "' (patches: " + names + ")");
+        }
+        const BoundaryPatch& patch = mesh.patches[std::size_t(p)];
+        for (std::int64_t f = patch.start; f < patch.start + patch.size; ++f)
+            for (int k = 0; k < mesh.facePointCount(f); ++k) {
+                onWall[w][std::size_t(mesh.face(f)[k])] = 1;
+                onAnyWall[std::size_t(mesh.face(f)[k])] = 1;
+            }
+    }
+    std::vector<std::vector<std::int32_t>> rootOf(walls.size()), levelOf(walls.size());
+    for (std::size_t w = 0; w < walls.size(); ++w) walkChains(mesh, shapes, onWall[w], flags.levels, rootOf[w], levelOf[w]);
+    for (std::size_t n = 0; n < nn; ++n) {
+        if (onAnyWall[n]) {
+            flags.root[n] = std::int32_t(n);
+            flags.level[n] = 1;
+            continue;
+        }
+        // Of the walls whose chains reach the node: the lowest level, the first root on ties.
+        std::vector<std::size_t> reached;
+        for (std::size_t w = 0; w < walls.size(); ++w)
+            if (levelOf[w][n] >= 2) reached.push_back(w);
+        if (reached.empty()) continue;
+        std::int32_t root = -1, level = 0;
+        for (std::size_t w : reached)
+            if (level == 0 || levelOf[w][n] < level || (levelOf[w][n] == level && rootOf[w][n] < root)) level = levelOf[w][n], root = rootOf[w][n];
+        flags.level[n] = level;
+        flags.root[n] = root;
+        if (reached.size() < 2) continue;
+        // A junction block: from the node's root on the first wall, follow the chains of the
+        // other walls down to their walls; ending on a node that lies on all of them, that
+        // node (on the junction line or corner) roots the whole n1 x n2 (x n3) block.
+        std::int32_t x = rootOf[reached[0]][n];
+        for (std::size_t k = 1; k < reached.size() && x >= 0; ++k) {
+            const std::size_t w = reached[k];
+            x = levelOf[w][std::size_t(x)] >= 1 ? rootOf[w][std::size_t(x)] : -1;
+        }
+        bool corner = x >= 0;
+        for (std::size_t w : reached) corner = corner && onWall[w][std::size_t(x)];
+        if (!corner) continue;
+        flags.root[n] = x;
+        // The wall roots, the nearer one (the one a node outside a block would take) first.
+        if (flags.wallRoots.empty()) flags.wallRoots.assign(nn, {-1, -1, -1});
+        flags.wallRoots[n][0] = root;
+        std::size_t k = 1;
+        for (std::size_t w : reached)
+            if (rootOf[w][n] != root && k < 3) flags.wallRoots[n][k++] = rootOf[w][n];
+    }
+    return flags;
+}
 void writeLayerFile(const std::string& path, const LayerFlags& flags) {
     writeFileAtomically(path, [&](std::ostream& s) {
-        s << "# FlowSculpt viscous-layer pointer file: node root level (0-based nodes)\n";
+        s << "# FlowSculpt viscous-layer pointer file: node root level [root on each wall, for junction blocks] (0-based nodes)\n";
         char hash[32];
         std::snprintf(hash, sizeof hash, "%016llx", static_cast<unsigned long long>(flags.meshHash));
         s << "hash " << hash << "\n";
@@ -141,7 +196,13 @@ void writeLayerFile(const std::string& path, const LayerFlags& flags) {
         for (std::int32_t l : flags.level) n += l > 0;
         s << "nodes " << n << " of " << flags.level.size() << "\n";
         for (std::size_t i = 0; i < flags.level.size(); ++i)
-            if (flags.level[i] > 0) s << i << ' ' << flags.root[i] << ' ' << flags.level[i] << '\n';
+            if (flags.level[i] > 0) {
+                s << i << ' ' << flags.root[i] << ' ' << flags.level[i];
+                if (!flags.wallRoots.empty())
+                    for (std::int32_t r : flags.wallRoots[i])
+                        if (r >= 0) s << ' ' << r;
+                s << '\n';
+            }
     }, false);
 }
 
@@ -203,6 +264,19 @@ LayerFlags readLayerFile(const std::string& path, const VolumeMesh& mesh) {
         if (level < 1 || level > flags.levels) fail("level " + std::to_string(level) + " outside 1.." + std::to_string(flags.levels));
         flags.root[std::size_t(node)] = std::int32_t(root);
         flags.level[std::size_t(node)] = std::int32_t(level);
+        std::array<std::int32_t, 3> roots{-1, -1, -1};
+        int k = 0;
+        for (std::int64_t r; s >> r;) {
+            if (k == 3) fail("more than three wall roots");
+            if (r < 0 || r >= total) fail("node index out of range");
+            roots[std::size_t(k++)] = std::int32_t(r);
+        }
+        if (!s.eof()) fail("expected 'node root level [wall roots]'");
+        if (k == 1) fail("a junction node needs its roots on two or three walls");
+        if (k > 0) {
+            if (flags.wallRoots.empty()) flags.wallRoots.assign(mesh.points.size(), {-1, -1, -1});
+            flags.wallRoots[std::size_t(node)] = roots;
+        }
     }
     return flags;
 }

@@ -119,10 +119,19 @@ std::vector<Vec3> morphPoints(const VolumeMesh& mesh, const CellShapes& shapes, 
             const std::size_t r = std::size_t(layers->root[n]);
             if (r >= nn || role[r] != Moving) continue;
             layerNode[n] = 1;
-            if (length(d[r]) == 0) continue;  // an unmoved root keeps its layers exactly
-            const Vec3 offset = mesh.points[n] - mesh.points[r];
-            const Vec3 turned = rotate(normalized(wallNormal0[r]), normalized(wallNormal1[r]), offset);
-            d[n] = projectToPlanes(n, d[r] + (turned - offset));
+            // Following root q: translated with it, turned with its wall normal.
+            auto follow = [&](std::size_t q) {
+                if (length(d[q]) == 0) return Vec3{};
+                const Vec3 offset = mesh.points[n] - mesh.points[q];
+                return d[q] + (rotate(normalized(wallNormal0[q]), normalized(wallNormal1[q]), offset) - offset);
+            };
+            // A junction-block node (rooted at the junction line) follows the nearer of its
+            // wall roots, as the layers next to the block do.
+            std::size_t q = r;
+            if (!layers->wallRoots.empty() && layers->wallRoots[n][0] >= 0) q = std::size_t(layers->wallRoots[n][0]);
+            if (q >= nn || role[q] != Moving) continue;
+            if (length(d[q]) == 0) continue;  // an unmoved root keeps its layers exactly
+            d[n] = projectToPlanes(n, follow(q));
             ++report.layerNodesMoved;
         }
     }

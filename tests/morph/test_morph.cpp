@@ -20,6 +20,7 @@
 #include <Eigen/SparseCholesky>
 
 #include <cmath>
+#include <map>
 #include <random>
 
 using namespace flowsculpt;
@@ -385,6 +386,54 @@ TEST_CASE("blade fixture (Gmsh): mixed hex/prism layers flagged; the paper's two
     CHECK(flagLayers(mesh, shapes, {"blade"}, 7).countPerLevel() == std::vector<std::int64_t>{549, 540, 540, 540, 540, 0, 0});
     // The endwall: 8 span layers of prisms and hexes, 726 hub nodes; 5 levels reach them all.
     CHECK(flagLayers(mesh, shapes, {"hub"}, 5).countPerLevel() == std::vector<std::int64_t>{726, 726, 726, 726, 726});
+    {
+        // The blade-hub junction: each of the 60 junction nodes with a blade chain roots one
+        // 4 x 4 block (blade levels 2-5 times hub levels 2-5), 960 nodes in all.
+        const LayerFlags both = flagLayers(mesh, shapes, {"blade", "hub"}, 5);
+        REQUIRE(both.wallRoots.size() == mesh.points.size());
+        const BoundaryPatch& blade = mesh.patches[std::size_t(mesh.findPatch("blade"))];
+        const BoundaryPatch& hub = mesh.patches[std::size_t(mesh.findPatch("hub"))];
+        std::vector<char> onBlade(mesh.points.size(), 0), onHub(mesh.points.size(), 0);
+        for (std::int64_t f = blade.start; f < blade.start + blade.size; ++f)
+            for (int k = 0; k < mesh.facePointCount(f); ++k) onBlade[std::size_t(mesh.face(f)[k])] = 1;
+        for (std::int64_t f = hub.start; f < hub.start + hub.size; ++f)
+            for (int k = 0; k < mesh.facePointCount(f); ++k) onHub[std::size_t(mesh.face(f)[k])] = 1;
+        std::map<std::int32_t, int> blockSize;
+        for (std::size_t n = 0; n < mesh.points.size(); ++n) {
+            if (both.wallRoots[n][0] < 0) continue;
+            const std::int32_t c = both.root[n];
+            CHECK(onBlade[std::size_t(c)]);
+            CHECK(onHub[std::size_t(c)]);
+            // Its two wall roots: one on each wall, the nearer (the node's level) first.
+            const std::int32_t a = both.wallRoots[n][0], b = both.wallRoots[n][1];
+            CHECK(b >= 0);
+            CHECK(both.wallRoots[n][2] == -1);
+            CHECK(((onBlade[std::size_t(a)] && onHub[std::size_t(b)]) || (onHub[std::size_t(a)] && onBlade[std::size_t(b)])));
+            ++blockSize[c];
+        }
+        CHECK(blockSize.size() == 60);
+        for (const auto& [c, size] : blockSize) CHECK(size == 16);
+        // The pointer file keeps the blocks; a line with a single wall root is refused.
+        test::TempDir dir;
+        writeLayerFile(dir.file("both.layers"), both);
+        const LayerFlags back = readLayerFile(dir.file("both.layers"), mesh);
+        CHECK(back.root == both.root);
+        CHECK(back.level == both.level);
+        CHECK(back.wallRoots == both.wallRoots);
+        std::string text = test::readText(dir.file("both.layers"));
+        std::size_t line = 0;
+        for (std::size_t n = 0; n < mesh.points.size() && line == 0; ++n)
+            if (both.wallRoots[n][0] >= 0) {
+                const std::string full = "\n" + std::to_string(n) + " " + std::to_string(both.root[n]) + " " + std::to_string(both.level[n]) + " " +
+                                         std::to_string(both.wallRoots[n][0]) + " " + std::to_string(both.wallRoots[n][1]) + "\n";
+                line = text.find(full);
+                REQUIRE(line != std::string::npos);
+                text.replace(line, full.size(), "\n" + std::to_string(n) + " " + std::to_string(both.root[n]) + " " + std::to_string(both.level[n]) + " " +
+                                                    std::to_string(both.wallRoots[n][0]) + "\n");
+            }
+        test::writeText(dir.file("one_root.layers"), text);
+        test::requireError([&] { readLayerFile(dir.file("one_root.layers"), mesh); }, {"one_root.layers", "line", "two or three walls"});
+    }
     const MeshQuality original = meshQuality(mesh, shapes, faces, mesh.points);
     REQUIRE(original.negativeCells == 0);
     {
