@@ -56,14 +56,7 @@ const std::vector<std::array<int, 2>>& shapeEdges(CellKind kind) {
     static const std::vector<std::array<int, 2>> hex = {{0, 1}, {1, 2}, {2, 3}, {3, 0}, {4, 5}, {5, 6},
                                                         {6, 7}, {7, 4}, {0, 4}, {1, 5}, {2, 6}, {3, 7}};
     static const std::vector<std::array<int, 2>> none;
-    switch (kind) {
-    case CellKind::Tet: return tet;
-    case CellKind::Pyramid: return pyramid;
-    case CellKind::Prism: return prism;
-    case CellKind::Hex: return hex;
-    case CellKind::Polyhedron: return none;
-    }
-    return none;
+    return perKind(kind, tet, pyramid, prism, hex, none);
 }
 
 namespace {

@@ -49,6 +49,19 @@ struct CellFaces {
 };
 CellFaces cellFaces(const VolumeMesh& mesh);
 
+/// The entry for `kind` of five per-kind values (the shape tables).
+template <class T>
+const T& perKind(CellKind kind, const T& tet, const T& pyramid, const T& prism, const T& hex, const T& polyhedron) {
+    switch (kind) {
+    case CellKind::Tet: return tet;
+    case CellKind::Pyramid: return pyramid;
+    case CellKind::Prism: return prism;
+    case CellKind::Hex: return hex;
+    case CellKind::Polyhedron: return polyhedron;
+    }
+    return polyhedron;
+}
+
 /// Edges of the standard shapes, as pairs of local node indices.
 const std::vector<std::array<int, 2>>& shapeEdges(CellKind kind);
 

@@ -63,14 +63,7 @@ const std::vector<std::array<int, 4>>& shapeTets(CellKind kind) {
     static const std::vector<std::array<int, 4>> hex =
         tetsOf({{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}, {0, 0, 1}, {1, 0, 1}, {1, 1, 1}, {0, 1, 1}});
     static const std::vector<std::array<int, 4>> none;
-    switch (kind) {
-    case CellKind::Tet: return tet;
-    case CellKind::Pyramid: return pyramid;
-    case CellKind::Prism: return prism;
-    case CellKind::Hex: return hex;
-    case CellKind::Polyhedron: return none;
-    }
-    return none;
+    return perKind(kind, tet, pyramid, prism, hex, none);
 }
 
 namespace {
@@ -95,14 +88,7 @@ const ShapeTriangles& shapeTriangles(CellKind kind) {
     };
     static const ShapeTriangles tet = build(CellKind::Tet), pyramid = build(CellKind::Pyramid), prism = build(CellKind::Prism),
                                 hex = build(CellKind::Hex), none;
-    switch (kind) {
-    case CellKind::Tet: return tet;
-    case CellKind::Pyramid: return pyramid;
-    case CellKind::Prism: return prism;
-    case CellKind::Hex: return hex;
-    case CellKind::Polyhedron: return none;
-    }
-    return none;
+    return perKind(kind, tet, pyramid, prism, hex, none);
 }
 
 /// The metrics with node positions from `at(i)`.

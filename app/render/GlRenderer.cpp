@@ -51,6 +51,14 @@ GLuint program(const std::string& vert, const std::string& frag) {
     return p;
 }
 
+/// Fills a vertex buffer and points attribute `location` of the bound VAO at it.
+void uploadAttribute(GLuint vbo, GLuint location, GLint components, const std::vector<float>& data) {
+    glBindBuffer(GL_ARRAY_BUFFER, vbo);
+    glBufferData(GL_ARRAY_BUFFER, GLsizeiptr(data.size() * sizeof(float)), data.data(), GL_STATIC_DRAW);
+    glVertexAttribPointer(location, components, GL_FLOAT, GL_FALSE, 0, nullptr);
+    glEnableVertexAttribArray(location);
+}
+
 struct Mesh {
     GLuint vao = 0, vbo[3] = {0, 0, 0}, ebo = 0;
     GLsizei count = 0;
@@ -62,19 +70,10 @@ struct Mesh {
             glGenBuffers(1, &ebo);
         }
         glBindVertexArray(vao);
-        glBindBuffer(GL_ARRAY_BUFFER, vbo[0]);
-        glBufferData(GL_ARRAY_BUFFER, GLsizeiptr(pos.size() * sizeof(float)), pos.data(), GL_STATIC_DRAW);
-        glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, 0, nullptr);
-        glEnableVertexAttribArray(0);
-        glBindBuffer(GL_ARRAY_BUFFER, vbo[1]);
-        glBufferData(GL_ARRAY_BUFFER, GLsizeiptr(nrm.size() * sizeof(float)), nrm.data(), GL_STATIC_DRAW);
-        glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, 0, nullptr);
-        glEnableVertexAttribArray(1);
+        uploadAttribute(vbo[0], 0, 3, pos);
+        uploadAttribute(vbo[1], 1, 3, nrm);
         if (scalars) {
-            glBindBuffer(GL_ARRAY_BUFFER, vbo[2]);
-            glBufferData(GL_ARRAY_BUFFER, GLsizeiptr(scalars->size() * sizeof(float)), scalars->data(), GL_STATIC_DRAW);
-            glVertexAttribPointer(2, 1, GL_FLOAT, GL_FALSE, 0, nullptr);
-            glEnableVertexAttribArray(2);
+            uploadAttribute(vbo[2], 2, 1, *scalars);
         } else {
             glDisableVertexAttribArray(2);
             glVertexAttrib1f(2, 0.0f);
@@ -110,14 +109,8 @@ struct ColouredVertices {
             glGenBuffers(2, vbo);
         }
         glBindVertexArray(vao);
-        glBindBuffer(GL_ARRAY_BUFFER, vbo[0]);
-        glBufferData(GL_ARRAY_BUFFER, GLsizeiptr(pos.size() * sizeof(float)), pos.data(), GL_STATIC_DRAW);
-        glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, 0, nullptr);
-        glEnableVertexAttribArray(0);
-        glBindBuffer(GL_ARRAY_BUFFER, vbo[1]);
-        glBufferData(GL_ARRAY_BUFFER, GLsizeiptr(rgba.size() * sizeof(float)), rgba.data(), GL_STATIC_DRAW);
-        glVertexAttribPointer(1, 4, GL_FLOAT, GL_FALSE, 0, nullptr);
-        glEnableVertexAttribArray(1);
+        uploadAttribute(vbo[0], 0, 3, pos);
+        uploadAttribute(vbo[1], 1, 4, rgba);
         glBindVertexArray(0);
         count = GLsizei(std::min(pos.size() / 3, rgba.size() / 4));
     }
