@@ -31,6 +31,17 @@ nlohmann::json qualitySummary(const VolumeMesh& mesh, const CellShapes& shapes, 
     j["min_tet_volume"] = q.minTetVolume.empty() ? 0.0 : *std::min_element(q.minTetVolume.begin(), q.minTetVolume.end());
     j["min_rpi"] = q.rpi.empty() ? 0.0 : *std::min_element(q.rpi.begin(), q.rpi.end());
     j["worst_warpage_deg"] = q.worstWarpage * 180.0 / M_PI;
+    {
+        // checkMesh's face skewness, and where the worst face is.
+        const std::vector<double> skew = faceSkewness(mesh);
+        if (!skew.empty()) {
+            const std::size_t f = std::size_t(std::max_element(skew.begin(), skew.end()) - skew.begin());
+            Vec3 area, centre;
+            faceGeometry(mesh, std::int64_t(f), area, centre);
+            j["max_skewness"] = skew[f];
+            j["max_skewness_face"] = {{"face", f}, {"centre", {centre.x, centre.y, centre.z}}, {"boundary", std::int64_t(f) >= mesh.internalFaceCount()}};
+        }
+    }
     // The ten worst cells (negative first, then by ΔRPI), where to look in the mesh.
     {
         std::vector<std::int32_t> order(std::size_t(mesh.cellCount));

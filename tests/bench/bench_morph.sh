@@ -84,7 +84,8 @@ print(f"  FlowSculpt apply: {t2 - t1:.2f} s whole command (read {r['seconds'].ge
 o = m["optimiser"]
 print(f"  FlowSculpt quality: negative cells {m['after']['negative_cells']}, worst dRPI {m['after']['worst_delta_rpi']:.3g} "
       f"(springs alone {o['worst_delta_rpi_before']:.3g}, {o['flagged_before']} flagged nodes -> {o['flagged_after']}, "
-      f"{len(o['steps'])} optimiser steps{', stopped at the time limit' if o.get('timed_out') else ''}), worst warpage {m['after']['worst_warpage_deg']:.2f} deg")
+      f"{len(o['steps'])} optimiser steps{', stopped at the time limit' if o.get('timed_out') else ''}), worst warpage {m['after']['worst_warpage_deg']:.2f} deg, "
+      f"max skewness (checkMesh's measure) {m['after'].get('max_skewness', 0):.3f} at {m['after'].get('max_skewness_face', {}).get('centre')}")
 PY
 
 # moveMesh: the bottom wall gets our FFD's displacement (patch points in OpenFOAM's order).
