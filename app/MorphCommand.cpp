@@ -75,12 +75,7 @@ void runMorphApply(const MorphOptions& o) {
         prepareLayers(m, !o.walls.empty() ? o.walls : box.walls, o.levels >= 0 ? o.levels : (box.levels > 0 ? box.levels : 5), o.ffd);
     timer.stop();
 
-    nlohmann::json report;
-    report["mesh"] = o.mesh;
-    report["ffd"] = o.ffd;
-    report["walls"] = walls;
-    report["layers"] = {{"source", m.layerSource}, {"levels", m.layers.levels}, {"nodes_per_level", m.layers.countPerLevel()}};
-    report["before"] = qualitySummary(m.mesh, m.shapes, m.original, nullptr);
+    nlohmann::json report = morphReportHead(m, o.ffd, walls);
     nlohmann::json stack = nlohmann::json::array();
     const std::vector<std::string> formats = outputFormats(o);
     for (int k = 1; k <= o.stack; ++k) {
@@ -95,9 +90,10 @@ void runMorphApply(const MorphOptions& o) {
         MorphResult r = morphOnce(m, box, settings);
         const auto t0 = std::chrono::steady_clock::now();
         const fs::path dir = o.stack == 1 ? fs::path(o.outDir) : fs::path(o.outDir) / ("morph_" + std::to_string(k));
-        writeMorphOutputs(dir.string(), m, r, formats);
+        const VolumeMesh morphed = morphedMesh(m, r);
+        writeMorphOutputs(dir.string(), m, r, morphed, formats);
         r.report.seconds["write"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-        nlohmann::json j = morphResultJson(m, r);
+        nlohmann::json j = morphResultJson(m, r, morphed);
         j["scale"] = settings.scale;
         j["folder"] = dir.string();
         stack.push_back(j);
@@ -105,7 +101,7 @@ void runMorphApply(const MorphOptions& o) {
             std::printf("morph %d/%d: %lld wall nodes moved, %lld layer nodes; negative cells %lld -> %lld, worst dRPI %.3g -> %.3g\n", k, o.stack,
                         static_cast<long long>(r.report.wallNodesMoved), static_cast<long long>(r.report.layerNodesMoved),
                         static_cast<long long>(r.report.optimiser.negativeBefore), static_cast<long long>(r.quality.negativeCells),
-                        r.report.optimiser.worstDeltaRpiBefore, j["after"]["worst_delta_rpi"].get<double>());
+                        r.report.optimiser.worstDeltaRpiBefore, r.worstDeltaRpi());
     }
     report["morphs"] = stack;
     nlohmann::json seconds = timer.seconds();

@@ -142,7 +142,29 @@ MorphResult morphOnce(const MorphMesh& m, const FfdBox& box, const MorphSettings
     return r;
 }
 
-nlohmann::json morphResultJson(const MorphMesh& m, const MorphResult& r) {
+double MorphResult::worstDeltaRpi() const {
+    double worst = 0;
+    for (double d : delta) worst = std::max(worst, d);
+    return worst;
+}
+
+VolumeMesh morphedMesh(const MorphMesh& m, const MorphResult& r) {
+    VolumeMesh morphed = m.mesh;
+    morphed.points = r.points;
+    return morphed;
+}
+
+nlohmann::json morphReportHead(const MorphMesh& m, const std::string& ffd, const std::vector<std::string>& walls) {
+    nlohmann::json report;
+    report["mesh"] = m.path;
+    report["ffd"] = ffd;
+    report["walls"] = walls;
+    report["layers"] = {{"source", m.layerSource}, {"levels", m.layers.levels}, {"nodes_per_level", m.layers.countPerLevel()}};
+    report["before"] = qualitySummary(m.mesh, m.shapes, m.original, nullptr);
+    return report;
+}
+
+nlohmann::json morphResultJson(const MorphMesh& m, const MorphResult& r, const VolumeMesh& morphed) {
     const MorphReport& mr = r.report;
     nlohmann::json j;
     j["nodes_in_box"] = mr.nodesInBox;
@@ -161,8 +183,6 @@ nlohmann::json morphResultJson(const MorphMesh& m, const MorphResult& r) {
     j["optimiser"] = {{"negative_before", op.negativeBefore}, {"negative_after", op.negativeAfter},
                       {"worst_delta_rpi_before", finiteOr(op.worstDeltaRpiBefore, 1e300)}, {"worst_delta_rpi_after", finiteOr(op.worstDeltaRpiAfter, 1e300)},
                       {"flagged_before", op.flaggedBefore}, {"flagged_after", op.flaggedAfter}, {"restarts", op.restarts}, {"timed_out", op.timedOut}, {"steps", steps}};
-    VolumeMesh morphed = m.mesh;
-    morphed.points = r.points;
     j["after"] = qualitySummary(morphed, m.shapes, r.quality, &r.delta);
     j["seconds"] = mr.seconds;
     return j;
@@ -177,13 +197,12 @@ std::string nativeFormat(const std::string& meshPath) {
     return "vtu";
 }
 
-void writeMorphOutputs(const std::string& dirName, const MorphMesh& m, const MorphResult& r, const std::vector<std::string>& formats) {
+void writeMorphOutputs(const std::string& dirName, const MorphMesh& m, const MorphResult& r, const VolumeMesh& morphed,
+                       const std::vector<std::string>& formats) {
     for (const std::string& f : formats)
         if (f != "fluent" && f != "vtu" && f != "openfoam") throw ConfigError("--format: unknown mesh format '" + f + "' (vtu, openfoam, fluent)");
     const fs::path dir(dirName);
     fs::create_directories(dir);
-    VolumeMesh morphed = m.mesh;
-    morphed.points = r.points;
     for (const std::string& f : formats) {
         if (f == "fluent") writeFluent((dir / "mesh.msh").string(), morphed);
         else if (f == "vtu") writeVtu((dir / "mesh.vtu").string(), morphed);

@@ -44,6 +44,8 @@ struct MorphResult {
     morph::MeshQuality quality;
     std::vector<double> delta;  ///< ΔRPI per cell against the original
     morph::MorphReport report;
+    /// The largest ΔRPI (0 for none).
+    double worstDeltaRpi() const;
 };
 
 /// One morph of the mesh (the topology is shared, the points are new).
@@ -58,13 +60,20 @@ nlohmann::json qualitySummary(const VolumeMesh& mesh, const morph::CellShapes& s
 /// node (node = the worst of its cells), on the mesh's points.
 void writeQualityVtu(const std::string& path, const VolumeMesh& mesh, const morph::CellShapes& shapes, const morph::MeshQuality& q,
                      const std::vector<double>& delta);
+/// The mesh on the morph's points (made once, for the report and the outputs).
+VolumeMesh morphedMesh(const MorphMesh& m, const MorphResult& r);
+/// report.json's head: the mesh, the FFD file, the walls, the layers and the quality before.
+nlohmann::json morphReportHead(const MorphMesh& m, const std::string& ffd, const std::vector<std::string>& walls);
 /// A morph's entry in report.json: moved nodes, springs, optimiser steps, quality after, seconds.
-nlohmann::json morphResultJson(const MorphMesh& m, const MorphResult& r);
+/// @param morphed morphedMesh(m, r)
+nlohmann::json morphResultJson(const MorphMesh& m, const MorphResult& r, const VolumeMesh& morphed);
 
 /// Writes the morphed mesh in `formats` (fluent → mesh.msh, vtu → mesh.vtu, openfoam →
 /// openfoam/constant/polyMesh) and quality.vtu into `dir`.
+/// @param morphed morphedMesh(m, r)
 /// @throws ConfigError for an unknown format (before anything is written)
-void writeMorphOutputs(const std::string& dir, const MorphMesh& m, const MorphResult& r, const std::vector<std::string>& formats);
+void writeMorphOutputs(const std::string& dir, const MorphMesh& m, const MorphResult& r, const VolumeMesh& morphed,
+                       const std::vector<std::string>& formats);
 /// The input's own format, as writeMorphOutputs names it.
 std::string nativeFormat(const std::string& meshPath);
 

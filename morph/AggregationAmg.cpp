@@ -137,7 +137,7 @@ void SmoothedAggregationAmg::build(Matrix a) {
             filteredDiagonal[std::size_t(i)] = d;
             if (d > 0) rho = std::max(rho, 1.0 + offSum / d);
         }
-        const double omega = settings.smoothProlongation ? 4.0 / (3.0 * std::max(rho, 1.0)) : 0.0;
+        const double omega = 4.0 / (3.0 * std::max(rho, 1.0));
         std::vector<Eigen::Triplet<double>> entries;
         entries.reserve(std::size_t(a.nonZeros()));
         std::vector<std::pair<Index, double>> row;

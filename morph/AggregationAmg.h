@@ -19,7 +19,6 @@ struct AmgSettings {
                                  ///< at 11-16 from 12^3 to 100^3 on the wall-graded test Laplacian; 0.08 grows to 49)
     int coarsestSize = 400;      ///< solved directly at or below this many unknowns
     int maxLevels = 16;
-    bool smoothProlongation = true;  ///< false: plain aggregation (P = P0)
 };
 
 class SmoothedAggregationAmg {

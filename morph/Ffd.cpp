@@ -120,12 +120,11 @@ void FfdBox::validate(const std::string& file) const {
     const double scale = length(edges[0]) * length(edges[1]) * length(edges[2]);
     if (!(std::fabs(volume) > 1e-9 * scale)) throw ConfigError(file + ": 'edges' are coplanar or zero: the box has no volume");
     for (const FfdMove& mv : moves) {
-        for (int d = 0; d < 3; ++d)
-            if (mv.index[std::size_t(d)] < 0 || mv.index[std::size_t(d)] >= resolution[std::size_t(d)])
-                throw InputError(file, "line " + std::to_string(mv.line),
-                                 "move index [" + std::to_string(mv.index[0]) + ", " + std::to_string(mv.index[1]) + ", " +
-                                     std::to_string(mv.index[2]) + "] is outside the lattice (resolution " + std::to_string(resolution[0]) +
-                                     " x " + std::to_string(resolution[1]) + " x " + std::to_string(resolution[2]) + ")");
+        if (!holds(mv.index))
+            throw InputError(file, "line " + std::to_string(mv.line),
+                             "move index [" + std::to_string(mv.index[0]) + ", " + std::to_string(mv.index[1]) + ", " +
+                                 std::to_string(mv.index[2]) + "] is outside the lattice (resolution " + std::to_string(resolution[0]) +
+                                 " x " + std::to_string(resolution[1]) + " x " + std::to_string(resolution[2]) + ")");
         if (!isFinite(mv.delta)) throw InputError(file, "line " + std::to_string(mv.line), "move delta must be finite");
     }
 }

@@ -119,19 +119,16 @@ std::vector<Vec3> morphPoints(const VolumeMesh& mesh, const CellShapes& shapes, 
             const std::size_t r = std::size_t(layers->root[n]);
             if (r >= nn || role[r] != Moving) continue;
             layerNode[n] = 1;
-            // Following root q: translated with it, turned with its wall normal.
-            auto follow = [&](std::size_t q) {
-                if (length(d[q]) == 0) return Vec3{};
-                const Vec3 offset = mesh.points[n] - mesh.points[q];
-                return d[q] + (rotate(normalized(wallNormal0[q]), normalized(wallNormal1[q]), offset) - offset);
-            };
             // A junction-block node (rooted at the junction line) follows the nearer of its
             // wall roots, as the layers next to the block do.
             std::size_t q = r;
             if (!layers->wallRoots.empty() && layers->wallRoots[n][0] >= 0) q = std::size_t(layers->wallRoots[n][0]);
             if (q >= nn || role[q] != Moving) continue;
             if (length(d[q]) == 0) continue;  // an unmoved root keeps its layers exactly
-            d[n] = projectToPlanes(n, follow(q));
+            // Translated with the root, turned with its wall normal.
+            const Vec3 offset = mesh.points[n] - mesh.points[q];
+            const Vec3 turned = rotate(normalized(wallNormal0[q]), normalized(wallNormal1[q]), offset);
+            d[n] = projectToPlanes(n, d[q] + (turned - offset));
             ++report.layerNodesMoved;
         }
     }

@@ -95,8 +95,7 @@ SnapReport snapToSurface(VolumeMesh& mesh, const LevelSet& geometry, const SnapS
             if (settings.optimise && q.negativeCells > 0) {
                 OptimiserSettings quick = settings.optimiser;
                 quick.maxSteps = 0;  // inverted cells only here; the tabu search runs once at the end
-                optimiseQuality(mesh, shapes, faces, castellated, movable, {}, mesh.points, quick);
-                q = meshQuality(mesh, shapes, faces, mesh.points);
+                optimiseQuality(mesh, shapes, faces, castellated, movable, {}, mesh.points, quick, nullptr, &q);
             }
             std::vector<char> bad(std::size_t(mesh.cellCount), 0);
             std::int64_t badCells = 0;

@@ -6,8 +6,6 @@
 #include <Eigen/IterativeLinearSolvers>
 #include <Eigen/Sparse>
 
-#include <tbb/parallel_for.h>
-
 #include <algorithm>
 #include <array>
 #include <chrono>
@@ -48,6 +46,16 @@ std::vector<std::array<std::int32_t, 2>> meshEdges(const VolumeMesh& mesh) {
 }
 
 namespace {
+
+/// Stiffness of each edge, length^-exponent (0 for a degenerate edge).
+std::vector<double> edgeStiffness(const VolumeMesh& mesh, const std::vector<std::array<std::int32_t, 2>>& edges, double exponent) {
+    std::vector<double> k(edges.size());
+    for (std::size_t e = 0; e < edges.size(); ++e) {
+        const double len = length(mesh.points[std::size_t(edges[e][0])] - mesh.points[std::size_t(edges[e][1])]);
+        k[e] = len > 0 ? std::pow(len, -exponent) : 0.0;
+    }
+    return k;
+}
 
 /// Conjugate gradients on one spring system, preconditioned by smoothed-aggregation AMG (the
 /// iteration count hardly grows with the mesh, where incomplete Cholesky's grows with its
@@ -109,11 +117,7 @@ std::vector<Eigen::VectorXd> solveSpd(const std::vector<Eigen::Triplet<double>>&
 SpringReport solveSpringsByComponent(const VolumeMesh& mesh, const std::vector<std::array<std::int32_t, 2>>& edges, SpringProblem& problem,
                                      double tolerance, double stiffnessExponent, const Progress* progress) {
     const std::size_t nn = mesh.points.size();
-    std::vector<double> k(edges.size());
-    for (std::size_t e = 0; e < edges.size(); ++e) {
-        const double len = length(mesh.points[std::size_t(edges[e][0])] - mesh.points[std::size_t(edges[e][1])]);
-        k[e] = len > 0 ? std::pow(len, -stiffnessExponent) : 0.0;
-    }
+    const std::vector<double> k = edgeStiffness(mesh, edges, stiffnessExponent);
     SpringReport report;
     report.edges = std::int64_t(edges.size());
     std::array<SpringReport, 3> parts;
@@ -256,11 +260,11 @@ SpringReport solveSprings(const VolumeMesh& mesh, const std::vector<std::array<s
     std::vector<Eigen::Triplet<double>> triplets;
     triplets.reserve(edges.size() * 12);
     Eigen::VectorXd rhs = Eigen::VectorXd::Zero(unknowns);
-    for (const auto& e : edges) {
-        const std::size_t a = std::size_t(e[0]), b = std::size_t(e[1]);
-        const double len = length(mesh.points[a] - mesh.points[b]);
-        if (!(len > 0)) continue;
-        const double k = std::pow(len, -stiffnessExponent);
+    const std::vector<double> stiffness = edgeStiffness(mesh, edges, stiffnessExponent);
+    for (std::size_t e = 0; e < edges.size(); ++e) {
+        const double k = stiffness[e];
+        if (k == 0) continue;
+        const std::size_t a = std::size_t(edges[e][0]), b = std::size_t(edges[e][1]);
         const std::size_t ends[2] = {a, b};
         for (int s = 0; s < 2; ++s) {
             const std::size_t i = ends[s], j = ends[1 - s];

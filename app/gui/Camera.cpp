@@ -93,4 +93,10 @@ bool Camera::project(const glm::dvec3& p, glm::dvec2& pixel) const {
     return true;
 }
 
+glm::dvec3 Camera::viewPlaneStep(const glm::dvec3& at, double dx, double dy) const {
+    const double depth = orthographic ? distance : glm::dot(at - eye(), forward());
+    const double s = pixelSize() * depth / distance;
+    return right() * (dx * s) - up() * (dy * s);
+}
+
 }  // namespace flowsculpt::gui

@@ -44,6 +44,8 @@ public:
 
     /// The ray through pixel (x, y) (origin top-left).
     Ray pixelRay(double x, double y) const;
+    /// The world move, in the view plane through `at`, that follows a drag of (dx, dy) pixels.
+    glm::dvec3 viewPlaneStep(const glm::dvec3& at, double dxPixels, double dyPixels) const;
     /// Pixel position of a world point (z in [-1, 1] when visible); false behind the camera.
     bool project(const glm::dvec3& p, glm::dvec2& pixel) const;
 };

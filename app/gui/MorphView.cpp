@@ -66,7 +66,7 @@ render::LineSet latticeLines(const FfdBox& box, const std::optional<ControlIndex
                 pushColour(lines.pointColours, moved[at(i, j, k)] ? glm::vec4(1.0f, 0.55f, 0.15f, 1.0f) : glm::vec4(0.92f, 0.95f, 1.0f, 0.95f));
             }
     // The selected point last, so it is drawn over its neighbours.
-    if (selected && (*selected)[0] < r[0] && (*selected)[1] < r[1] && (*selected)[2] < r[2]) {
+    if (selected && box.holds(*selected)) {
         pushVertex(lines.pointPositions, pos[at((*selected)[0], (*selected)[1], (*selected)[2])]);
         pushColour(lines.pointColours, glm::vec4(1.0f, 0.92f, 0.2f, 1.0f));
     }
@@ -176,10 +176,6 @@ render::SurfaceBatch crystalCut(const VolumeMesh& mesh, const morph::CellFaces& 
     }
     if (cutCells) *cutCells = count;
     render::SurfaceBatch b;
-    if (edges) {
-        *edges = render::LineSet{};
-        edges->onTop = false;
-    }
     const glm::vec4 edgeColour(0.05f, 0.05f, 0.08f, 0.7f);
     for (std::int64_t f = 0; f < mesh.faceCount(); ++f) {
         const std::int32_t o = mesh.owner[std::size_t(f)];

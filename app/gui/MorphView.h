@@ -59,13 +59,14 @@ render::LineSet latticeLines(const morph::FfdBox& box, const std::optional<Contr
 std::optional<ControlIndex> pickControlPoint(const morph::FfdBox& box, const Camera& camera, double x, double y, double radiusPixels = 12);
 
 /// Faces of the patches `patches` (all wall-type patches when empty) on `points`, smooth,
-/// with one value per mesh node as the colour scalar; the face edges go to `edges` when given.
+/// with one value per mesh node as the colour scalar; the face edges are appended to `edges`
+/// when given.
 render::SurfaceBatch patchBatch(const VolumeMesh& mesh, const std::vector<Vec3>& points, const std::vector<std::string>& patches,
                                 const std::vector<double>& nodeValues, render::LineSet* edges = nullptr);
 
 /// The crystal cut: every cell that the plane x[axis] = coordinate passes through, drawn whole
 /// (the faces of the set that no other cut cell shares), flat, coloured by its cell value;
-/// their edges go to `edges` when given.
+/// their edges are appended to `edges` when given.
 /// @return the batch; `cutCells` receives how many cells the plane passes through
 render::SurfaceBatch crystalCut(const VolumeMesh& mesh, const morph::CellFaces& faces, const std::vector<Vec3>& points, int axis,
                                 double coordinate, const std::vector<double>& cellValues, render::LineSet* edges,

@@ -225,11 +225,7 @@ void morphPanel(Viewer& v, PanelState& s) {
             if (ImGui::Button("Reset point")) v.setControlDelta(*m->selected, Vec3{});
             ImGui::SameLine();
         }
-        if (ImGui::Button("Reset all")) {
-            m->box.moves.clear();
-            ++m->boxVersion;
-            v.runMorph();
-        }
+        if (ImGui::Button("Reset all")) v.resetControlPoints();
     }
     ImGui::Separator();
     ImGui::Checkbox("optimise", &m->settings.optimise);
@@ -244,13 +240,12 @@ void morphPanel(Viewer& v, PanelState& s) {
     } else if (m->result) {
         const app::MorphResult& r = *m->result;
         const morph::OptimiserReport& op = r.report.optimiser;
-        double worst = 0;
-        std::size_t above = 0;
-        for (double d : r.delta) worst = std::max(worst, d), above += d > 2.0;
+        const double worst = r.worstDeltaRpi();
+        const auto above = std::count_if(r.delta.begin(), r.delta.end(), [](double d) { return d > 2.0; });
         ImGui::Text("wall nodes moved %lld, layer nodes %lld", (long long)r.report.wallNodesMoved, (long long)r.report.layerNodesMoved);
         ImGui::Text("springs: %d CG iterations", r.report.springs.iterations);
         ImGui::Text("inverted cells: springs %lld -> %lld", (long long)op.negativeBefore, (long long)r.quality.negativeCells);
-        ImGui::Text("worst dRPI: springs %.3g -> %.3g (%zu cells > 2)", op.worstDeltaRpiBefore, worst, above);
+        ImGui::Text("worst dRPI: springs %.3g -> %.3g (%lld cells > 2)", op.worstDeltaRpiBefore, worst, (long long)above);
         ImGui::Text("flagged nodes %lld -> %lld in %zu steps%s", (long long)op.flaggedBefore, (long long)op.flaggedAfter, op.steps.size(),
                     op.timedOut ? " (time limit)" : "");
         ImGui::Text("worst warpage %.1f deg", r.quality.worstWarpage * 180.0 / M_PI);

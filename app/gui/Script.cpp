@@ -403,11 +403,8 @@ bool ScriptRunner::run(const ScriptCommand& c, Viewer& v, int& w, int& h, bool& 
             }
             if (what == "morph-negative" && m->result->quality.negativeCells != std::int64_t(num(2)))
                 fail(c, "expected " + c.words[2] + " inverted cells, found " + std::to_string(m->result->quality.negativeCells));
-            if (what == "morph-worst-below") {
-                double worst = 0;
-                for (double d : m->result->delta) worst = std::max(worst, d);
-                if (!(worst < num(2))) fail(c, "expected worst dRPI below " + c.words[2] + ", found " + std::to_string(worst));
-            }
+            if (what == "morph-worst-below" && !(m->result->worstDeltaRpi() < num(2)))
+                fail(c, "expected worst dRPI below " + c.words[2] + ", found " + std::to_string(m->result->worstDeltaRpi()));
         } else if (what == "volume" || what == "volume-differs") {
             auto it = recorded_.find(c.words[2]);
             if (it == recorded_.end()) throw InputError(name_, lineRef(c.line), "no recorded volume '" + c.words[2] + "'");

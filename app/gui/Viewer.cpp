@@ -919,20 +919,14 @@ void Viewer::mouseMove(double x, double y) {
     }
     if (movingTool_) {
         // Move the centre in the view plane through it.
-        const glm::dvec3 c = toGlm(placedTool.center);
-        const double depth = camera.orthographic ? camera.distance : glm::dot(c - camera.eye(), camera.forward());
-        const double s = camera.pixelSize() * depth / camera.distance;
-        placedTool.center = fromGlm(c + camera.right() * (dx * s) - camera.up() * (dy * s));
+        placedTool.center = placedTool.center + fromGlm(camera.viewPlaneStep(toGlm(placedTool.center), dx, dy));
         overlayDirty_ = true;
         return;
     }
     if (movingControl_ && morph_ && morph_->selected) {
         // Move the control point in the view plane through it.
         const ControlIndex index = *morph_->selected;
-        const glm::dvec3 c = toGlm(controlPosition(morph_->box, index));
-        const double depth = camera.orthographic ? camera.distance : glm::dot(c - camera.eye(), camera.forward());
-        const double s = camera.pixelSize() * depth / camera.distance;
-        const Vec3 step = fromGlm(camera.right() * (dx * s) - camera.up() * (dy * s));
+        const Vec3 step = fromGlm(camera.viewPlaneStep(toGlm(controlPosition(morph_->box, index)), dx, dy));
         morph_->box.setDelta(index, morph_->box.deltaAt(index) + step);
         ++morph_->boxVersion;
         controlMoved_ = true;

@@ -167,6 +167,8 @@ public:
     void selectControlPoint(const std::optional<ControlIndex>& index);
     /// Sets a control point's displacement; the morph re-runs when auto-run is on.
     void setControlDelta(const ControlIndex& index, const Vec3& delta);
+    /// Every control point back to its place (the morph re-runs when auto-run is on).
+    void resetControlPoints();
     /// FFD, layers, springs and optimiser in the background (after the running job, if any).
     void runMorph(bool wait = false);
     /// The morphed mesh in `formats` (fluent, vtu, openfoam), quality.vtu and report.json in `dir`.

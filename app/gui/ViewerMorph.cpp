@@ -23,8 +23,6 @@ constexpr int kMeshEdgeLines = 0, kLatticeLines = 1;
 
 std::string describeResult(const app::MorphResult& r) {
     const morph::OptimiserReport& op = r.report.optimiser;
-    double worst = 0;
-    for (double d : r.delta) worst = std::max(worst, d);
     double total = 0;
     for (const auto& [stage, seconds] : r.report.seconds) total += seconds;
     auto stageSeconds = [&](const char* name) {
@@ -36,7 +34,7 @@ std::string describeResult(const app::MorphResult& r) {
                   "morphed in %.2f s (springs %.2f s, optimiser %.2f s): %lld wall nodes moved, negative cells %lld -> %lld, worst dRPI %.3g "
                   "(springs alone %.3g)",
                   total, stageSeconds("springs"), stageSeconds("optimise"), static_cast<long long>(r.report.wallNodesMoved),
-                  static_cast<long long>(op.negativeBefore), static_cast<long long>(r.quality.negativeCells), worst, op.worstDeltaRpiBefore);
+                  static_cast<long long>(op.negativeBefore), static_cast<long long>(r.quality.negativeCells), r.worstDeltaRpi(), op.worstDeltaRpiBefore);
     return buf;
 }
 
@@ -138,13 +136,9 @@ void Viewer::newLattice(const ControlIndex& resolution, const std::vector<std::s
 
 void Viewer::selectControlPoint(const std::optional<ControlIndex>& index) {
     if (!morph_ || !morph_->hasBox) return;
-    if (index) {
-        const auto& r = morph_->box.resolution;
-        for (int d = 0; d < 3; ++d)
-            if ((*index)[std::size_t(d)] < 0 || (*index)[std::size_t(d)] >= r[std::size_t(d)]) {
-                error("control point outside the lattice");
-                return;
-            }
+    if (index && !morph_->box.holds(*index)) {
+        error("control point outside the lattice");
+        return;
     }
     morph_->selected = index;
     refreshLattice();
@@ -154,16 +148,23 @@ void Viewer::setControlDelta(const ControlIndex& index, const Vec3& delta) {
     guarded("move control point", [&] {
         if (!morph_ || !morph_->hasBox) throw Error("no FFD lattice: open an FFD file or make a new lattice");
         if (!std::isfinite(delta.x) || !std::isfinite(delta.y) || !std::isfinite(delta.z)) throw Error("the displacement must be finite");
-        for (int d = 0; d < 3; ++d)
-            if (index[std::size_t(d)] < 0 || index[std::size_t(d)] >= morph_->box.resolution[std::size_t(d)])
-                throw Error("control point (" + std::to_string(index[0]) + ", " + std::to_string(index[1]) + ", " + std::to_string(index[2]) +
-                            ") is outside the " + std::to_string(morph_->box.resolution[0]) + "x" + std::to_string(morph_->box.resolution[1]) + "x" +
-                            std::to_string(morph_->box.resolution[2]) + " lattice");
+        if (!morph_->box.holds(index))
+            throw Error("control point (" + std::to_string(index[0]) + ", " + std::to_string(index[1]) + ", " + std::to_string(index[2]) +
+                        ") is outside the " + std::to_string(morph_->box.resolution[0]) + "x" + std::to_string(morph_->box.resolution[1]) + "x" +
+                        std::to_string(morph_->box.resolution[2]) + " lattice");
         morph_->box.setDelta(index, delta);
         ++morph_->boxVersion;
         refreshLattice();
         if (morph_->settings.autoRun) runMorph();
     });
+}
+
+void Viewer::resetControlPoints() {
+    if (!morph_ || !morph_->hasBox) return;
+    morph_->box.moves.clear();
+    ++morph_->boxVersion;
+    refreshLattice();
+    if (morph_->settings.autoRun) runMorph();
 }
 
 void Viewer::runMorph(bool wait) {
@@ -233,15 +234,10 @@ void Viewer::exportMorph(const std::string& dir, const std::vector<std::string>&
             r = &original;
         }
         const std::vector<std::string> f = formats.empty() ? std::vector<std::string>{app::nativeFormat(morph_->mesh->path)} : formats;
-        app::writeMorphOutputs(dir, *morph_->mesh, *r, f);
-        nlohmann::json report;
-        report["mesh"] = morph_->mesh->path;
-        report["ffd"] = morph_->ffdPath;
-        report["walls"] = morph_->walls;
-        report["layers"] = {{"source", morph_->mesh->layerSource}, {"levels", morph_->mesh->layers.levels},
-                            {"nodes_per_level", morph_->mesh->layers.countPerLevel()}};
-        report["before"] = app::qualitySummary(morph_->mesh->mesh, morph_->mesh->shapes, morph_->mesh->original, nullptr);
-        report["morphs"] = nlohmann::json::array({app::morphResultJson(*morph_->mesh, *r)});
+        const VolumeMesh morphed = app::morphedMesh(*morph_->mesh, *r);
+        app::writeMorphOutputs(dir, *morph_->mesh, *r, morphed, f);
+        nlohmann::json report = app::morphReportHead(*morph_->mesh, morph_->ffdPath, morph_->walls);
+        report["morphs"] = nlohmann::json::array({app::morphResultJson(*morph_->mesh, *r, morphed)});
         app::writeJson((fs::path(dir) / "report.json").string(), report);
         if (morph_->hasBox) {
             morph::FfdBox box = morph_->box;
@@ -290,10 +286,7 @@ void Viewer::refreshMorphScene() {
     if (slice.visible) {
         const int a = std::clamp(slice.axis, 0, 2);
         const double coordinate = morph_->bounds.min[a] + std::clamp(slice.position, 0.0, 1.0) * morph_->bounds.extent()[a];
-        render::LineSet cutEdges;
-        renderer_->setChunk(kMorphCutChunk, crystalCut(m.mesh, m.faces, points, a, coordinate, cellDelta, &cutEdges, &morphCutCells_));
-        edges.positions.insert(edges.positions.end(), cutEdges.positions.begin(), cutEdges.positions.end());
-        edges.colours.insert(edges.colours.end(), cutEdges.colours.begin(), cutEdges.colours.end());
+        renderer_->setChunk(kMorphCutChunk, crystalCut(m.mesh, m.faces, points, a, coordinate, cellDelta, &edges, &morphCutCells_));
     } else {
         renderer_->removeChunk(kMorphCutChunk);
     }

@@ -44,14 +44,7 @@ void requireSameMesh(const VolumeMesh& a, const VolumeMesh& b) {
         CHECK(a.patches[p].size == b.patches[p].size);
         CHECK(a.patches[p].type == b.patches[p].type);
     }
-    std::vector<double> va, vb;
-    std::vector<Vec3> ca, cb;
-    cellGeometry(a, va, ca);
-    cellGeometry(b, vb, cb);
-    double ta = 0, tb = 0;
-    for (double v : va) ta += v;
-    for (double v : vb) tb += v;
-    CHECK_THAT(ta, test::NearRel(tb, 1e-12));
+    CHECK_THAT(test::meshVolume(a), test::NearRel(test::meshVolume(b), 1e-12));
 }
 
 }  // namespace

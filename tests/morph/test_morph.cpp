@@ -556,13 +556,7 @@ TEST_CASE("snapped export: a sphere's castellated wall snapped onto the surface,
     const CellShapes shapes = classifyCells(mesh);
     CHECK(meshQuality(mesh, shapes, cellFaces(mesh), mesh.points).negativeCells == 0);
     // The fluid volume moves towards the analytic one (1 - 4/3 pi r^3).
-    std::vector<double> v0, v1;
-    std::vector<Vec3> c0, c1;
-    cellGeometry(castellated, v0, c0);
-    cellGeometry(mesh, v1, c1);
-    double before = 0, after = 0;
-    for (double v : v0) before += v;
-    for (double v : v1) after += v;
+    const double before = test::meshVolume(castellated), after = test::meshVolume(mesh);
     const double exact = 1 - 4.0 / 3.0 * M_PI * 0.27 * 0.27 * 0.27;
     CHECK(std::fabs(after - exact) < 0.7 * std::fabs(before - exact));
     if (test::haveTool("checkMesh")) {

@@ -3,6 +3,7 @@
 #pragma once
 
 #include "engine/Error.h"
+#include "engine/VolumeMesh.h"
 
 #include <catch2/catch.hpp>
 
@@ -18,6 +19,16 @@
 #include <unistd.h>
 
 namespace flowsculpt::test {
+
+/// Sum of the cells' volumes.
+inline double meshVolume(const VolumeMesh& mesh) {
+    std::vector<double> volume;
+    std::vector<Vec3> centre;
+    cellGeometry(mesh, volume, centre);
+    double total = 0;
+    for (double v : volume) total += v;
+    return total;
+}
 
 /// |a - b| <= abs + rel * |b|
 inline bool near(double a, double b, double abs, double rel) { return std::fabs(a - b) <= abs + rel * std::fabs(b); }
