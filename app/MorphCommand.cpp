@@ -84,6 +84,8 @@ void runMorphApply(const MorphOptions& o) {
         settings.moving = !o.moving.empty() ? o.moving : box.moving;
         settings.scale = double(k) / double(o.stack);
         settings.stiffnessExponent = o.stiffnessExponent;
+        settings.torsion = o.torsion;
+        settings.springSteps = o.springSteps;
         settings.optimise = o.optimise;
         settings.optimiser.seed = o.seed;
         settings.optimiser.maxSeconds = o.optimiseSeconds;

@@ -20,6 +20,8 @@ struct MorphOptions {
     bool optimise = true;
     std::uint32_t seed = 1;
     double stiffnessExponent = 1.0;  ///< spring stiffness = length^-exponent
+    double torsion = 0;              ///< torsional springs' weight (0: edge springs alone)
+    int springSteps = 1;             ///< increments of the spring solve
     double optimiseSeconds = 0;  ///< time limit of the tabu search (0: none)
     std::string reference;  ///< quality: the original mesh
     bool quiet = false;

@@ -174,6 +174,7 @@ nlohmann::json morphResultJson(const MorphMesh& m, const MorphResult& r, const V
     j["newton_failures"] = mr.newtonFailures;
     j["springs"] = {{"unknowns", mr.springs.unknowns}, {"edges", mr.springs.edges}, {"iterations", mr.springs.iterations},
                     {"relative_residual", mr.springs.error}, {"amg_levels", mr.springs.amgLevels},
+                    {"stiffness_exponent", mr.stiffnessExponent}, {"torsion", mr.torsion}, {"steps", mr.springSteps},
                     {"seconds", {{"assemble", mr.springs.assembleSeconds}, {"preconditioner", mr.springs.preconditionerSeconds}, {"cg", mr.springs.cgSeconds}}}};
     const OptimiserReport& op = mr.optimiser;
     nlohmann::json steps = nlohmann::json::array();

@@ -97,6 +97,10 @@ int main(int argc, char** argv) {
     applyCmd->add_flag("--no-optimise", noOptimise, "skip the quality optimiser");
     applyCmd->add_option("--seed", morphOpts.seed, "optimiser seed");
     applyCmd->add_option("--stiffness-exponent", morphOpts.stiffnessExponent, "spring stiffness = length^-p (1: Batina's springs)")->check(CLI::Range(0.0, 4.0));
+    applyCmd->add_option("--torsion", morphOpts.torsion, "torsional springs on the face corners (Farhat 1998), weight against the edge springs; 0: off")
+        ->check(CLI::Range(0.0, 1e6));
+    applyCmd->add_option("--spring-steps", morphOpts.springSteps, "apply the displacement in this many increments, the stiffness from the current mesh each time")
+        ->check(CLI::Range(1, 1000));
     applyCmd->add_option("--optimise-seconds", morphOpts.optimiseSeconds, "time limit of the tabu search (the best state so far is kept)");
     applyCmd->add_option("--out", morphOpts.outDir, "output folder")->required();
     CLI::App* qualityCmd = morphCmd->add_subcommand("quality", "quality metrics of a mesh (against its original with --reference)");

@@ -11,6 +11,7 @@ add_library(morph STATIC
   Quality.cpp
   Snap.cpp
   Springs.cpp
+  TorsionalSprings.cpp
 )
 target_include_directories(morph PUBLIC ${PROJECT_SOURCE_DIR})
 # Eigen is public: the AMG preconditioner's header is an Eigen preconditioner.

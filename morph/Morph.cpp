@@ -155,7 +155,18 @@ std::vector<Vec3> morphPoints(const VolumeMesh& mesh, const CellShapes& shapes, 
     const auto edges = meshEdges(mesh);
     report.seconds["springs_edges"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - edgesStart).count();
     progress::stage(progress, "springs");
-    report.springs = solveSprings(mesh, edges, problem, 1e-10, settings.stiffnessExponent, progress);
+    report.stiffnessExponent = settings.stiffnessExponent;
+    report.torsion = settings.torsion;
+    report.springSteps = settings.springSteps;
+    if (settings.torsion > 0 || settings.springSteps > 1) {
+        TorsionSettings torsion;
+        torsion.weight = settings.torsion;
+        torsion.steps = settings.springSteps;
+        torsion.stiffnessExponent = settings.stiffnessExponent;
+        report.springs = solveTorsionalSprings(mesh, edges, problem, torsion, progress);
+    } else {
+        report.springs = solveSprings(mesh, edges, problem, 1e-10, settings.stiffnessExponent, progress);
+    }
     report.springUnknowns = report.springs.unknowns;
     for (std::size_t n = 0; n < nn; ++n) points[n] = mesh.points[n] + problem.displacement[n];
     stage("springs");

@@ -11,6 +11,7 @@
 #include "morph/Optimiser.h"
 #include "morph/Quality.h"
 #include "morph/Springs.h"
+#include "morph/TorsionalSprings.h"
 
 #include <map>
 #include <string>
@@ -23,6 +24,8 @@ struct MorphSettings {
     std::vector<std::string> moving;  ///< other patches whose nodes move with the FFD too
     double scale = 1.0;               ///< multiplies the control-point displacements (stacks)
     double stiffnessExponent = 1.0;   ///< spring stiffness = length^-exponent (1: Batina)
+    double torsion = 0.0;             ///< torsional springs' weight against the edge springs (0: edge springs alone)
+    int springSteps = 1;              ///< increments of the spring solve (more than 1 takes the coupled solver)
     bool optimise = true;
     OptimiserSettings optimiser;
     /// The original mesh's quality when the caller has it already (else measured again).
@@ -33,6 +36,8 @@ struct MorphReport {
     std::int64_t nodesInBox = 0, wallNodesMoved = 0, layerNodesMoved = 0, springUnknowns = 0, slidingNodes = 0;
     int newtonFailures = 0;
     SpringReport springs;
+    double stiffnessExponent = 1, torsion = 0;  ///< the springs used (as MorphSettings)
+    int springSteps = 1;
     OptimiserReport optimiser;
     std::map<std::string, double> seconds;
     /// The morphed points' quality when the optimiser ran (it has it); else empty.

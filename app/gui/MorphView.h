@@ -23,6 +23,8 @@ struct MorphUiSettings {
     bool optimise = true;
     double optimiseSeconds = 10;     ///< time limit of the tabu search per morph
     double stiffnessExponent = 1.0;  ///< spring stiffness = length^-exponent
+    double torsion = 0;              ///< torsional springs' weight (0: off)
+    int springSteps = 1;             ///< increments of the spring solve
     bool autoRun = true;             ///< re-run the morph when a control point is released
 };
 

@@ -233,6 +233,9 @@ void morphPanel(Viewer& v, PanelState& s) {
     ImGui::Checkbox("re-run on release", &m->settings.autoRun);
     ImGui::InputDouble("optimiser seconds", &m->settings.optimiseSeconds, 0, 0, "%.3g");
     ImGui::InputDouble("spring exponent", &m->settings.stiffnessExponent, 0, 0, "%.3g");
+    ImGui::InputDouble("torsion", &m->settings.torsion, 0, 0, "%.3g");
+    if (ImGui::IsItemHovered()) ImGui::SetTooltip("torsional springs on the face corners against folding cells (0: edge springs alone)");
+    ImGui::InputInt("spring steps", &m->settings.springSteps);
     if (ImGui::Button("Morph now", ImVec2(-1, 0))) v.runMorph();
     if (v.busy()) {
         ImGui::TextWrapped("%s", v.job.stage().c_str());

@@ -15,6 +15,7 @@
 #include "morph/Morph.h"
 #include "morph/Quality.h"
 #include "morph/Snap.h"
+#include "morph/TorsionalSprings.h"
 
 #include <Eigen/IterativeLinearSolvers>
 #include <Eigen/SparseCholesky>
@@ -664,4 +665,132 @@ TEST_CASE("AMG preconditioner: exact solution, symmetric, iterations nearly inde
     bad.coeffRef(5, 5) = 0.0;
     SmoothedAggregationAmg refused(bad);
     CHECK(refused.info() == Eigen::NumericalIssue);
+}
+
+namespace {
+
+/// The blade fixture's blade turned rigidly by `degrees` about its centroid in the (x, y)
+/// plane; hub and tip nodes slide in their planes, the other boundaries stay.
+SpringProblem turnedBlade(const VolumeMesh& mesh, double degrees) {
+    const std::size_t nn = mesh.points.size();
+    SpringProblem problem;
+    problem.motion.assign(nn, NodeMotion::Free);
+    problem.displacement.assign(nn, Vec3{});
+    problem.planes.resize(nn);
+    std::vector<char> onBlade(nn, 0);
+    for (const BoundaryPatch& p : mesh.patches)
+        for (std::int64_t f = p.start; f < p.start + p.size; ++f)
+            for (int k = 0; k < mesh.facePointCount(f); ++k) {
+                const std::size_t n = std::size_t(mesh.face(f)[k]);
+                if (p.name == "blade") onBlade[n] = 1;
+                if (p.name == "hub" || p.name == "tip") {
+                    if (problem.motion[n] == NodeMotion::Free) {
+                        problem.motion[n] = NodeMotion::Sliding;
+                        problem.planes[n] = {Vec3{0, 0, 1}};
+                    }
+                } else {
+                    problem.motion[n] = NodeMotion::Prescribed;
+                    problem.planes[n].clear();
+                }
+            }
+    Vec3 centre;
+    double count = 0;
+    for (std::size_t n = 0; n < nn; ++n)
+        if (onBlade[n]) centre += mesh.points[n], count += 1;
+    centre = centre / count;
+    const double a = degrees * M_PI / 180;
+    for (std::size_t n = 0; n < nn; ++n) {
+        if (!onBlade[n]) continue;
+        const Vec3 r = mesh.points[n] - centre;
+        problem.displacement[n] = Vec3{std::cos(a) * r.x - std::sin(a) * r.y, std::sin(a) * r.x + std::cos(a) * r.y, r.z} - r;
+    }
+    return problem;
+}
+
+std::vector<Vec3> displaced(const VolumeMesh& mesh, const SpringProblem& problem) {
+    std::vector<Vec3> x = mesh.points;
+    for (std::size_t n = 0; n < x.size(); ++n) x[n] += problem.displacement[n];
+    return x;
+}
+
+}  // namespace
+
+TEST_CASE("torsional springs: the angle's gradient, the edge springs again at weight 0, no folded cells where edge springs fold them",
+          "[morph][springs][torsion]") {
+    // The corner angle's gradient against central differences.
+    std::mt19937 random(11);
+    std::uniform_real_distribution<double> unit(-1, 1);
+    for (int t = 0; t < 20; ++t) {
+        std::array<Vec3, 3> x;
+        for (Vec3& p : x) p = {unit(random), unit(random), unit(random)};
+        std::array<Vec3, 3> g, unused;
+        const double angle = cornerAngle(x[0], x[1], x[2], g);
+        CHECK_THAT(angle, test::Near(std::acos(dot(normalized(x[1] - x[0]), normalized(x[2] - x[0]))), 1e-12, 0));
+        for (int a = 0; a < 3; ++a)
+            for (int c = 0; c < 3; ++c) {
+                const double h = 1e-6;
+                std::array<Vec3, 3> plus = x, minus = x;
+                plus[std::size_t(a)][c] += h;
+                minus[std::size_t(a)][c] -= h;
+                const double fd = (cornerAngle(plus[0], plus[1], plus[2], unused) - cornerAngle(minus[0], minus[1], minus[2], unused)) / (2 * h);
+                CHECK_THAT(g[std::size_t(a)][c], test::Near(fd, 1e-8, 1e-6));
+            }
+    }
+    std::array<Vec3, 3> g;
+    cornerAngle({0, 0, 0}, {1, 0, 0}, {2, 0, 0}, g);  // on a line: no defined turn
+    CHECK(length(g[0]) == 0);
+
+    const VolumeMesh mesh = readMesh(std::string(FLOWSCULPT_SOURCE_DIR) + "/tests/data/morph/blade.msh");
+    const CellShapes shapes = classifyCells(mesh);
+    const CellFaces faces = cellFaces(mesh);
+    const auto edges = meshEdges(mesh);
+    {
+        // Weight 0 in one step: the coupled solver gives the edge springs' answer (with sliding nodes).
+        SpringProblem plain = turnedBlade(mesh, 5), coupled = plain;
+        solveSprings(mesh, edges, plain, 1e-12);
+        TorsionSettings settings;
+        settings.weight = 0;
+        settings.tolerance = 1e-12;
+        const SpringReport report = solveTorsionalSprings(mesh, edges, coupled, settings);
+        CHECK(report.error <= 1e-12);
+        double worst = 0, largest = 0;
+        for (std::size_t n = 0; n < mesh.points.size(); ++n) {
+            worst = std::max(worst, length(plain.displacement[n] - coupled.displacement[n]));
+            largest = std::max(largest, length(plain.displacement[n]));
+            if (plain.motion[n] == NodeMotion::Sliding) CHECK(coupled.displacement[n].z == 0);
+        }
+        CHECK(largest > 1e-3);
+        CHECK(worst <= 1e-8 * largest);
+    }
+    // The blade turned by 20° in 10 increments: the edge springs fold cells of the passage
+    // (measured 144 negative cells), the torsional springs (weight 0.3) none; the same increments
+    // for both, so the difference is the torsion.
+    SpringProblem edgesOnly = turnedBlade(mesh, 20), torsion = edgesOnly;
+    TorsionSettings settings;
+    settings.weight = 0;
+    settings.steps = 10;
+    solveTorsionalSprings(mesh, edges, edgesOnly, settings);
+    settings.weight = 0.3;
+    const SpringReport report = solveTorsionalSprings(mesh, edges, torsion, settings);
+    const MeshQuality original = meshQuality(mesh, shapes, faces, mesh.points);
+    const MeshQuality folded = meshQuality(mesh, shapes, faces, displaced(mesh, edgesOnly));
+    const MeshQuality kept = meshQuality(mesh, shapes, faces, displaced(mesh, torsion));
+    INFO("negative cells: edge springs " << folded.negativeCells << ", torsional " << kept.negativeCells << "; CG iterations " << report.iterations);
+    CHECK(folded.negativeCells > 50);
+    CHECK(kept.negativeCells == 0);
+    auto worstDelta = [&](const MeshQuality& q) {
+        double w = 0;
+        for (std::size_t c = 0; c < q.rpi.size(); ++c) w = std::max(w, deltaRpi(original.rpi[c], q.rpi[c]));
+        return w;
+    };
+    CHECK(worstDelta(kept) < worstDelta(folded));
+    // The blade's nodes got exactly their turn; the sliding nodes stayed in their planes.
+    const SpringProblem given = turnedBlade(mesh, 20);
+    for (std::size_t n = 0; n < mesh.points.size(); ++n) {
+        if (torsion.motion[n] == NodeMotion::Prescribed) CHECK(torsion.displacement[n] == given.displacement[n]);
+        if (torsion.motion[n] == NodeMotion::Sliding) CHECK(torsion.displacement[n].z == 0);
+    }
+    // Bad settings are refused.
+    settings.steps = 0;
+    test::requireError([&] { solveTorsionalSprings(mesh, edges, torsion, settings); }, {"increments"});
 }

@@ -1,0 +1,287 @@
+#include "morph/TorsionalSprings.h"
+
+#include "engine/Error.h"
+#include "morph/AggregationAmg.h"
+
+#include <tbb/blocked_range.h>
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
+
+#include <Eigen/Sparse>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+namespace flowsculpt::morph {
+
+double cornerAngle(const Vec3& x0, const Vec3& x1, const Vec3& x2, std::array<Vec3, 3>& gradient) {
+    gradient = {Vec3{}, Vec3{}, Vec3{}};
+    const Vec3 u = x1 - x0, v = x2 - x0;
+    const double lu = length(u), lv = length(v);
+    if (lu == 0 || lv == 0) return 0;
+    const Vec3 n = cross(u, v);
+    const double ln = length(n);
+    const double angle = std::atan2(ln, dot(u, v));
+    if (ln <= 1e-14 * lu * lv) return angle;  // on a line: the turning direction is not defined
+    // Moving x1 at right angles to u, towards v, turns u towards v and closes the angle by
+    // |dx| / |u|; likewise x2 towards u. Moving all three together changes nothing.
+    gradient[1] = -(1.0 / lu) * normalized(cross(n, u));
+    gradient[2] = -(1.0 / lv) * normalized(cross(v, n));
+    gradient[0] = -(gradient[1] + gradient[2]);
+    return angle;
+}
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double secondsBetween(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
+
+/// One torsional spring: its three nodes and the angle's gradient times sqrt(stiffness), so
+/// the spring's energy is ½ (Σ g_a · d_a)².
+struct Corner {
+    std::array<std::int32_t, 3> node;
+    std::array<Vec3, 3> g;
+};
+
+/// The corners of every face at the current points; those whose three nodes are all
+/// prescribed are left out (they add nothing the solve could change).
+std::vector<Corner> faceCorners(const VolumeMesh& mesh, const std::vector<Vec3>& x, const std::vector<NodeMotion>& motion, double weight,
+                                double exponent) {
+    std::vector<Corner> corners;
+    if (weight <= 0) return corners;
+    corners.reserve(std::size_t(mesh.facePoints.size()));
+    for (std::int64_t f = 0; f < mesh.faceCount(); ++f) {
+        const int k = mesh.facePointCount(f);
+        const std::int32_t* p = mesh.face(f);
+        for (int i = 0; i < k; ++i) {
+            const std::array<std::int32_t, 3> node{p[i], p[(i + 1) % k], p[(i + k - 1) % k]};
+            if (motion[std::size_t(node[0])] == NodeMotion::Prescribed && motion[std::size_t(node[1])] == NodeMotion::Prescribed &&
+                motion[std::size_t(node[2])] == NodeMotion::Prescribed)
+                continue;
+            Corner c{node, {}};
+            const Vec3 &x0 = x[std::size_t(node[0])], &x1 = x[std::size_t(node[1])], &x2 = x[std::size_t(node[2])];
+            const double angle = cornerAngle(x0, x1, x2, c.g);
+            if (length(c.g[0]) == 0) continue;
+            // Farhat's 1/sin²θ, bounded so a corner that is already flat does not swamp the
+            // system; times the shorter arm's length^(2-p), so that across the shorter arm it
+            // weighs as that edge's spring does (the mean length would make the torsion of a
+            // thin layer cell outweigh its springs by the aspect ratio).
+            const double s = std::sin(angle);
+            const double shorter = std::min(length(x1 - x0), length(x2 - x0));
+            const double stiffness = weight / std::max(s * s, 1e-4) * std::pow(shorter, 2.0 - exponent);
+            const double root = std::sqrt(stiffness);
+            for (Vec3& g : c.g) g = root * g;
+            corners.push_back(c);
+        }
+    }
+    return corners;
+}
+
+/// y += K_torsion x for node-major 3-vectors.
+void addTorsion(const std::vector<Corner>& corners, const Eigen::VectorXd& x, Eigen::VectorXd& y) {
+    tbb::enumerable_thread_specific<Eigen::VectorXd> partial([&] { return Eigen::VectorXd::Zero(y.size()); });
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, corners.size(), 1 << 14), [&](const tbb::blocked_range<std::size_t>& r) {
+        Eigen::VectorXd& out = partial.local();
+        for (std::size_t i = r.begin(); i != r.end(); ++i) {
+            const Corner& c = corners[i];
+            double s = 0;
+            for (int a = 0; a < 3; ++a) {
+                const double* xa = x.data() + 3 * std::size_t(c.node[std::size_t(a)]);
+                s += c.g[std::size_t(a)].x * xa[0] + c.g[std::size_t(a)].y * xa[1] + c.g[std::size_t(a)].z * xa[2];
+            }
+            for (int a = 0; a < 3; ++a) {
+                double* ya = out.data() + 3 * std::size_t(c.node[std::size_t(a)]);
+                ya[0] += s * c.g[std::size_t(a)].x;
+                ya[1] += s * c.g[std::size_t(a)].y;
+                ya[2] += s * c.g[std::size_t(a)].z;
+            }
+        }
+    });
+    for (const Eigen::VectorXd& p : partial) y += p;
+}
+
+/// Where each node may move: prescribed nodes not at all, sliding nodes within their planes.
+struct Projector {
+    std::vector<NodeMotion> motion;
+    std::vector<std::vector<Vec3>> normals;  ///< orthonormalised, per sliding node
+
+    explicit Projector(const SpringProblem& problem) : motion(problem.motion), normals(problem.motion.size()) {
+        for (std::size_t i = 0; i < motion.size(); ++i) {
+            if (motion[i] != NodeMotion::Sliding) continue;
+            for (const Vec3& n : problem.planes[i]) {
+                Vec3 v = n;
+                for (const Vec3& q : normals[i]) v -= dot(v, q) * q;
+                if (length(v) > 1e-6) normals[i].push_back(normalized(v));
+            }
+        }
+    }
+    void apply(Eigen::VectorXd& x) const {
+        for (std::size_t i = 0; i < motion.size(); ++i) {
+            double* xi = x.data() + 3 * i;
+            if (motion[i] == NodeMotion::Prescribed) {
+                xi[0] = xi[1] = xi[2] = 0;
+            } else if (motion[i] == NodeMotion::Sliding) {
+                Vec3 v{xi[0], xi[1], xi[2]};
+                for (const Vec3& n : normals[i]) v -= dot(v, n) * n;
+                xi[0] = v.x, xi[1] = v.y, xi[2] = v.z;
+            }
+        }
+    }
+};
+
+/// The edge springs' graph Laplacian over all nodes.
+Eigen::SparseMatrix<double, Eigen::RowMajor> edgeLaplacian(std::size_t nn, const std::vector<std::array<std::int32_t, 2>>& edges,
+                                                           const std::vector<double>& k) {
+    std::vector<Eigen::Triplet<double>> t;
+    t.reserve(edges.size() * 4);
+    for (std::size_t e = 0; e < edges.size(); ++e) {
+        if (k[e] == 0) continue;
+        const int a = edges[e][0], b = edges[e][1];
+        t.emplace_back(a, a, k[e]);
+        t.emplace_back(b, b, k[e]);
+        t.emplace_back(a, b, -k[e]);
+        t.emplace_back(b, a, -k[e]);
+    }
+    Eigen::SparseMatrix<double, Eigen::RowMajor> l{Eigen::Index(nn), Eigen::Index(nn)};
+    l.setFromTriplets(t.begin(), t.end());
+    return l;
+}
+
+}  // namespace
+
+SpringReport solveTorsionalSprings(const VolumeMesh& mesh, const std::vector<std::array<std::int32_t, 2>>& edges, SpringProblem& problem,
+                                   const TorsionSettings& settings, const Progress* progress) {
+    const std::size_t nn = mesh.points.size();
+    if (problem.motion.size() != nn || problem.displacement.size() != nn) throw Error("springs: problem size does not match the mesh");
+    if (settings.steps < 1) throw Error("springs: the number of increments must be at least 1");
+    problem.planes.resize(nn);
+    const Projector project(problem);
+    SpringReport report;
+    report.edges = std::int64_t(edges.size());
+
+    // The nodes the AMG preconditioner works on: all but the prescribed ones.
+    std::vector<std::int64_t> unknownIndex(nn, -1);
+    std::int64_t unknownNodes = 0;
+    for (std::size_t i = 0; i < nn; ++i)
+        if (problem.motion[i] != NodeMotion::Prescribed) unknownIndex[i] = unknownNodes++;
+    for (std::size_t i = 0; i < nn; ++i)
+        if (problem.motion[i] != NodeMotion::Prescribed) report.unknowns += 3 - std::int64_t(project.normals[i].size());
+    bool anyPrescribedMotion = false;
+    for (std::size_t i = 0; i < nn; ++i)
+        anyPrescribedMotion = anyPrescribedMotion || (problem.motion[i] == NodeMotion::Prescribed && length(problem.displacement[i]) > 0);
+    if (unknownNodes == 0 || !anyPrescribedMotion) {
+        for (std::size_t i = 0; i < nn; ++i)
+            if (problem.motion[i] != NodeMotion::Prescribed) problem.displacement[i] = Vec3{};
+        return report;
+    }
+
+    std::vector<Vec3> x = mesh.points;  // the current mesh, one increment after another
+    std::vector<Vec3> total(nn);
+    Eigen::VectorXd step(3 * Eigen::Index(nn));  // the prescribed increment
+    for (std::size_t i = 0; i < nn; ++i) {
+        const Vec3 d = problem.motion[i] == NodeMotion::Prescribed ? problem.displacement[i] / double(settings.steps) : Vec3{};
+        step[3 * Eigen::Index(i)] = d.x, step[3 * Eigen::Index(i) + 1] = d.y, step[3 * Eigen::Index(i) + 2] = d.z;
+    }
+    for (int s = 0; s < settings.steps; ++s) {
+        progress::checkCancelled(progress);
+        const auto t0 = Clock::now();
+        std::vector<double> k(edges.size());
+        for (std::size_t e = 0; e < edges.size(); ++e) {
+            const double len = length(x[std::size_t(edges[e][0])] - x[std::size_t(edges[e][1])]);
+            k[e] = len > 0 ? std::pow(len, -settings.stiffnessExponent) : 0.0;
+        }
+        const Eigen::SparseMatrix<double, Eigen::RowMajor> laplacian = edgeLaplacian(nn, edges, k);
+        const std::vector<Corner> corners = faceCorners(mesh, x, problem.motion, settings.weight, settings.stiffnessExponent);
+        auto multiply = [&](const Eigen::VectorXd& in, Eigen::VectorXd& out) {
+            using Nodes = Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>;
+            Eigen::Map<const Nodes> inNodes(in.data(), Eigen::Index(nn), 3);
+            Eigen::Map<Nodes> outNodes(out.data(), Eigen::Index(nn), 3);
+            outNodes.noalias() = laplacian * inNodes;
+            addTorsion(corners, in, out);
+        };
+        // The preconditioner: the edge springs among the unknown nodes, one AMG for all three
+        // components.
+        std::vector<Eigen::Triplet<double>> t;
+        t.reserve(std::size_t(laplacian.nonZeros()));
+        for (Eigen::Index r = 0; r < laplacian.outerSize(); ++r) {
+            if (unknownIndex[std::size_t(r)] < 0) continue;
+            for (Eigen::SparseMatrix<double, Eigen::RowMajor>::InnerIterator it(laplacian, r); it; ++it)
+                if (unknownIndex[std::size_t(it.col())] >= 0)
+                    t.emplace_back(unknownIndex[std::size_t(r)], unknownIndex[std::size_t(it.col())], it.value());
+        }
+        Eigen::SparseMatrix<double> block(unknownNodes, unknownNodes);
+        block.setFromTriplets(t.begin(), t.end());
+        const auto t1 = Clock::now();
+        report.assembleSeconds += secondsBetween(t0, t1);
+        progress::checkCancelled(progress);
+        SmoothedAggregationAmg amg(block);
+        if (amg.info() != Eigen::Success) throw Error("springs: the torsional springs' preconditioner could not be built");
+        report.amgLevels = std::max(report.amgLevels, int(amg.levelSizes().size()));
+        const auto t2 = Clock::now();
+        report.preconditionerSeconds += secondsBetween(t1, t2);
+        auto precondition = [&](const Eigen::VectorXd& r, Eigen::VectorXd& z) {
+            z.setZero();
+            Eigen::VectorXd component(unknownNodes);
+            for (int c = 0; c < 3; ++c) {
+                for (std::size_t i = 0; i < nn; ++i)
+                    if (unknownIndex[i] >= 0) component[unknownIndex[i]] = r[3 * Eigen::Index(i) + c];
+                const Eigen::VectorXd solved = amg.solve(component);
+                for (std::size_t i = 0; i < nn; ++i)
+                    if (unknownIndex[i] >= 0) z[3 * Eigen::Index(i) + c] = solved[unknownIndex[i]];
+            }
+            project.apply(z);
+        };
+
+        // Projected preconditioned CG on P K P d = -P K step.
+        const Eigen::Index n3 = 3 * Eigen::Index(nn);
+        Eigen::VectorXd r(n3), z(n3), p(n3), q(n3), d = Eigen::VectorXd::Zero(n3);
+        multiply(step, r);
+        r = -r;
+        project.apply(r);
+        const double bNorm = r.norm();
+        int iterations = 0;
+        double error = 0;
+        if (bNorm > 0) {
+            precondition(r, z);
+            p = z;
+            double rz = r.dot(z);
+            const int maxIterations = std::max(1000, int(std::min<std::int64_t>(unknownNodes / 10, 1 << 20)));
+            error = 1;
+            while (iterations < maxIterations) {
+                if (iterations % 8 == 0) progress::checkCancelled(progress);
+                multiply(p, q);
+                project.apply(q);
+                const double pq = p.dot(q);
+                if (!(pq > 0)) break;  // round-off at convergence, or a singular system
+                const double alpha = rz / pq;
+                d += alpha * p;
+                r -= alpha * q;
+                ++iterations;
+                error = r.norm() / bNorm;
+                if (error <= settings.tolerance) break;
+                precondition(r, z);
+                const double rzNext = r.dot(z);
+                p = z + (rzNext / rz) * p;
+                rz = rzNext;
+            }
+            if (!(error <= std::max(settings.tolerance, 1e-6)))
+                throw Error("springs: the torsional springs' solve did not converge (relative residual " + std::to_string(error) + " after " +
+                            std::to_string(iterations) + " iterations)");
+        }
+        report.iterations = std::max(report.iterations, iterations);
+        report.error = std::max(report.error, error);
+        report.cgSeconds += secondsBetween(t2, Clock::now());
+        d += step;
+        for (std::size_t i = 0; i < nn; ++i) {
+            const Vec3 di{d[3 * Eigen::Index(i)], d[3 * Eigen::Index(i) + 1], d[3 * Eigen::Index(i) + 2]};
+            total[i] += di;
+            x[i] += di;
+        }
+    }
+    for (std::size_t i = 0; i < nn; ++i)
+        if (problem.motion[i] != NodeMotion::Prescribed) problem.displacement[i] = total[i];
+    return report;
+}
+
+}  // namespace flowsculpt::morph
