@@ -4,6 +4,7 @@
 add_library(flowsculpt_app STATIC
   Case.cpp
   ConsoleProgress.cpp
+  MemoryTuning.cpp
   MeshCommand.cpp
   MorphCommand.cpp
   MorphSession.cpp

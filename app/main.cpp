@@ -1,6 +1,7 @@
 // FlowSculpt — the `flowsculpt` executable: the GUI and the headless subcommands.
 
 #include "app/ConsoleProgress.h"
+#include "app/MemoryTuning.h"
 #include "app/MeshCommand.h"
 #include "app/MorphCommand.h"
 #include "app/SculptCommand.h"
@@ -16,31 +17,11 @@
 
 #include <cstdio>
 #include <cstdlib>
-#include <malloc.h>
-#include <unistd.h>
 #include <exception>
-
-namespace {
-/// Large meshes allocate gigabytes of fresh pages; with transparent huge pages the kernel
-/// zeroes and maps them in 2 MiB steps instead of 4 KiB ones (the mesher runs about twice
-/// as fast here). glibc enables that only through GLIBC_TUNABLES at start-up, so set it and
-/// re-execute once.
-void enableHugePages(char** argv) {
-    if (std::getenv("GLIBC_TUNABLES") || std::getenv("FLOWSCULPT_NO_HUGEPAGES")) return;
-    ::setenv("GLIBC_TUNABLES", "glibc.malloc.hugetlb=1", 1);
-    ::execv("/proc/self/exe", argv);  // returns only on failure: carry on without
-}
-}  // namespace
 
 int main(int argc, char** argv) {
     using namespace flowsculpt;
-    enableHugePages(argv);
-    // Keep freed memory for reuse instead of returning it to the kernel, which would zero it
-    // again on the next large allocation (the mesher's stages hand big buffers to each other).
-    if (!std::getenv("FLOWSCULPT_NO_HUGEPAGES")) {
-        ::mallopt(M_MMAP_MAX, 0);
-        ::mallopt(M_TRIM_THRESHOLD, -1);
-    }
+    app::tuneMemory(argv);
     CLI::App cli{"FlowSculpt: sculpt turbomachinery geometry and see the flow respond"};
     cli.require_subcommand(0, 1);
     bool quiet = false;

@@ -441,8 +441,19 @@ void FlowSolver::pressureCorrection() {
 bool FlowSolver::iterate() {
     if (status_ == SolverStatus::Diverged) return false;
     const auto start = std::chrono::steady_clock::now();
+    interrupted_ = false;
+    auto interruptRequested = [&] { return interrupt_ && interrupt_(); };
+    if (interruptRequested()) return interrupted_ = true;
     assembleMomentum();
+    if (interruptRequested()) return interrupted_ = true;
+    savedU_ = U_;
+    const Residuals before = residuals_;
     solveMomentum();
+    if (interruptRequested()) {
+        U_.swap(savedU_);
+        residuals_ = before;
+        return interrupted_ = true;
+    }
     pressureCorrection();
     profile_.total += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     ++iteration_;
@@ -469,7 +480,7 @@ bool FlowSolver::iterate() {
 SolverStatus FlowSolver::solve(const std::function<bool(int, const Residuals&)>& onIteration) {
     status_ = SolverStatus::Running;
     while (iteration_ < settings_.maxIterations) {
-        if (!iterate()) return status_;
+        if (!iterate() || interrupted_) return status_;
         if (onIteration && !onIteration(iteration_, residuals_)) return status_;
         if (status_ == SolverStatus::Converged) return status_;
     }

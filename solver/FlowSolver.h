@@ -72,7 +72,13 @@ public:
     /// Sets the initial fields (e.g. mapped from a previous solution). Sizes must match.
     void setFields(const std::vector<Vec3>& velocity, const std::vector<double>& pressure);
     /// One SIMPLEC iteration. @return false once diverged (NaN or blow-up); see message().
+    /// When the interrupt flag is raised between its stages, the iteration is abandoned with
+    /// the fields as they were before it (not counted; interrupted() says so).
     bool iterate();
+    /// Asked by iterate() between its stages (empty: never). The application answers yes
+    /// when a new geometry waits, so the edit need not wait for a whole iteration on the old mesh.
+    void setInterrupt(std::function<bool()> requested) { interrupt_ = std::move(requested); }
+    bool interrupted() const { return interrupted_; }
     /// Iterates until converged, diverged or maxIterations; `onIteration` may return false to stop.
     SolverStatus solve(const std::function<bool(int, const Residuals&)>& onIteration = {});
 
@@ -128,6 +134,9 @@ private:
     std::string message_;
     double referenceVelocity_ = 1;
     SolverProfile profile_;
+    std::function<bool()> interrupt_;
+    bool interrupted_ = false;
+    std::vector<Vec3> savedU_;  ///< the velocity before the momentum solve (restored on an interrupt)
 };
 
 }  // namespace flowsculpt::solver

@@ -114,6 +114,7 @@ void FlowWorker::setGeometry(const LevelSet& geometry, std::uint64_t version) {
         pendingGeometry_ = std::move(copy);
         pendingVersion_ = version;
         pendingSince_ = Clock::now();
+        geometryWaiting_ = true;
     }
     wake_.notify_all();
 }
@@ -195,6 +196,7 @@ void FlowWorker::loop() {
                               (!solver || !running_ || solver->status() != solver::SolverStatus::Running);
             if (idle) wake_.wait_for(lock, std::chrono::milliseconds(100));
             geometry = std::move(pendingGeometry_);
+            geometryWaiting_ = false;
             reset = pendingReset_;
             settings = pendingSettings_;
             pendingReset_ = pendingSettings_ = false;
@@ -226,6 +228,7 @@ void FlowWorker::loop() {
                 t = Clock::now();
                 auto newCells = std::make_shared<CellLocator>(fv.centre);
                 auto next = std::make_unique<solver::FlowSolver>(std::move(fv), flow);
+                next->setInterrupt([this] { return geometryWaiting_.load(std::memory_order_relaxed); });
                 stages.setup = secondsSince(t);
                 t = Clock::now();
                 if (solver && cells) {
@@ -256,6 +259,7 @@ void FlowWorker::loop() {
                 const std::vector<double> p = solver->pressure();
                 solver::FvMesh fv = solver->mesh();
                 auto next = std::make_unique<solver::FlowSolver>(std::move(fv), flow);
+                next->setInterrupt([this] { return geometryWaiting_.load(std::memory_order_relaxed); });
                 if (!reset) next->setFields(u, p);
                 solver = std::move(next);
                 iterationsAtPublish = 0;
@@ -280,6 +284,7 @@ void FlowWorker::loop() {
                 std::unique_lock<std::mutex> lock(mutex_);
                 wake_.wait_for(lock, took, [&] { return stop_.load() || pendingGeometry_ != nullptr || pendingReset_ || pendingSettings_; });
             }
+            if (solver->interrupted()) continue;  // a new geometry waits: take it now
             if (solver->iteration() == 1 || stages.firstIteration == 0) stages.firstIteration = secondsSince(iterationStart);
             const auto now = Clock::now();
             const double since = std::chrono::duration<double>(now - lastPublish).count();

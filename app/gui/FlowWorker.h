@@ -110,6 +110,7 @@ private:
     std::chrono::steady_clock::time_point pendingSince_;
     bool pendingReset_ = false, pendingSettings_ = false;
     std::atomic<bool> running_{true}, stop_{false}, interactive_{false};
+    std::atomic<bool> geometryWaiting_{false};  ///< raised with pendingGeometry_: the solver abandons its iteration
     tbb::task_arena* narrow_ = nullptr;  ///< one-thread arena of the worker thread (lives in it)
     std::shared_ptr<const FlowSnapshot> snapshot_;
     std::string status_;

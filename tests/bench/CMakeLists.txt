@@ -10,6 +10,10 @@ if(FLOWSCULPT_BUILD_GUI)
   add_executable(bench_viewer bench_viewer.cpp)
   target_link_libraries(bench_viewer PRIVATE flowsculpt_app flowsculpt_warnings)
   target_compile_definitions(bench_viewer PRIVATE FLOWSCULPT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  add_executable(bench_edit_latency bench_edit_latency.cpp)
+  target_link_libraries(bench_edit_latency PRIVATE flowsculpt_app flowsculpt_warnings)
+  target_compile_definitions(bench_edit_latency PRIVATE FLOWSCULPT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  set(edit_latency_bench COMMAND $<TARGET_FILE:bench_edit_latency>)
   set(viewer_bench COMMAND ${CMAKE_COMMAND} -E env GLIBC_TUNABLES=glibc.malloc.hugetlb=1 $<TARGET_FILE:bench_viewer>)
   set(live_flow_bench COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bench_live_flow.sh $<TARGET_FILE:flowsculpt>)
 endif()
@@ -21,6 +25,7 @@ add_custom_target(bench
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bench_morph.sh $<TARGET_FILE:flowsculpt>
   COMMAND ${CMAKE_COMMAND} -E env GLIBC_TUNABLES=glibc.malloc.hugetlb=1 $<TARGET_FILE:bench_solver>
   ${live_flow_bench}
-  DEPENDS bench_engine bench_solver flowsculpt $<$<BOOL:${FLOWSCULPT_BUILD_GUI}>:bench_viewer>
+  ${edit_latency_bench}
+  DEPENDS bench_engine bench_solver flowsculpt $<$<BOOL:${FLOWSCULPT_BUILD_GUI}>:bench_viewer> $<$<BOOL:${FLOWSCULPT_BUILD_GUI}>:bench_edit_latency>
   WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
   USES_TERMINAL)

@@ -244,3 +244,46 @@ TEST_CASE("the solution is the same to round-off on one thread or several", "[so
     }
     CHECK(maxDiff == 0.0);
 }
+
+TEST_CASE("an interrupted iteration leaves the fields as they were and is not counted", "[solver][interrupt]") {
+    MesherSettings s = test::slab(0, 1, 0, 1, 16, 16, {"left", "right", "bottom", "lid"});
+    FlowSettings fs;
+    fs.viscosity = 1.0 / 100;
+    fs.tolerance = 0;
+    fs.boundary["lid"] = test::bc(BoundaryType::Wall, {1, 0, 0});
+    fs.boundary["front"] = test::bc(BoundaryType::Symmetry);
+    fs.boundary["back"] = test::bc(BoundaryType::Symmetry);
+    auto makeSolver = [&] { return FlowSolver(buildFvMesh(fluidRegion(buildOctreeMesh(test::emptyGeometry(), s))), fs); };
+    FlowSolver reference = makeSolver(), solver = makeSolver();
+    for (int i = 0; i < 3; ++i) {
+        reference.iterate();
+        solver.iterate();
+    }
+    // Interrupted at each of the three points an iteration asks: before it starts, after the
+    // momentum assembly, after the momentum solve (the velocity is put back).
+    for (int stopAt = 1; stopAt <= 3; ++stopAt) {
+        int asked = 0;
+        solver.setInterrupt([&] { return ++asked == stopAt; });
+        const std::vector<Vec3> u = solver.velocity();
+        const std::vector<double> p = solver.pressure();
+        const solver::Residuals r = solver.residuals();
+        CAPTURE(stopAt);
+        CHECK(solver.iterate());
+        CHECK(solver.interrupted());
+        CHECK(asked == stopAt);
+        CHECK(solver.iteration() == 3);
+        CHECK(solver.velocity() == u);
+        CHECK(solver.pressure() == p);
+        CHECK(solver.residuals().max() == r.max());
+    }
+    // Not asked to stop: the next iterations are those of a solver never interrupted, bit for bit.
+    solver.setInterrupt({});
+    for (int i = 0; i < 3; ++i) {
+        reference.iterate();
+        solver.iterate();
+        CHECK_FALSE(solver.interrupted());
+    }
+    CHECK(solver.iteration() == 6);
+    CHECK(solver.velocity() == reference.velocity());
+    CHECK(solver.pressure() == reference.pressure());
+}

@@ -1,0 +1,77 @@
+// Edit latency without a window (prints figures, asserts nothing): the demo cascade in the
+// background flow worker, as the application runs it; then a few edits (a sphere added ahead
+// of the leading edge, moved a little each time, as a designer nudges a tool), and for each the
+// seconds from the edit to the first updated field, split by stage; after the last one, to
+// convergence again (the others follow 3 s apart, while the flow settles).
+//   usage: bench_edit_latency [EDITS] [CASE.toml]
+#include "app/Case.h"
+#include "app/MemoryTuning.h"
+#include "app/gui/FlowWorker.h"
+#include "engine/Document.h"
+#include "engine/Tool.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <thread>
+
+using namespace flowsculpt;
+
+namespace {
+
+std::shared_ptr<const gui::FlowSnapshot> waitFor(const gui::FlowWorker& worker, std::uint64_t version, bool converged, double timeout) {
+    const auto start = std::chrono::steady_clock::now();
+    for (;;) {
+        auto s = worker.snapshot();
+        if (s && s->geometryVersion == version && (!converged || s->status != solver::SolverStatus::Running)) return s;
+        if (std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() > timeout) return s;
+        std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    app::tuneMemory(argv);  // as the application does
+    const int edits = argc > 1 ? std::atoi(argv[1]) : 3;
+    const std::string casePath = argc > 2 ? argv[2] : std::string(FLOWSCULPT_SOURCE_DIR) + "/assets/cascade/cascade.toml";
+    const app::CaseFile c = app::readCase(casePath);
+    Document doc;
+    app::buildGeometry(c, doc, nullptr);
+    gui::FlowWorker worker(c.mesher, c.flow);
+    worker.publishInterval = 0.05;
+    worker.setRunning(true);
+    worker.setGeometry(doc.geometry(), doc.version());
+    auto first = waitFor(worker, doc.version(), true, 600);
+    std::printf("bench_edit_latency: %s, %d cells, %d threads; opened and converged in %.2f s (%d iterations)\n", casePath.c_str(),
+                first ? first->cellCount : 0, gui::FlowWorker::workerThreads(), first ? first->secondsSinceGeometry : 0.0, first ? first->iteration : 0);
+    double best = 1e300;
+    for (int e = 0; e < edits; ++e) {
+        Tool sphere;
+        sphere.shape = ToolShape::Sphere;
+        sphere.operation = ToolOperation::Add;
+        sphere.center = {-0.012, 0.004 + 0.001 * e, 0.075};
+        sphere.radius = 0.008;
+        doc.push(sphere);
+        worker.setGeometry(doc.geometry(), doc.version());
+        auto s = waitFor(worker, doc.version(), false, 600);
+        if (!s) return 1;
+        const auto& st = s->stages;
+        best = std::min(best, s->secondsSinceGeometry);
+        std::printf("  edit %d: first field %.3f s (wait %.3f, octree mesh %.3f, fluid region %.3f, FV mesh %.3f, wall distances %.3f, "
+                    "solver set-up %.3f, map %.3f, first iteration %.3f), %d cells\n",
+                    e + 1, s->secondsSinceGeometry, st.wait, st.mesh, st.region, st.fvMesh, st.wallDistances, st.setup, st.map, st.firstIteration,
+                    s->cellCount);
+        if (e + 1 == edits) {
+            auto done = waitFor(worker, doc.version(), true, 600);
+            std::printf("          converged again after %.2f s (%d iterations)\n", done->secondsSinceGeometry, done->iteration);
+        } else {
+            // The next edit comes while the flow is still settling, as when a designer works.
+            std::this_thread::sleep_for(std::chrono::seconds(3));
+        }
+    }
+    std::printf("  best edit -> first field: %.3f s\n", best);
+    return 0;
+}
