@@ -273,8 +273,10 @@ void FlowWorker::loop() {
             if (solver->iteration() >= solver->settings().maxIterations) continue;
             const auto iterationStart = Clock::now();
             // While the window is busy drawing (the user interacting), an iteration runs on one
-            // thread only, so the UI keeps a core; idle, it uses the whole arena.
-            const bool interactive = interactive_.load();
+            // thread only, so the UI keeps a core; idle, it uses the whole arena. Not the first
+            // iteration on a new mesh: the designer waits for that field (the window only
+            // redraws the edited surface meanwhile), so it runs at full width and unpaused.
+            const bool interactive = interactive_.load() && solver->iteration() > 0;
             if (interactive && narrow_ && workerThreads() > 1) narrow_->execute([&] { solver->iterate(); });
             else solver->iterate();
             if (interactive) {

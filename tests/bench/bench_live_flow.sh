@@ -5,7 +5,7 @@
 #   - frame time with the solver idle (converged) and while it iterates (after a reset)
 #   - an edit (a sphere added in the passage ahead of the leading edge) -> first updated
 #     field on screen, and -> convergence again (the worker remeshes, maps the old solution
-#     onto the new mesh and goes on iterating)
+#     onto the new mesh and goes on iterating); then two more edits while the flow settles
 #   usage: bench_live_flow.sh FLOWSCULPT_EXE
 set -euo pipefail
 exe=$(readlink -f "$1")
@@ -42,6 +42,16 @@ apply-tool
 wait-flow 1
 print flow-timing
 wait-flow 100000
+print flow-timing
+echo --- two more edits, each while the flow still settles from the one before (the sphere nudged up 1 mm)
+tool center -0.012 0.005 0.075
+apply-tool
+wait-flow 1
+print flow-timing
+wait-flow 10
+tool center -0.012 0.006 0.075
+apply-tool
+wait-flow 1
 print flow-timing
 expect errors 0
 EOF
