@@ -86,6 +86,7 @@ void runMorphApply(const MorphOptions& o) {
         settings.stiffnessExponent = o.stiffnessExponent;
         settings.torsion = o.torsion;
         settings.springSteps = o.springSteps;
+        settings.skewness.maxPasses = o.optimise ? o.skewnessPasses : 0;
         settings.optimise = o.optimise;
         settings.optimiser.seed = o.seed;
         settings.optimiser.maxSeconds = o.optimiseSeconds;

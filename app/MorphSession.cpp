@@ -176,6 +176,11 @@ nlohmann::json morphResultJson(const MorphMesh& m, const MorphResult& r, const V
                     {"relative_residual", mr.springs.error}, {"amg_levels", mr.springs.amgLevels},
                     {"stiffness_exponent", mr.stiffnessExponent}, {"torsion", mr.torsion}, {"steps", mr.springSteps},
                     {"seconds", {{"assemble", mr.springs.assembleSeconds}, {"preconditioner", mr.springs.preconditionerSeconds}, {"cg", mr.springs.cgSeconds}}}};
+    if (mr.hasSkewness)
+        j["skewness_repair"] = {{"before", mr.skewness.before}, {"after", mr.skewness.after}, {"passes", mr.skewness.passes},
+                                {"moves", mr.skewness.moves}, {"delta_rpi_limit", finiteOr(mr.skewness.worstDeltaRpi, 1e300)},
+                                {"warpage_limit_deg", mr.skewness.worstWarpage * 180.0 / M_PI},
+                                {"non_orthogonality_limit_deg", mr.skewness.worstNonOrthogonality * 180.0 / M_PI}};
     const OptimiserReport& op = mr.optimiser;
     nlohmann::json steps = nlohmann::json::array();
     for (const OptimiserStep& s : op.steps)

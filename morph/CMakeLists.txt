@@ -9,6 +9,7 @@ add_library(morph STATIC
   Morph.cpp
   Optimiser.cpp
   Quality.cpp
+  SkewnessRepair.cpp
   Snap.cpp
   Springs.cpp
   TorsionalSprings.cpp

@@ -184,6 +184,13 @@ std::vector<Vec3> morphPoints(const VolumeMesh& mesh, const CellShapes& shapes, 
         report.optimiser = optimiseQuality(mesh, shapes, faces, original, movable, slide, points, settings.optimiser, progress, &report.quality);
         report.hasQuality = true;
         stage("optimise");
+        if (settings.skewness.maxPasses > 0 && report.optimiser.negativeAfter == 0) {
+            progress::stage(progress, "skewness");
+            report.skewness = repairSkewness(mesh, shapes, faces, original, movable, slide, points, settings.skewness, progress);
+            report.hasSkewness = true;
+            if (report.skewness.moves > 0) report.quality = meshQuality(mesh, shapes, faces, points);
+            stage("skewness");
+        }
     }
     return points;
 }

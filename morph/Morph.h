@@ -10,6 +10,7 @@
 #include "morph/Layers.h"
 #include "morph/Optimiser.h"
 #include "morph/Quality.h"
+#include "morph/SkewnessRepair.h"
 #include "morph/Springs.h"
 #include "morph/TorsionalSprings.h"
 
@@ -28,6 +29,8 @@ struct MorphSettings {
     int springSteps = 1;              ///< increments of the spring solve (more than 1 takes the coupled solver)
     bool optimise = true;
     OptimiserSettings optimiser;
+    /// After the optimiser: the pass on the worst face skewness (maxPasses 0: off).
+    SkewnessRepairSettings skewness;
     /// The original mesh's quality when the caller has it already (else measured again).
     const MeshQuality* originalQuality = nullptr;
 };
@@ -39,6 +42,8 @@ struct MorphReport {
     double stiffnessExponent = 1, torsion = 0;  ///< the springs used (as MorphSettings)
     int springSteps = 1;
     OptimiserReport optimiser;
+    SkewnessRepairReport skewness;
+    bool hasSkewness = false;
     std::map<std::string, double> seconds;
     /// The morphed points' quality when the optimiser ran (it has it); else empty.
     MeshQuality quality;

@@ -200,6 +200,24 @@ std::vector<double> deltaRpi(const std::vector<double>& original, const std::vec
     return d;
 }
 
+double faceSkewness(const VolumeMesh& mesh, const std::vector<Vec3>& points, std::int64_t f, const Vec3& area, const Vec3& faceCentre,
+                    const Vec3& ownerCentre, const Vec3* neighbourCentre) {
+    constexpr double tiny = 1e-150;
+    const Vec3 cpf = faceCentre - ownerCentre;
+    Vec3 d;
+    if (neighbourCentre) d = *neighbourCentre - ownerCentre;
+    else {
+        const Vec3 n = normalized(area);
+        d = dot(n, cpf) * n;
+    }
+    const Vec3 sv = cpf - (dot(area, cpf) / (dot(area, d) + tiny)) * d;
+    const Vec3 svHat = sv / (length(sv) + tiny);
+    double fd = 0.2 * length(d) + tiny;
+    const std::int32_t* p = mesh.face(f);
+    for (int k = 0; k < mesh.facePointCount(f); ++k) fd = std::max(fd, std::fabs(dot(svHat, points[std::size_t(p[k])] - faceCentre)));
+    return length(sv) / fd;
+}
+
 std::vector<double> faceSkewness(const VolumeMesh& mesh) {
     std::vector<double> volume;
     std::vector<Vec3> centre, area, faceCentre;
@@ -210,25 +228,12 @@ std::vector<double> faceSkewness(const VolumeMesh& mesh) {
     for (const BoundaryPatch& p : mesh.patches)
         if (p.type == "cyclic")
             for (std::int64_t f = p.start; f < p.start + p.size; ++f) cyclic[std::size_t(f)] = 1;
-    constexpr double tiny = 1e-150;
     tbb::parallel_for(tbb::blocked_range<std::int64_t>(0, nf, 4096), [&](const tbb::blocked_range<std::int64_t>& r) {
         for (std::int64_t f = r.begin(); f < r.end(); ++f) {
             if (cyclic[std::size_t(f)]) continue;
-            const Vec3& s = area[std::size_t(f)];
-            const Vec3& cf = faceCentre[std::size_t(f)];
-            const Vec3 cpf = cf - centre[std::size_t(mesh.owner[std::size_t(f)])];
-            Vec3 d;
-            if (f < ni) d = centre[std::size_t(mesh.neighbour[std::size_t(f)])] - centre[std::size_t(mesh.owner[std::size_t(f)])];
-            else {
-                const Vec3 n = normalized(s);
-                d = dot(n, cpf) * n;
-            }
-            const Vec3 sv = cpf - (dot(s, cpf) / (dot(s, d) + tiny)) * d;
-            const Vec3 svHat = sv / (length(sv) + tiny);
-            double fd = 0.2 * length(d) + tiny;
-            const std::int32_t* p = mesh.face(f);
-            for (int k = 0; k < mesh.facePointCount(f); ++k) fd = std::max(fd, std::fabs(dot(svHat, mesh.points[std::size_t(p[k])] - cf)));
-            skew[std::size_t(f)] = length(sv) / fd;
+            const Vec3* other = f < ni ? &centre[std::size_t(mesh.neighbour[std::size_t(f)])] : nullptr;
+            skew[std::size_t(f)] = faceSkewness(mesh, mesh.points, f, area[std::size_t(f)], faceCentre[std::size_t(f)],
+                                                centre[std::size_t(mesh.owner[std::size_t(f)])], other);
         }
     });
     return skew;

@@ -53,6 +53,10 @@ std::vector<double> deltaRpi(const std::vector<double>& original, const std::vec
 /// and the face's extent in that direction. checkMesh calls faces above 4 highly skew.
 /// Cyclic faces are left at 0 (checkMesh couples them across the pair).
 std::vector<double> faceSkewness(const VolumeMesh& mesh);
+/// The same for one face from its geometry (area vector and centre, as faceGeometry gives
+/// them) and the cell centres; `neighbourCentre` null for a boundary face.
+double faceSkewness(const VolumeMesh& mesh, const std::vector<Vec3>& points, std::int64_t f, const Vec3& area, const Vec3& faceCentre,
+                    const Vec3& ownerCentre, const Vec3* neighbourCentre);
 
 /// Node values from cell values: the worst of the cells around each node (largest when
 /// `largestIsWorst`, else smallest).

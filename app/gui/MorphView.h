@@ -25,6 +25,7 @@ struct MorphUiSettings {
     double stiffnessExponent = 1.0;  ///< spring stiffness = length^-exponent
     double torsion = 0;              ///< torsional springs' weight (0: off)
     int springSteps = 1;             ///< increments of the spring solve
+    int skewnessPasses = 30;         ///< passes on the worst face skewness after the optimiser (0: off)
     bool autoRun = true;             ///< re-run the morph when a control point is released
 };
 

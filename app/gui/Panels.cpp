@@ -236,6 +236,8 @@ void morphPanel(Viewer& v, PanelState& s) {
     ImGui::InputDouble("torsion", &m->settings.torsion, 0, 0, "%.3g");
     if (ImGui::IsItemHovered()) ImGui::SetTooltip("torsional springs on the face corners against folding cells (0: edge springs alone)");
     ImGui::InputInt("spring steps", &m->settings.springSteps);
+    ImGui::InputInt("skewness passes", &m->settings.skewnessPasses);
+    if (ImGui::IsItemHovered()) ImGui::SetTooltip("after the optimiser: lower the worst face skewness, never the other measures' worst (0: off)");
     if (ImGui::Button("Morph now", ImVec2(-1, 0))) v.runMorph();
     if (v.busy()) {
         ImGui::TextWrapped("%s", v.job.stage().c_str());
@@ -249,6 +251,9 @@ void morphPanel(Viewer& v, PanelState& s) {
         ImGui::Text("springs: %d CG iterations", r.report.springs.iterations);
         ImGui::Text("inverted cells: springs %lld -> %lld", (long long)op.negativeBefore, (long long)r.quality.negativeCells);
         ImGui::Text("worst dRPI: springs %.3g -> %.3g (%lld cells > 2)", op.worstDeltaRpiBefore, worst, (long long)above);
+        if (r.report.hasSkewness)
+            ImGui::Text("worst skewness: %.3g -> %.3g (%lld nodes moved)", r.report.skewness.before, r.report.skewness.after,
+                        static_cast<long long>(r.report.skewness.moves));
         ImGui::Text("flagged nodes %lld -> %lld in %zu steps%s", (long long)op.flaggedBefore, (long long)op.flaggedAfter, op.steps.size(),
                     op.timedOut ? " (time limit)" : "");
         ImGui::Text("worst warpage %.1f deg", r.quality.worstWarpage * 180.0 / M_PI);

@@ -794,3 +794,78 @@ TEST_CASE("torsional springs: the angle's gradient, the edge springs again at we
     settings.steps = 0;
     test::requireError([&] { solveTorsionalSprings(mesh, edges, torsion, settings); }, {"increments"});
 }
+
+TEST_CASE("skewness repair: the worst face skewness goes down, the worst ΔRPI, warpage and non-orthogonality do not go up",
+          "[morph][skewness]") {
+    const VolumeMesh mesh = readMesh(kChannel);
+    const CellShapes shapes = classifyCells(mesh);
+    const CellFaces faces = cellFaces(mesh);
+    const MeshQuality original = meshQuality(mesh, shapes, faces, mesh.points);
+    // The channel's bump with every interior node by the springs (no layers) and the
+    // optimiser, but not the repair.
+    MorphSettings settings;
+    settings.walls = {"bottom"};
+    settings.skewness.maxPasses = 0;
+    MorphReport r;
+    std::vector<Vec3> points = morphPoints(mesh, shapes, faces, nullptr, parseFfd(bumpFfd(0.08), "bump.toml"), settings, r);
+    CHECK_FALSE(r.hasSkewness);
+    auto measures = [&](const std::vector<Vec3>& p) {
+        VolumeMesh moved = mesh;
+        moved.points = p;
+        const std::vector<double> skew = faceSkewness(moved);
+        std::vector<double> volume;
+        std::vector<Vec3> centre;
+        cellGeometry(moved, volume, centre);
+        double worstCos = 1;
+        for (std::int64_t f = 0; f < moved.internalFaceCount(); ++f) {
+            Vec3 a, c;
+            faceGeometry(moved, f, a, c);
+            const Vec3 d = centre[std::size_t(moved.neighbour[std::size_t(f)])] - centre[std::size_t(moved.owner[std::size_t(f)])];
+            worstCos = std::min(worstCos, dot(a, d) / (length(a) * length(d)));
+        }
+        const MeshQuality q = meshQuality(mesh, shapes, faces, p);
+        double worstDelta = 0;
+        for (std::size_t c = 0; c < q.rpi.size(); ++c) worstDelta = std::max(worstDelta, deltaRpi(original.rpi[c], q.rpi[c]));
+        return std::array<double, 5>{*std::max_element(skew.begin(), skew.end()), worstDelta, q.worstWarpage, std::acos(worstCos),
+                                     double(q.negativeCells)};
+    };
+    const auto before = measures(points);
+    REQUIRE(before[4] == 0);
+    // Which nodes may move: not the boundary's, except sliding ones on the symmetry planes.
+    std::vector<char> movable(mesh.points.size(), 1);
+    std::vector<std::vector<Vec3>> slide(mesh.points.size());
+    for (const BoundaryPatch& p : mesh.patches)
+        for (std::int64_t f = p.start; f < p.start + p.size; ++f)
+            for (int k = 0; k < mesh.facePointCount(f); ++k) {
+                const std::size_t n = std::size_t(mesh.face(f)[k]);
+                if (p.type == "symmetry" || p.type == "symmetryPlane" || p.name == "front" || p.name == "back") {
+                    if (movable[n]) slide[n].push_back(normalized(Vec3{0, 0, 1}));
+                } else {
+                    movable[n] = 0;
+                    slide[n].clear();
+                }
+            }
+    const std::vector<Vec3> unrepaired = points;
+    const SkewnessRepairReport report = repairSkewness(mesh, shapes, faces, original, movable, slide, points);
+    const auto after = measures(points);
+    INFO("skewness " << before[0] << " -> " << after[0] << " in " << report.passes << " passes, " << report.moves << " moves");
+    CHECK_THAT(report.before, test::Near(before[0], 1e-12, 1e-9));
+    CHECK_THAT(report.after, test::Near(after[0], 1e-12, 1e-9));
+    CHECK(report.moves > 0);
+    CHECK(after[0] < 0.99 * before[0]);  // measured 0.454 -> 0.436
+    CHECK(after[1] <= before[1] * (1 + 1e-12));
+    CHECK(after[2] <= before[2] * (1 + 1e-12));
+    CHECK(after[3] <= before[3] + 1e-12);
+    CHECK(after[4] == 0);
+    for (std::size_t n = 0; n < points.size(); ++n) {
+        if (!movable[n]) CHECK(points[n] == unrepaired[n]);
+        if (mesh.points[n].z == 0.0) CHECK(points[n].z == 0.0);
+    }
+    // Through the morph: on by default, the same result.
+    MorphSettings defaults;
+    defaults.walls = {"bottom"};
+    MorphReport withRepair;
+    morphPoints(mesh, shapes, faces, nullptr, parseFfd(bumpFfd(0.08), "bump.toml"), defaults, withRepair);
+    CHECK(withRepair.hasSkewness);
+    CHECK(withRepair.skewness.after < withRepair.skewness.before);
+}
