@@ -82,52 +82,14 @@ std::int32_t CellLocator::nearest(const Vec3& p) const {
 
 FlowWorker::FlowWorker(MesherSettings mesher, solver::FlowSettings flow) : mesher_(std::move(mesher)), flow_(std::move(flow)) {
     thread_ = std::thread([this] {
-        // The UI comes first: the iterations run on a thread of lower priority (Linux nice is
-        // per thread, and a thread cannot raise its own priority again), the parallel loops in
-        // an arena of workerThreads().
+        // The UI comes first: the worker runs at a lower priority (Linux nice is per thread)
+        // and its parallel loops in an arena of workerThreads().
+        setpriority(PRIO_PROCESS, id_t(syscall(SYS_gettid)), 10);
         tbb::task_arena arena(workerThreads());
         tbb::task_arena narrow(1);
-        arena_ = &arena;
         narrow_ = &narrow;
-        nicedThread_ = std::thread([this] {
-            setpriority(PRIO_PROCESS, id_t(syscall(SYS_gettid)), 10);
-            std::unique_lock<std::mutex> lock(jobMutex_);
-            for (;;) {
-                jobWake_.wait(lock, [&] { return job_ != nullptr || jobsStop_; });
-                if (!job_) return;
-                std::function<void()> job = std::move(job_);
-                job_ = nullptr;
-                lock.unlock();
-                std::exception_ptr error;
-                try {
-                    job();
-                } catch (...) {
-                    error = std::current_exception();
-                }
-                lock.lock();
-                jobError_ = error;
-                jobDone_ = true;
-                jobWake_.notify_all();
-            }
-        });
-        loop();
-        {
-            std::lock_guard<std::mutex> lock(jobMutex_);
-            jobsStop_ = true;
-        }
-        jobWake_.notify_all();
-        nicedThread_.join();
+        arena.execute([this] { loop(); });
     });
-}
-
-void FlowWorker::runNiced(const std::function<void()>& f) {
-    std::unique_lock<std::mutex> lock(jobMutex_);
-    job_ = f;
-    jobDone_ = false;
-    jobError_ = nullptr;
-    jobWake_.notify_all();
-    jobWake_.wait(lock, [&] { return jobDone_; });
-    if (jobError_) std::rethrow_exception(jobError_);
 }
 
 int FlowWorker::workerThreads() {
@@ -247,66 +209,62 @@ void FlowWorker::loop() {
         if (stop_) break;
         try {
             if (geometry) {
-                arena_->execute([&] {
-                    stages = {};
-                    stages.wait = secondsSince(geometryTime);
-                    setStatus("meshing");
-                    auto t = Clock::now();
-                    const OctreeMesh octree = buildOctreeMesh(*geometry, mesher_);
-                    stages.mesh = secondsSince(t);
-                    t = Clock::now();
-                    VolumeMesh region = fluidRegion(octree);
-                    stages.region = secondsSince(t);
-                    auto t1 = Clock::now();
-                    solver::FvMesh fv = solver::buildFvMesh(region);
-                    stages.fvMesh = secondsSince(t1);
-                    t1 = Clock::now();
-                    solver::applyImmersedWallDistances(fv, "wall", *geometry, periodicShifts(mesher_));
-                    stages.wallDistances = secondsSince(t1);
-                    stages.walls = secondsSince(t);
-                    t = Clock::now();
-                    auto newCells = std::make_shared<CellLocator>(fv.centre);
-                    auto next = std::make_unique<solver::FlowSolver>(std::move(fv), flow);
-                    next->setInterrupt([this] { return geometryWaiting_.load(std::memory_order_relaxed); });
-                    stages.setup = secondsSince(t);
-                    t = Clock::now();
-                    if (solver && cells) {
-                        // Carry the solution over: each new cell takes its nearest old cell's values.
-                        const std::vector<double> oldP = solver->pressure();
-                        const std::vector<Vec3>& oldU = solver->velocity();
-                        const solver::FvMesh& m = next->mesh();
-                        std::vector<Vec3> u(std::size_t(m.cellCount));
-                        std::vector<double> p(u.size());
-                        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, u.size(), 4096), [&](const tbb::blocked_range<std::size_t>& r) {
-                            for (std::size_t c = r.begin(); c < r.end(); ++c) {
-                                const std::int32_t o = cells->nearest(m.centre[c]);
-                                u[c] = oldU[std::size_t(o)];
-                                p[c] = oldP[std::size_t(o)];
-                            }
-                        });
-                        next->setFields(u, p);
-                    }
-                    stages.map = secondsSince(t);
-                    solver = std::move(next);
-                    cells = newCells;
-                    iterationsAtPublish = 0;
-                    lastPublish = Clock::now() - std::chrono::seconds(10);  // publish after the first iteration
-                    setStatus("solving");
-                });
+                stages = {};
+                stages.wait = secondsSince(geometryTime);
+                setStatus("meshing");
+                auto t = Clock::now();
+                const OctreeMesh octree = buildOctreeMesh(*geometry, mesher_);
+                stages.mesh = secondsSince(t);
+                t = Clock::now();
+                VolumeMesh region = fluidRegion(octree);
+                stages.region = secondsSince(t);
+                auto t1 = Clock::now();
+                solver::FvMesh fv = solver::buildFvMesh(region);
+                stages.fvMesh = secondsSince(t1);
+                t1 = Clock::now();
+                solver::applyImmersedWallDistances(fv, "wall", *geometry, periodicShifts(mesher_));
+                stages.wallDistances = secondsSince(t1);
+                stages.walls = secondsSince(t);
+                t = Clock::now();
+                auto newCells = std::make_shared<CellLocator>(fv.centre);
+                auto next = std::make_unique<solver::FlowSolver>(std::move(fv), flow);
+                next->setInterrupt([this] { return geometryWaiting_.load(std::memory_order_relaxed); });
+                stages.setup = secondsSince(t);
+                t = Clock::now();
+                if (solver && cells) {
+                    // Carry the solution over: each new cell takes its nearest old cell's values.
+                    const std::vector<double> oldP = solver->pressure();
+                    const std::vector<Vec3>& oldU = solver->velocity();
+                    const solver::FvMesh& m = next->mesh();
+                    std::vector<Vec3> u(std::size_t(m.cellCount));
+                    std::vector<double> p(u.size());
+                    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, u.size(), 4096), [&](const tbb::blocked_range<std::size_t>& r) {
+                        for (std::size_t c = r.begin(); c < r.end(); ++c) {
+                            const std::int32_t o = cells->nearest(m.centre[c]);
+                            u[c] = oldU[std::size_t(o)];
+                            p[c] = oldP[std::size_t(o)];
+                        }
+                    });
+                    next->setFields(u, p);
+                }
+                stages.map = secondsSince(t);
+                solver = std::move(next);
+                cells = newCells;
+                iterationsAtPublish = 0;
+                lastPublish = Clock::now() - std::chrono::seconds(10);  // publish after the first iteration
+                setStatus("solving");
             } else if ((reset || settings) && solver) {
-                arena_->execute([&] {
-                    // Same mesh, new start (reset) or new physics (keeping the fields).
-                    const std::vector<Vec3> u = solver->velocity();
-                    const std::vector<double> p = solver->pressure();
-                    solver::FvMesh fv = solver->mesh();
-                    auto next = std::make_unique<solver::FlowSolver>(std::move(fv), flow);
-                    next->setInterrupt([this] { return geometryWaiting_.load(std::memory_order_relaxed); });
-                    if (!reset) next->setFields(u, p);
-                    solver = std::move(next);
-                    iterationsAtPublish = 0;
-                    lastPublish = Clock::now() - std::chrono::seconds(10);
-                    setStatus("solving");
-                });
+                // Same mesh, new start (reset) or new physics (keeping the fields).
+                const std::vector<Vec3> u = solver->velocity();
+                const std::vector<double> p = solver->pressure();
+                solver::FvMesh fv = solver->mesh();
+                auto next = std::make_unique<solver::FlowSolver>(std::move(fv), flow);
+                next->setInterrupt([this] { return geometryWaiting_.load(std::memory_order_relaxed); });
+                if (!reset) next->setFields(u, p);
+                solver = std::move(next);
+                iterationsAtPublish = 0;
+                lastPublish = Clock::now() - std::chrono::seconds(10);
+                setStatus("solving");
             }
             if (!solver || !running_ || solver->status() != solver::SolverStatus::Running) {
                 if (solver && solver->status() == solver::SolverStatus::Converged) setStatus("converged");
@@ -317,12 +275,10 @@ void FlowWorker::loop() {
             // While the window is busy drawing (the user interacting), an iteration runs on one
             // thread only, so the UI keeps a core; idle, it uses the whole arena. Not the first
             // iteration on a new mesh: the designer waits for that field (the window only
-            // redraws the edited surface meanwhile), so it runs at full width, unpaused and at
-            // normal priority.
+            // redraws the edited surface meanwhile), so it runs at full width and unpaused.
             const bool interactive = interactive_.load() && solver->iteration() > 0;
-            if (solver->iteration() == 0) arena_->execute([&] { solver->iterate(); });  // at normal priority
-            else if (interactive && workerThreads() > 1) runNiced([&] { narrow_->execute([&] { solver->iterate(); }); });
-            else runNiced([&] { arena_->execute([&] { solver->iterate(); }); });
+            if (interactive && narrow_ && workerThreads() > 1) narrow_->execute([&] { solver->iterate(); });
+            else solver->iterate();
             if (interactive) {
                 // And it pauses as long as the iteration took (a duty cycle of a half), so frame
                 // times hold even where no core is free.

@@ -12,8 +12,6 @@
 #include <chrono>
 #include <atomic>
 #include <condition_variable>
-#include <exception>
-#include <functional>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -113,19 +111,7 @@ private:
     bool pendingReset_ = false, pendingSettings_ = false;
     std::atomic<bool> running_{true}, stop_{false}, interactive_{false};
     std::atomic<bool> geometryWaiting_{false};  ///< raised with pendingGeometry_: the solver abandons its iteration
-    /// Runs f on the low-priority thread (nice 10) and waits for it: the solver's iterations,
-    /// so the UI keeps the cores. Remeshing after an edit and the first iteration on the new
-    /// mesh stay on the worker thread at normal priority: the designer waits for that field.
-    void runNiced(const std::function<void()>& f);
-
-    tbb::task_arena* arena_ = nullptr;   ///< workerThreads() wide (lives in the worker thread)
-    tbb::task_arena* narrow_ = nullptr;  ///< one thread (lives in the worker thread)
-    std::thread nicedThread_;
-    std::mutex jobMutex_;
-    std::condition_variable jobWake_;
-    std::function<void()> job_;
-    bool jobDone_ = true, jobsStop_ = false;
-    std::exception_ptr jobError_;
+    tbb::task_arena* narrow_ = nullptr;  ///< one-thread arena of the worker thread (lives in it)
     std::shared_ptr<const FlowSnapshot> snapshot_;
     std::string status_;
     std::thread thread_;
