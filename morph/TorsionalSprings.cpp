@@ -4,7 +4,6 @@
 #include "morph/AggregationAmg.h"
 
 #include <tbb/blocked_range.h>
-#include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 
 #include <Eigen/Sparse>
@@ -50,56 +49,91 @@ std::vector<Corner> faceCorners(const VolumeMesh& mesh, const std::vector<Vec3>&
                                 double exponent) {
     std::vector<Corner> corners;
     if (weight <= 0) return corners;
-    corners.reserve(std::size_t(mesh.facePoints.size()));
-    for (std::int64_t f = 0; f < mesh.faceCount(); ++f) {
-        const int k = mesh.facePointCount(f);
-        const std::int32_t* p = mesh.face(f);
-        for (int i = 0; i < k; ++i) {
-            const std::array<std::int32_t, 3> node{p[i], p[(i + 1) % k], p[(i + k - 1) % k]};
-            if (motion[std::size_t(node[0])] == NodeMotion::Prescribed && motion[std::size_t(node[1])] == NodeMotion::Prescribed &&
-                motion[std::size_t(node[2])] == NodeMotion::Prescribed)
-                continue;
-            Corner c{node, {}};
-            const Vec3 &x0 = x[std::size_t(node[0])], &x1 = x[std::size_t(node[1])], &x2 = x[std::size_t(node[2])];
-            const double angle = cornerAngle(x0, x1, x2, c.g);
-            if (length(c.g[0]) == 0) continue;
-            // Farhat's 1/sin²θ, bounded so a corner that is already flat does not swamp the
-            // system; times the shorter arm's length^(2-p), so that across the shorter arm it
-            // weighs as that edge's spring does (the mean length would make the torsion of a
-            // thin layer cell outweigh its springs by the aspect ratio).
-            const double s = std::sin(angle);
-            const double shorter = std::min(length(x1 - x0), length(x2 - x0));
-            const double stiffness = weight / std::max(s * s, 1e-4) * std::pow(shorter, 2.0 - exponent);
-            const double root = std::sqrt(stiffness);
-            for (Vec3& g : c.g) g = root * g;
-            corners.push_back(c);
-        }
-    }
-    return corners;
-}
-
-/// y += K_torsion x for node-major 3-vectors.
-void addTorsion(const std::vector<Corner>& corners, const Eigen::VectorXd& x, Eigen::VectorXd& y) {
-    tbb::enumerable_thread_specific<Eigen::VectorXd> partial([&] { return Eigen::VectorXd::Zero(y.size()); });
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, corners.size(), 1 << 14), [&](const tbb::blocked_range<std::size_t>& r) {
-        Eigen::VectorXd& out = partial.local();
-        for (std::size_t i = r.begin(); i != r.end(); ++i) {
-            const Corner& c = corners[i];
-            double s = 0;
-            for (int a = 0; a < 3; ++a) {
-                const double* xa = x.data() + 3 * std::size_t(c.node[std::size_t(a)]);
-                s += c.g[std::size_t(a)].x * xa[0] + c.g[std::size_t(a)].y * xa[1] + c.g[std::size_t(a)].z * xa[2];
-            }
-            for (int a = 0; a < 3; ++a) {
-                double* ya = out.data() + 3 * std::size_t(c.node[std::size_t(a)]);
-                ya[0] += s * c.g[std::size_t(a)].x;
-                ya[1] += s * c.g[std::size_t(a)].y;
-                ya[2] += s * c.g[std::size_t(a)].z;
+    // One slot per face corner (the face's points are its corners), filled in parallel; the
+    // springs left out are marked and squeezed out after, keeping the face order.
+    corners.resize(mesh.facePoints.size());
+    tbb::parallel_for(tbb::blocked_range<std::int64_t>(0, mesh.faceCount(), 4096), [&](const tbb::blocked_range<std::int64_t>& r) {
+        for (std::int64_t f = r.begin(); f < r.end(); ++f) {
+            const int k = mesh.facePointCount(f);
+            const std::int32_t* p = mesh.face(f);
+            for (int i = 0; i < k; ++i) {
+                Corner& c = corners[std::size_t(mesh.faceOffsets[std::size_t(f)] + i)];
+                c.node = {p[i], p[(i + 1) % k], p[(i + k - 1) % k]};
+                if (motion[std::size_t(c.node[0])] == NodeMotion::Prescribed && motion[std::size_t(c.node[1])] == NodeMotion::Prescribed &&
+                    motion[std::size_t(c.node[2])] == NodeMotion::Prescribed) {
+                    c.node[0] = -1;
+                    continue;
+                }
+                const Vec3 &x0 = x[std::size_t(c.node[0])], &x1 = x[std::size_t(c.node[1])], &x2 = x[std::size_t(c.node[2])];
+                const double angle = cornerAngle(x0, x1, x2, c.g);
+                if (length(c.g[0]) == 0) {
+                    c.node[0] = -1;
+                    continue;
+                }
+                // Farhat's 1/sin²θ, bounded so a corner that is already flat does not swamp the
+                // system; times the shorter arm's length^(2-p), so that across the shorter arm it
+                // weighs as that edge's spring does (the mean length would make the torsion of a
+                // thin layer cell outweigh its springs by the aspect ratio).
+                const double s = std::sin(angle);
+                const double shorter = std::min(length(x1 - x0), length(x2 - x0));
+                const double stiffness = weight / std::max(s * s, 1e-4) * std::pow(shorter, 2.0 - exponent);
+                const double root = std::sqrt(stiffness);
+                for (Vec3& g : c.g) g = root * g;
             }
         }
     });
-    for (const Eigen::VectorXd& p : partial) y += p;
+    corners.erase(std::remove_if(corners.begin(), corners.end(), [](const Corner& c) { return c.node[0] < 0; }), corners.end());
+    return corners;
 }
+
+/// The torsional springs' operator: per corner the angle's rate s = Σ g_a · x_a, then per node
+/// the sum of s g_a over its corners, gathered in a fixed order (node -> corner slots), so the
+/// product is the same to the bit on any number of threads.
+class TorsionOperator {
+public:
+    TorsionOperator(std::vector<Corner> corners, std::size_t nodes) : corners_(std::move(corners)), start_(nodes + 1, 0), rate_(corners_.size()) {
+        for (const Corner& c : corners_)
+            for (std::int32_t n : c.node) ++start_[std::size_t(n) + 1];
+        for (std::size_t n = 0; n < nodes; ++n) start_[n + 1] += start_[n];
+        slots_.resize(std::size_t(start_[nodes]));
+        std::vector<std::int64_t> fill(start_.begin(), start_.end() - 1);
+        for (std::size_t c = 0; c < corners_.size(); ++c)
+            for (int a = 0; a < 3; ++a) slots_[std::size_t(fill[std::size_t(corners_[c].node[std::size_t(a)])]++)] = 3 * std::int64_t(c) + a;
+    }
+    /// y += K_torsion x for node-major 3-vectors.
+    void addTo(const Eigen::VectorXd& x, Eigen::VectorXd& y) {
+        if (corners_.empty()) return;
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, corners_.size(), 1 << 14), [&](const tbb::blocked_range<std::size_t>& r) {
+            for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                const Corner& c = corners_[i];
+                double s = 0;
+                for (int a = 0; a < 3; ++a) {
+                    const double* xa = x.data() + 3 * std::size_t(c.node[std::size_t(a)]);
+                    s += c.g[std::size_t(a)].x * xa[0] + c.g[std::size_t(a)].y * xa[1] + c.g[std::size_t(a)].z * xa[2];
+                }
+                rate_[i] = s;
+            }
+        });
+        const std::size_t nodes = start_.size() - 1;
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nodes, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
+            for (std::size_t n = r.begin(); n != r.end(); ++n) {
+                Vec3 sum;
+                for (std::int64_t k = start_[n]; k < start_[n + 1]; ++k) {
+                    const std::int64_t slot = slots_[std::size_t(k)];
+                    sum += rate_[std::size_t(slot / 3)] * corners_[std::size_t(slot / 3)].g[std::size_t(slot % 3)];
+                }
+                y[3 * Eigen::Index(n)] += sum.x;
+                y[3 * Eigen::Index(n) + 1] += sum.y;
+                y[3 * Eigen::Index(n) + 2] += sum.z;
+            }
+        });
+    }
+
+private:
+    std::vector<Corner> corners_;
+    std::vector<std::int64_t> start_, slots_;
+    std::vector<double> rate_;
+};
 
 /// Where each node may move: prescribed nodes not at all, sliding nodes within their planes.
 struct Projector {
@@ -192,13 +226,13 @@ SpringReport solveTorsionalSprings(const VolumeMesh& mesh, const std::vector<std
             k[e] = len > 0 ? std::pow(len, -settings.stiffnessExponent) : 0.0;
         }
         const Eigen::SparseMatrix<double, Eigen::RowMajor> laplacian = edgeLaplacian(nn, edges, k);
-        const std::vector<Corner> corners = faceCorners(mesh, x, problem.motion, settings.weight, settings.stiffnessExponent);
+        TorsionOperator torsion(faceCorners(mesh, x, problem.motion, settings.weight, settings.stiffnessExponent), nn);
         auto multiply = [&](const Eigen::VectorXd& in, Eigen::VectorXd& out) {
             using Nodes = Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>;
             Eigen::Map<const Nodes> inNodes(in.data(), Eigen::Index(nn), 3);
             Eigen::Map<Nodes> outNodes(out.data(), Eigen::Index(nn), 3);
             outNodes.noalias() = laplacian * inNodes;
-            addTorsion(corners, in, out);
+            torsion.addTo(in, out);
         };
         // The preconditioner: the edge springs among the unknown nodes, one AMG for all three
         // components.

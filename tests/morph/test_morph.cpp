@@ -24,6 +24,8 @@
 #include <map>
 #include <random>
 
+#include <tbb/global_control.h>
+
 using namespace flowsculpt;
 using namespace flowsculpt::morph;
 
@@ -789,6 +791,20 @@ TEST_CASE("torsional springs: the angle's gradient, the edge springs again at we
     for (std::size_t n = 0; n < mesh.points.size(); ++n) {
         if (torsion.motion[n] == NodeMotion::Prescribed) CHECK(torsion.displacement[n] == given.displacement[n]);
         if (torsion.motion[n] == NodeMotion::Sliding) CHECK(torsion.displacement[n].z == 0);
+    }
+    // The same answer to the bit on one thread or several (the torsion product gathers per node
+    // in a fixed order).
+    {
+        auto solveWith = [&](int threads) {
+            tbb::global_control limit(tbb::global_control::max_allowed_parallelism, std::size_t(threads));
+            SpringProblem p = turnedBlade(mesh, 5);
+            TorsionSettings t;
+            t.weight = 0.3;
+            t.steps = 2;
+            solveTorsionalSprings(mesh, edges, p, t);
+            return p.displacement;
+        };
+        CHECK(solveWith(1) == solveWith(4));
     }
     // Bad settings are refused.
     settings.steps = 0;
