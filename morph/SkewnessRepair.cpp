@@ -12,12 +12,14 @@ namespace {
 /// pyramids from it).
 Vec3 cellCentroid(const VolumeMesh& mesh, const CellFaces& faces, std::int32_t c) {
     const std::int64_t first = faces.offsets[std::size_t(c)], last = faces.offsets[std::size_t(c) + 1];
-    Vec3 area[64], centre[64];
-    const std::int64_t n = std::min<std::int64_t>(last - first, 64);
+    const std::int64_t n = last - first;
+    thread_local std::vector<Vec3> area, centre;  // any number of faces (polyhedra), no allocation per call
+    area.resize(std::size_t(n));
+    centre.resize(std::size_t(n));
     Vec3 estimate;
     for (std::int64_t k = 0; k < n; ++k) {
-        faceGeometry(mesh, faces.faces[std::size_t(first + k)], area[k], centre[k]);
-        estimate += centre[k];
+        faceGeometry(mesh, faces.faces[std::size_t(first + k)], area[std::size_t(k)], centre[std::size_t(k)]);
+        estimate += centre[std::size_t(k)];
     }
     if (n == 0) return estimate;
     estimate = estimate / double(n);
@@ -25,9 +27,9 @@ Vec3 cellCentroid(const VolumeMesh& mesh, const CellFaces& faces, std::int32_t c
     Vec3 weighted;
     for (std::int64_t k = 0; k < n; ++k) {
         const double sign = faces.owned[std::size_t(first + k)] ? 1.0 : -1.0;
-        const double v = sign * dot(area[k], centre[k] - estimate) / 3.0;
+        const double v = sign * dot(area[std::size_t(k)], centre[std::size_t(k)] - estimate) / 3.0;
         volume += v;
-        weighted += v * (0.75 * centre[k] + 0.25 * estimate);
+        weighted += v * (0.75 * centre[std::size_t(k)] + 0.25 * estimate);
     }
     return volume != 0 ? weighted / volume : estimate;
 }
