@@ -186,7 +186,7 @@ std::vector<Vec3> morphPoints(const VolumeMesh& mesh, const CellShapes& shapes, 
         stage("optimise");
         if (settings.skewness.maxPasses > 0 && report.optimiser.negativeAfter == 0) {
             progress::stage(progress, "skewness");
-            report.skewness = repairSkewness(mesh, shapes, faces, original, movable, slide, points, settings.skewness, progress);
+            report.skewness = repairSkewness(mesh, shapes, faces, original, report.quality, movable, slide, points, settings.skewness, progress);
             report.hasSkewness = true;
             if (report.skewness.moves > 0) report.quality = meshQuality(mesh, shapes, faces, points);
             stage("skewness");

@@ -1,5 +1,7 @@
 #include "morph/SkewnessRepair.h"
 
+#include "engine/Error.h"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -37,7 +39,7 @@ Vec3 cellCentroid(const VolumeMesh& mesh, const CellFaces& faces, std::int32_t c
 }  // namespace
 
 SkewnessRepairReport repairSkewness(const VolumeMesh& mesh, const CellShapes& shapes, const CellFaces& faces, const MeshQuality& original,
-                                    const std::vector<char>& movable, const std::vector<std::vector<Vec3>>& slide, std::vector<Vec3>& points,
+                                    const MeshQuality& current, const std::vector<char>& movable, const std::vector<std::vector<Vec3>>& slide, std::vector<Vec3>& points,
                                     const SkewnessRepairSettings& settings, const Progress* progress) {
     using Clock = std::chrono::steady_clock;
     const auto start = Clock::now();
@@ -50,7 +52,9 @@ SkewnessRepairReport repairSkewness(const VolumeMesh& mesh, const CellShapes& sh
             for (std::int64_t f = p.start; f < p.start + p.size; ++f) cyclic[std::size_t(f)] = 1;
 
     // The limits the moves keep: the current worst ΔRPI and warpage (an inverted mesh is left alone).
-    const MeshQuality now = meshQuality(mesh, shapes, faces, points);
+    if (current.rpi.size() != std::size_t(shapes.cellCount()) || original.rpi.size() != current.rpi.size())
+        throw Error("skewness repair: the quality does not match the mesh");
+    const MeshQuality& now = current;
     SkewnessRepairReport report;
     for (std::size_t c = 0; c < now.rpi.size(); ++c) {
         report.worstDeltaRpi = std::max(report.worstDeltaRpi, deltaRpi(original.rpi[c], now.rpi[c]));

@@ -33,10 +33,11 @@ struct SkewnessRepairReport {
 
 /// Lowers the worst face skewness by moving the movable nodes; `points` in place.
 /// @param original the unmorphed mesh's quality (for ΔRPI)
+/// @param current the quality at `points` as given (the optimiser hands it out)
 /// @param movable nodes that may move; `slide` their planes' normals (empty: free)
 /// @param progress asked between passes (a cancel throws CancelledError)
 SkewnessRepairReport repairSkewness(const VolumeMesh& mesh, const CellShapes& shapes, const CellFaces& faces, const MeshQuality& original,
-                                    const std::vector<char>& movable, const std::vector<std::vector<Vec3>>& slide, std::vector<Vec3>& points,
+                                    const MeshQuality& current, const std::vector<char>& movable, const std::vector<std::vector<Vec3>>& slide, std::vector<Vec3>& points,
                                     const SkewnessRepairSettings& settings = {}, const Progress* progress = nullptr);
 
 }  // namespace flowsculpt::morph

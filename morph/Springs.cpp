@@ -45,17 +45,26 @@ std::vector<std::array<std::int32_t, 2>> meshEdges(const VolumeMesh& mesh) {
     return edges;
 }
 
-namespace {
-
-/// Stiffness of each edge, length^-exponent (0 for a degenerate edge).
-std::vector<double> edgeStiffness(const VolumeMesh& mesh, const std::vector<std::array<std::int32_t, 2>>& edges, double exponent) {
+std::vector<double> edgeStiffness(const std::vector<Vec3>& points, const std::vector<std::array<std::int32_t, 2>>& edges, double exponent) {
     std::vector<double> k(edges.size());
     for (std::size_t e = 0; e < edges.size(); ++e) {
-        const double len = length(mesh.points[std::size_t(edges[e][0])] - mesh.points[std::size_t(edges[e][1])]);
+        const double len = length(points[std::size_t(edges[e][0])] - points[std::size_t(edges[e][1])]);
         k[e] = len > 0 ? std::pow(len, -exponent) : 0.0;
     }
     return k;
 }
+
+std::vector<Vec3> orthonormalNormals(const std::vector<Vec3>& planes) {
+    std::vector<Vec3> normals;
+    for (const Vec3& n : planes) {
+        Vec3 v = n;
+        for (const Vec3& q : normals) v -= dot(v, q) * q;
+        if (length(v) > 1e-6) normals.push_back(normalized(v));
+    }
+    return normals;
+}
+
+namespace {
 
 /// Conjugate gradients on one spring system, preconditioned by smoothed-aggregation AMG (the
 /// iteration count hardly grows with the mesh, where incomplete Cholesky's grows with its
@@ -117,7 +126,7 @@ std::vector<Eigen::VectorXd> solveSpd(const std::vector<Eigen::Triplet<double>>&
 SpringReport solveSpringsByComponent(const VolumeMesh& mesh, const std::vector<std::array<std::int32_t, 2>>& edges, SpringProblem& problem,
                                      double tolerance, double stiffnessExponent, const Progress* progress) {
     const std::size_t nn = mesh.points.size();
-    const std::vector<double> k = edgeStiffness(mesh, edges, stiffnessExponent);
+    const std::vector<double> k = edgeStiffness(mesh.points, edges, stiffnessExponent);
     SpringReport report;
     report.edges = std::int64_t(edges.size());
     std::array<SpringReport, 3> parts;
@@ -229,14 +238,7 @@ SpringReport solveSprings(const VolumeMesh& mesh, const std::vector<std::array<s
     std::int64_t unknowns = 0;
     for (std::size_t i = 0; i < nn; ++i) {
         if (problem.motion[i] == NodeMotion::Prescribed) continue;
-        std::vector<Vec3> normals;
-        if (problem.motion[i] == NodeMotion::Sliding)
-            for (const Vec3& n : problem.planes[i]) {
-                // Gram-Schmidt against the normals kept so far.
-                Vec3 v = n;
-                for (const Vec3& q : normals) v -= dot(v, q) * q;
-                if (length(v) > 1e-6) normals.push_back(normalized(v));
-            }
+        const std::vector<Vec3> normals = problem.motion[i] == NodeMotion::Sliding ? orthonormalNormals(problem.planes[i]) : std::vector<Vec3>{};
         const Vec3 axes[3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
         std::vector<Vec3> free;
         for (const Vec3& a : axes) {
@@ -260,7 +262,7 @@ SpringReport solveSprings(const VolumeMesh& mesh, const std::vector<std::array<s
     std::vector<Eigen::Triplet<double>> triplets;
     triplets.reserve(edges.size() * 12);
     Eigen::VectorXd rhs = Eigen::VectorXd::Zero(unknowns);
-    const std::vector<double> stiffness = edgeStiffness(mesh, edges, stiffnessExponent);
+    const std::vector<double> stiffness = edgeStiffness(mesh.points, edges, stiffnessExponent);
     for (std::size_t e = 0; e < edges.size(); ++e) {
         const double k = stiffness[e];
         if (k == 0) continue;

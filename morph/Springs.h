@@ -37,6 +37,13 @@ struct SpringReport {
 /// The unique edges of the mesh's faces (pairs of point indices, smaller first).
 std::vector<std::array<std::int32_t, 2>> meshEdges(const VolumeMesh& mesh);
 
+/// Stiffness of each edge at `points`: length^-exponent (0 for a degenerate edge).
+std::vector<double> edgeStiffness(const std::vector<Vec3>& points, const std::vector<std::array<std::int32_t, 2>>& edges, double exponent);
+
+/// An orthonormal basis of the span of a sliding node's plane normals (Gram-Schmidt; normals
+/// already in the span are dropped).
+std::vector<Vec3> orthonormalNormals(const std::vector<Vec3>& planes);
+
 /// Solves for the free and sliding displacements in place.
 /// @param tolerance relative residual of the conjugate gradients
 /// @param progress asked before each preconditioner set-up and each solve (a cancel throws CancelledError)

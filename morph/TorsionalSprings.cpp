@@ -141,14 +141,8 @@ struct Projector {
     std::vector<std::vector<Vec3>> normals;  ///< orthonormalised, per sliding node
 
     explicit Projector(const SpringProblem& problem) : motion(problem.motion), normals(problem.motion.size()) {
-        for (std::size_t i = 0; i < motion.size(); ++i) {
-            if (motion[i] != NodeMotion::Sliding) continue;
-            for (const Vec3& n : problem.planes[i]) {
-                Vec3 v = n;
-                for (const Vec3& q : normals[i]) v -= dot(v, q) * q;
-                if (length(v) > 1e-6) normals[i].push_back(normalized(v));
-            }
-        }
+        for (std::size_t i = 0; i < motion.size(); ++i)
+            if (motion[i] == NodeMotion::Sliding) normals[i] = orthonormalNormals(problem.planes[i]);
     }
     void apply(Eigen::VectorXd& x) const {
         for (std::size_t i = 0; i < motion.size(); ++i) {
@@ -220,12 +214,7 @@ SpringReport solveTorsionalSprings(const VolumeMesh& mesh, const std::vector<std
     for (int s = 0; s < settings.steps; ++s) {
         progress::checkCancelled(progress);
         const auto t0 = Clock::now();
-        std::vector<double> k(edges.size());
-        for (std::size_t e = 0; e < edges.size(); ++e) {
-            const double len = length(x[std::size_t(edges[e][0])] - x[std::size_t(edges[e][1])]);
-            k[e] = len > 0 ? std::pow(len, -settings.stiffnessExponent) : 0.0;
-        }
-        const Eigen::SparseMatrix<double, Eigen::RowMajor> laplacian = edgeLaplacian(nn, edges, k);
+        const Eigen::SparseMatrix<double, Eigen::RowMajor> laplacian = edgeLaplacian(nn, edges, edgeStiffness(x, edges, settings.stiffnessExponent));
         TorsionOperator torsion(faceCorners(mesh, x, problem.motion, settings.weight, settings.stiffnessExponent), nn);
         auto multiply = [&](const Eigen::VectorXd& in, Eigen::VectorXd& out) {
             using Nodes = Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>;

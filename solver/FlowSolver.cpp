@@ -446,7 +446,7 @@ bool FlowSolver::iterate() {
     if (interruptRequested()) return interrupted_ = true;
     assembleMomentum();
     if (interruptRequested()) return interrupted_ = true;
-    savedU_ = U_;
+    if (interrupt_) savedU_ = U_;  // only where an interrupt can come: a copy of every velocity
     const Residuals before = residuals_;
     solveMomentum();
     if (interruptRequested()) {

@@ -862,7 +862,7 @@ TEST_CASE("skewness repair: the worst face skewness goes down, the worst ΔRPI, 
                 }
             }
     const std::vector<Vec3> unrepaired = points;
-    const SkewnessRepairReport report = repairSkewness(mesh, shapes, faces, original, movable, slide, points);
+    const SkewnessRepairReport report = repairSkewness(mesh, shapes, faces, original, meshQuality(mesh, shapes, faces, points), movable, slide, points);
     const auto after = measures(points);
     INFO("skewness " << before[0] << " -> " << after[0] << " in " << report.passes << " passes, " << report.moves << " moves");
     CHECK_THAT(report.before, test::Near(before[0], 1e-12, 1e-9));
