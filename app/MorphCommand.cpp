@@ -87,6 +87,8 @@ void runMorphApply(const MorphOptions& o) {
         settings.torsion = o.torsion;
         settings.springSteps = o.springSteps;
         settings.skewness.maxPasses = o.optimise ? o.skewnessPasses : 0;
+        settings.skewness.nonOrthogonalityPasses = o.optimise ? o.nonOrthogonalityPasses : 0;
+        settings.skewness.warpageAllowance = o.warpageAllowanceDeg * M_PI / 180.0;
         settings.optimise = o.optimise;
         settings.optimiser.seed = o.seed;
         settings.optimiser.maxSeconds = o.optimiseSeconds;

@@ -80,8 +80,14 @@ int main(int argc, char** argv) {
     applyCmd->add_option("--stiffness-exponent", morphOpts.stiffnessExponent, "spring stiffness = length^-p (1: Batina's springs)")->check(CLI::Range(0.0, 4.0));
     applyCmd->add_option("--torsion", morphOpts.torsion, "torsional springs on the face corners (Farhat 1998), weight against the edge springs; 0: off")
         ->check(CLI::Range(0.0, 1e6));
-    applyCmd->add_option("--skewness-passes", morphOpts.skewnessPasses, "after the optimiser, passes that lower the worst face skewness without a worse ΔRPI or warpage; 0: off")
+    applyCmd->add_option("--skewness-passes", morphOpts.skewnessPasses, "after the optimiser, passes that lower the worst face skewness without a worse ΔRPI or non-orthogonality; 0: off")
         ->check(CLI::Range(0, 1000));
+    applyCmd->add_option("--non-orthogonality-passes", morphOpts.nonOrthogonalityPasses,
+                         "then passes that lower the worst non-orthogonality without a worse ΔRPI or skewness; 0: off")
+        ->check(CLI::Range(0, 1000));
+    applyCmd->add_option("--warpage-allowance", morphOpts.warpageAllowanceDeg,
+                         "degrees: those passes may warp quad faces up to this, or the mesh's worst warpage where larger")
+        ->check(CLI::Range(0.0, 90.0));
     applyCmd->add_option("--spring-steps", morphOpts.springSteps, "apply the displacement in this many increments, the stiffness from the current mesh each time")
         ->check(CLI::Range(1, 1000));
     applyCmd->add_option("--optimise-seconds", morphOpts.optimiseSeconds, "time limit of the tabu search (the best state so far is kept)");

@@ -184,11 +184,16 @@ std::vector<Vec3> morphPoints(const VolumeMesh& mesh, const CellShapes& shapes, 
         report.optimiser = optimiseQuality(mesh, shapes, faces, original, movable, slide, points, settings.optimiser, progress, &report.quality);
         report.hasQuality = true;
         stage("optimise");
-        if (settings.skewness.maxPasses > 0 && report.optimiser.negativeAfter == 0) {
+        if ((settings.skewness.maxPasses > 0 || settings.skewness.nonOrthogonalityPasses > 0) && report.optimiser.negativeAfter == 0) {
             progress::stage(progress, "skewness");
-            report.skewness = repairSkewness(mesh, shapes, faces, original, report.quality, movable, slide, points, settings.skewness, progress);
+            const std::vector<Vec3> unrepaired = points;
+            // The viscous layers keep the shape the FFD gave them (orthogonal to the wall).
+            std::vector<char> repairable = movable;
+            for (std::size_t n = 0; n < nn; ++n)
+                if (layerNode[n]) repairable[n] = 0;
+            report.skewness = repairSkewness(mesh, shapes, faces, original, report.quality, repairable, slide, points, settings.skewness, progress);
             report.hasSkewness = true;
-            if (report.skewness.moves > 0) report.quality = meshQuality(mesh, shapes, faces, points);
+            if (report.skewness.moves > 0) refreshQuality(mesh, shapes, faces, unrepaired, points, report.quality);
             stage("skewness");
         }
     }

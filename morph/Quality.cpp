@@ -189,6 +189,25 @@ MeshQuality meshQuality(const VolumeMesh& mesh, const CellShapes& shapes, const 
     return q;
 }
 
+void refreshQuality(const VolumeMesh& mesh, const CellShapes& shapes, const CellFaces& faces, const std::vector<Vec3>& before,
+                    const std::vector<Vec3>& points, MeshQuality& quality) {
+    std::vector<std::int32_t> cells;
+    for (std::size_t n = 0; n < points.size(); ++n)
+        if (!(points[n] == before[n]))
+            for (std::int64_t k = shapes.cellOffsets[n]; k < shapes.cellOffsets[n + 1]; ++k) cells.push_back(shapes.cellsOfNode[std::size_t(k)]);
+    std::sort(cells.begin(), cells.end());
+    cells.erase(std::unique(cells.begin(), cells.end()), cells.end());
+    for (std::int32_t c : cells) {
+        const CellMetrics m = evaluateCell(mesh, shapes, faces, points, c);
+        const std::size_t i = std::size_t(c);
+        quality.negativeCells += std::int64_t(m.minTetVolume <= 0) - std::int64_t(quality.minTetVolume[i] <= 0);
+        quality.minTetVolume[i] = m.minTetVolume;
+        quality.rpi[i] = m.rpi;
+        quality.warpage[i] = m.warpage;
+    }
+    quality.worstWarpage = quality.warpage.empty() ? 0.0 : *std::max_element(quality.warpage.begin(), quality.warpage.end());
+}
+
 double deltaRpi(double original, double morphed) {
     if (morphed <= 0) return original == morphed ? 0.0 : std::numeric_limits<double>::infinity();
     return std::fabs(morphed - original) / morphed;
@@ -201,7 +220,7 @@ std::vector<double> deltaRpi(const std::vector<double>& original, const std::vec
 }
 
 double faceSkewness(const VolumeMesh& mesh, const std::vector<Vec3>& points, std::int64_t f, const Vec3& area, const Vec3& faceCentre,
-                    const Vec3& ownerCentre, const Vec3* neighbourCentre) {
+                    const Vec3& ownerCentre, const Vec3* neighbourCentre, Vec3* offset) {
     constexpr double tiny = 1e-150;
     const Vec3 cpf = faceCentre - ownerCentre;
     Vec3 d;
@@ -211,6 +230,7 @@ double faceSkewness(const VolumeMesh& mesh, const std::vector<Vec3>& points, std
         d = dot(n, cpf) * n;
     }
     const Vec3 sv = cpf - (dot(area, cpf) / (dot(area, d) + tiny)) * d;
+    if (offset) *offset = sv;
     const Vec3 svHat = sv / (length(sv) + tiny);
     double fd = 0.2 * length(d) + tiny;
     const std::int32_t* p = mesh.face(f);

@@ -43,6 +43,11 @@ struct MeshQuality {
 /// Metrics of every cell (TBB-parallel).
 MeshQuality meshQuality(const VolumeMesh& mesh, const CellShapes& shapes, const CellFaces& faces, const std::vector<Vec3>& points);
 
+/// `quality` brought up to date where `points` differ from `before` (the cells of the nodes that
+/// moved), as meshQuality would give it; for passes that move a few nodes of a large mesh.
+void refreshQuality(const VolumeMesh& mesh, const CellShapes& shapes, const CellFaces& faces, const std::vector<Vec3>& before,
+                    const std::vector<Vec3>& points, MeshQuality& quality);
+
 /// ΔRPI per entry; infinite where the morphed RPI is zero and the original is not.
 double deltaRpi(double original, double morphed);
 std::vector<double> deltaRpi(const std::vector<double>& original, const std::vector<double>& morphed);
@@ -55,8 +60,9 @@ std::vector<double> deltaRpi(const std::vector<double>& original, const std::vec
 std::vector<double> faceSkewness(const VolumeMesh& mesh);
 /// The same for one face from its geometry (area vector and centre, as faceGeometry gives
 /// them) and the cell centres; `neighbourCentre` null for a boundary face.
+/// `offset`, when given, receives the vector from that meeting point to the face centre.
 double faceSkewness(const VolumeMesh& mesh, const std::vector<Vec3>& points, std::int64_t f, const Vec3& area, const Vec3& faceCentre,
-                    const Vec3& ownerCentre, const Vec3* neighbourCentre);
+                    const Vec3& ownerCentre, const Vec3* neighbourCentre, Vec3* offset = nullptr);
 
 /// Node values from cell values: the worst of the cells around each node (largest when
 /// `largestIsWorst`, else smallest).

@@ -6,37 +6,10 @@
 #include <chrono>
 #include <cmath>
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
 namespace flowsculpt::morph {
-
-namespace {
-
-/// Centroid of cell c from its faces, as cellGeometry computes it (face-centre average, then
-/// pyramids from it).
-Vec3 cellCentroid(const VolumeMesh& mesh, const CellFaces& faces, std::int32_t c) {
-    const std::int64_t first = faces.offsets[std::size_t(c)], last = faces.offsets[std::size_t(c) + 1];
-    const std::int64_t n = last - first;
-    thread_local std::vector<Vec3> area, centre;  // any number of faces (polyhedra), no allocation per call
-    area.resize(std::size_t(n));
-    centre.resize(std::size_t(n));
-    Vec3 estimate;
-    for (std::int64_t k = 0; k < n; ++k) {
-        faceGeometry(mesh, faces.faces[std::size_t(first + k)], area[std::size_t(k)], centre[std::size_t(k)]);
-        estimate += centre[std::size_t(k)];
-    }
-    if (n == 0) return estimate;
-    estimate = estimate / double(n);
-    double volume = 0;
-    Vec3 weighted;
-    for (std::int64_t k = 0; k < n; ++k) {
-        const double sign = faces.owned[std::size_t(first + k)] ? 1.0 : -1.0;
-        const double v = sign * dot(area[std::size_t(k)], centre[std::size_t(k)] - estimate) / 3.0;
-        volume += v;
-        weighted += v * (0.75 * centre[std::size_t(k)] + 0.25 * estimate);
-    }
-    return volume != 0 ? weighted / volume : estimate;
-}
-
-}  // namespace
 
 SkewnessRepairReport repairSkewness(const VolumeMesh& mesh, const CellShapes& shapes, const CellFaces& faces, const MeshQuality& original,
                                     const MeshQuality& current, const std::vector<char>& movable, const std::vector<std::vector<Vec3>>& slide, std::vector<Vec3>& points,
@@ -51,79 +24,142 @@ SkewnessRepairReport repairSkewness(const VolumeMesh& mesh, const CellShapes& sh
         if (p.type == "cyclic")
             for (std::int64_t f = p.start; f < p.start + p.size; ++f) cyclic[std::size_t(f)] = 1;
 
-    // The limits the moves keep: the current worst ΔRPI and warpage (an inverted mesh is left alone).
+    // The limits the moves keep: the current worst ΔRPI, and the worst warpage or the allowance.
     if (current.rpi.size() != std::size_t(shapes.cellCount()) || original.rpi.size() != current.rpi.size())
         throw Error("skewness repair: the quality does not match the mesh");
-    const MeshQuality& now = current;
     SkewnessRepairReport report;
-    for (std::size_t c = 0; c < now.rpi.size(); ++c) {
-        report.worstDeltaRpi = std::max(report.worstDeltaRpi, deltaRpi(original.rpi[c], now.rpi[c]));
-        report.worstWarpage = std::max(report.worstWarpage, now.warpage[c]);
+    for (std::size_t c = 0; c < current.rpi.size(); ++c) {
+        report.worstDeltaRpi = std::max(report.worstDeltaRpi, deltaRpi(original.rpi[c], current.rpi[c]));
+        report.worstWarpage = std::max(report.worstWarpage, current.warpage[c]);
     }
+    report.worstWarpage = std::max(report.worstWarpage, settings.warpageAllowance);
+
+    // Non-orthogonality of an internal face: the angle between the cell-centre line and the
+    // face normal, as checkMesh measures it.
+    auto angleBetween = [](const Vec3& a, const Vec3& d) {
+        return std::acos(std::clamp(dot(a, d) / (length(a) * length(d) + 1e-300), -1.0, 1.0));
+    };
     std::vector<double> volume;
     std::vector<Vec3> centre, area, faceCentre;
-    // Non-orthogonality of an internal face: the angle between the cell-centre line and the
-    // face normal, as checkMesh measures it (cosine here; larger is better).
-    auto orthogonality = [](const Vec3& a, const Vec3& d) { return dot(a, d) / (length(a) * length(d) + 1e-300); };
-    double worstOrthogonality = 1;  // the limit kept: the smallest cosine at the start
-    auto skewAll = [&](std::vector<double>& skew) {
+    std::vector<double> skew, angle;  // per face
+    struct Worst {
+        double skewness = 0, nonOrthogonality = 0;
+        Vec3 skewOffset;  ///< of the skewest face: from where the centre line meets it to its centre
+    };
+    auto measureAll = [&] {
         cellGeometry(work, volume, centre, area, faceCentre);
         skew.assign(std::size_t(nf), 0.0);
-        double worst = 0;
-        for (std::int64_t f = 0; f < nf; ++f) {
-            if (cyclic[std::size_t(f)]) continue;
-            if (f < ni)
-                worstOrthogonality = std::min(worstOrthogonality, orthogonality(area[std::size_t(f)], centre[std::size_t(mesh.neighbour[std::size_t(f)])] -
-                                                                                                       centre[std::size_t(mesh.owner[std::size_t(f)])]));
-            const Vec3* other = f < ni ? &centre[std::size_t(mesh.neighbour[std::size_t(f)])] : nullptr;
-            skew[std::size_t(f)] = faceSkewness(work, work.points, f, area[std::size_t(f)], faceCentre[std::size_t(f)],
-                                                centre[std::size_t(mesh.owner[std::size_t(f)])], other);
-            worst = std::max(worst, skew[std::size_t(f)]);
-        }
-        return worst;
+        angle.assign(std::size_t(nf), 0.0);
+        tbb::parallel_for(tbb::blocked_range<std::int64_t>(0, nf, 4096), [&](const tbb::blocked_range<std::int64_t>& r) {
+            for (std::int64_t f = r.begin(); f < r.end(); ++f) {
+                if (cyclic[std::size_t(f)]) continue;
+                const Vec3& owner = centre[std::size_t(mesh.owner[std::size_t(f)])];
+                const Vec3* other = f < ni ? &centre[std::size_t(mesh.neighbour[std::size_t(f)])] : nullptr;
+                if (other) angle[std::size_t(f)] = angleBetween(area[std::size_t(f)], *other - owner);
+                skew[std::size_t(f)] = faceSkewness(work, work.points, f, area[std::size_t(f)], faceCentre[std::size_t(f)], owner, other);
+            }
+        });
+        return Worst{*std::max_element(skew.begin(), skew.end()), *std::max_element(angle.begin(), angle.end()), {}};
     };
-    std::vector<double> skew;
-    report.before = report.after = skewAll(skew);
-    const double orthogonalityLimit = worstOrthogonality;
-    report.worstNonOrthogonality = std::acos(std::clamp(orthogonalityLimit, -1.0, 1.0));
-    if (now.negativeCells > 0 || report.before == 0) return report;
+    Worst worst = measureAll();
+    report.before = report.after = worst.skewness;
+    report.nonOrthogonalityBefore = report.nonOrthogonalityAfter = worst.nonOrthogonality;
+    if (current.negativeCells > 0 || worst.skewness == 0) return report;
 
-    // The worst skewness among the faces of node n's cells, with n where work.points has it;
-    // `centres` receives the centroids of those cells, `localOrthogonality` the smallest cosine
-    // of their internal faces.
-    double localOrthogonality = 1;
-    std::vector<std::int64_t> localFaces;
-    std::vector<std::pair<std::int32_t, Vec3>> centres;
-    auto localWorst = [&](std::size_t n) {
-        centres.clear();
-        localFaces.clear();
-        for (std::int64_t k = shapes.cellOffsets[n]; k < shapes.cellOffsets[n + 1]; ++k) {
-            const std::int32_t c = shapes.cellsOfNode[std::size_t(k)];
-            centres.emplace_back(c, cellCentroid(work, faces, c));
-            for (std::int64_t j = faces.offsets[std::size_t(c)]; j < faces.offsets[std::size_t(c) + 1]; ++j) localFaces.push_back(faces.faces[std::size_t(j)]);
-        }
-        std::sort(localFaces.begin(), localFaces.end());
-        localFaces.erase(std::unique(localFaces.begin(), localFaces.end()), localFaces.end());
-        auto centreOf = [&](std::int32_t c) {
-            for (const auto& [cell, x] : centres)
-                if (cell == c) return x;
-            return centre[std::size_t(c)];
+    // One node's neighbourhood: its cells and their faces; the geometry of the faces that do
+    // not touch the node is taken once, as no trial place of the node moves them.
+    struct Neighbourhood {
+        std::vector<std::int32_t> cells;
+        std::vector<std::int64_t> faces;  // of those cells, sorted, once each
+        std::vector<char> touches;        // the face has the node among its points
+        std::vector<Vec3> area, faceCentre;
+        std::vector<std::int32_t> ownerAt, neighbourAt;  // index into cells, or -1 (a cell beyond)
+        std::vector<std::int64_t> cellFacesStart;
+        std::vector<std::pair<std::int32_t, bool>> cellFaces;  // (index into faces, owned)
+        std::vector<Vec3> cellCentre;
+        std::vector<double> skew, angle;  // per face, at the place last evaluated
+    } hood;
+    auto gather = [&](std::size_t n) {
+        hood.cells.assign(shapes.cellsOfNode.begin() + shapes.cellOffsets[n], shapes.cellsOfNode.begin() + shapes.cellOffsets[n + 1]);
+        hood.faces.clear();
+        for (std::int32_t c : hood.cells)
+            for (std::int64_t j = faces.offsets[std::size_t(c)]; j < faces.offsets[std::size_t(c) + 1]; ++j) hood.faces.push_back(faces.faces[std::size_t(j)]);
+        std::sort(hood.faces.begin(), hood.faces.end());
+        hood.faces.erase(std::unique(hood.faces.begin(), hood.faces.end()), hood.faces.end());
+        const std::size_t m = hood.faces.size();
+        hood.touches.assign(m, 0);
+        hood.area.resize(m);
+        hood.faceCentre.resize(m);
+        hood.ownerAt.assign(m, -1);
+        hood.neighbourAt.assign(m, -1);
+        auto at = [&](std::int32_t c) {
+            for (std::size_t k = 0; k < hood.cells.size(); ++k)
+                if (hood.cells[k] == c) return std::int32_t(k);
+            return std::int32_t(-1);
         };
-        double worst = 0;
-        localOrthogonality = 1;
-        for (std::int64_t f : localFaces) {
+        for (std::size_t i = 0; i < m; ++i) {
+            const std::int64_t f = hood.faces[i];
+            const std::int32_t* q = mesh.face(f);
+            for (int k = 0; k < mesh.facePointCount(f); ++k)
+                if (std::size_t(q[k]) == n) hood.touches[i] = 1;
+            if (!hood.touches[i]) faceGeometry(work, f, hood.area[i], hood.faceCentre[i]);
+            hood.ownerAt[i] = at(mesh.owner[std::size_t(f)]);
+            if (f < ni) hood.neighbourAt[i] = at(mesh.neighbour[std::size_t(f)]);
+        }
+        hood.cellFacesStart.assign(1, 0);
+        hood.cellFaces.clear();
+        for (std::int32_t c : hood.cells) {
+            for (std::int64_t j = faces.offsets[std::size_t(c)]; j < faces.offsets[std::size_t(c) + 1]; ++j) {
+                const auto it = std::lower_bound(hood.faces.begin(), hood.faces.end(), faces.faces[std::size_t(j)]);
+                hood.cellFaces.emplace_back(std::int32_t(it - hood.faces.begin()), faces.owned[std::size_t(j)] != 0);
+            }
+            hood.cellFacesStart.push_back(std::int64_t(hood.cellFaces.size()));
+        }
+        hood.cellCentre.resize(hood.cells.size());
+    };
+    // The worst skewness and non-orthogonality among the neighbourhood's faces, with the node
+    // where work.points has it (the centroids as cellGeometry takes them: the face-centre
+    // average, then pyramids from it).
+    auto evaluate = [&] {
+        for (std::size_t i = 0; i < hood.faces.size(); ++i)
+            if (hood.touches[i]) faceGeometry(work, hood.faces[i], hood.area[i], hood.faceCentre[i]);
+        for (std::size_t k = 0; k < hood.cells.size(); ++k) {
+            const std::int64_t first = hood.cellFacesStart[k], last = hood.cellFacesStart[k + 1];
+            Vec3 estimate;
+            for (std::int64_t j = first; j < last; ++j) estimate += hood.faceCentre[std::size_t(hood.cellFaces[std::size_t(j)].first)];
+            if (last == first) continue;
+            estimate = estimate / double(last - first);
+            double volume = 0;
+            Vec3 weighted;
+            for (std::int64_t j = first; j < last; ++j) {
+                const auto [i, owned] = hood.cellFaces[std::size_t(j)];
+                const double v = (owned ? 1.0 : -1.0) * dot(hood.area[std::size_t(i)], hood.faceCentre[std::size_t(i)] - estimate) / 3.0;
+                volume += v;
+                weighted += v * (0.75 * hood.faceCentre[std::size_t(i)] + 0.25 * estimate);
+            }
+            hood.cellCentre[k] = volume != 0 ? weighted / volume : estimate;
+        }
+        Worst local;
+        hood.skew.assign(hood.faces.size(), 0.0);
+        hood.angle.assign(hood.faces.size(), 0.0);
+        for (std::size_t i = 0; i < hood.faces.size(); ++i) {
+            const std::int64_t f = hood.faces[i];
             if (cyclic[std::size_t(f)]) continue;
-            Vec3 a, fc;
-            faceGeometry(work, f, a, fc);
-            const Vec3 owner = centreOf(mesh.owner[std::size_t(f)]);
+            const Vec3 owner = hood.ownerAt[i] >= 0 ? hood.cellCentre[std::size_t(hood.ownerAt[i])] : centre[std::size_t(mesh.owner[std::size_t(f)])];
             Vec3 neighbour;
             if (f < ni) {
-                neighbour = centreOf(mesh.neighbour[std::size_t(f)]);
-                localOrthogonality = std::min(localOrthogonality, orthogonality(a, neighbour - owner));
+                neighbour = hood.neighbourAt[i] >= 0 ? hood.cellCentre[std::size_t(hood.neighbourAt[i])] : centre[std::size_t(mesh.neighbour[std::size_t(f)])];
+                hood.angle[i] = angleBetween(hood.area[i], neighbour - owner);
+                local.nonOrthogonality = std::max(local.nonOrthogonality, hood.angle[i]);
             }
-            worst = std::max(worst, faceSkewness(work, work.points, f, a, fc, owner, f < ni ? &neighbour : nullptr));
+            Vec3 offset;
+            hood.skew[i] = faceSkewness(work, work.points, f, hood.area[i], hood.faceCentre[i], owner, f < ni ? &neighbour : nullptr, &offset);
+            if (hood.skew[i] > local.skewness) {
+                local.skewness = hood.skew[i];
+                local.skewOffset = offset;
+            }
         }
-        return worst;
+        return local;
     };
     auto acceptable = [&](std::size_t n, const Vec3& to) {
         for (std::int64_t k = shapes.cellOffsets[n]; k < shapes.cellOffsets[n + 1]; ++k) {
@@ -135,82 +171,114 @@ SkewnessRepairReport repairSkewness(const VolumeMesh& mesh, const CellShapes& sh
         return true;
     };
 
-    double previous = report.before;
-    int stalled = 0;
+    // One phase: passes on the target measure's worst faces, the other measure held to its
+    // worst at the start of the phase.
     std::vector<std::int32_t> candidates, neighbours;
-    for (int pass = 0; pass < settings.maxPasses; ++pass) {
-        progress::checkCancelled(progress);
-        if (settings.maxSeconds > 0 && std::chrono::duration<double>(Clock::now() - start).count() > settings.maxSeconds) break;
-        ++report.passes;
-        // The movable nodes of the cells on both sides of the faces near the worst.
-        candidates.clear();
-        const double threshold = settings.band * previous;
-        for (std::int64_t f = 0; f < nf; ++f) {
-            if (skew[std::size_t(f)] < threshold) continue;
-            for (std::int32_t c : {mesh.owner[std::size_t(f)], f < ni ? mesh.neighbour[std::size_t(f)] : -1}) {
-                if (c < 0) continue;
-                const std::int32_t* q = shapes.cellNodes(c);
-                for (int k = 0; k < shapes.nodeCount(c); ++k)
-                    if (movable[std::size_t(q[k])]) candidates.push_back(q[k]);
-            }
-        }
-        std::sort(candidates.begin(), candidates.end());
-        candidates.erase(std::unique(candidates.begin(), candidates.end()), candidates.end());
-        for (std::int32_t node : candidates) {
-            const std::size_t n = std::size_t(node);
-            const Vec3 x = points[n];
-            const double current = localWorst(n);
-            // Trial places: towards the average of the edge neighbours, and along each edge.
-            neighbours.clear();
-            for (std::int64_t k = shapes.cellOffsets[n]; k < shapes.cellOffsets[n + 1]; ++k) {
-                const std::int32_t c = shapes.cellsOfNode[std::size_t(k)];
-                const std::int32_t* q = shapes.cellNodes(c);
-                for (const auto& e : shapeEdges(shapes.kind[std::size_t(c)])) {
-                    if (q[e[0]] == node) neighbours.push_back(q[e[1]]);
-                    if (q[e[1]] == node) neighbours.push_back(q[e[0]]);
+    std::vector<Vec3> trials;
+    auto runPhase = [&](bool onSkewness, int maxPasses, int& passes) {
+        const std::vector<double>& measure = onSkewness ? skew : angle;
+        auto target = [&](const Worst& w) { return onSkewness ? w.skewness : w.nonOrthogonality; };
+        auto other = [&](const Worst& w) { return onSkewness ? w.nonOrthogonality : w.skewness; };
+        const double otherLimit = other(worst);
+        double previous = target(worst);
+        int stalled = 0;
+        for (int pass = 0; pass < maxPasses; ++pass) {
+            progress::checkCancelled(progress);
+            if (settings.maxSeconds > 0 && std::chrono::duration<double>(Clock::now() - start).count() > settings.maxSeconds) break;
+            ++passes;
+            // The movable nodes of the cells on both sides of the faces near the worst.
+            candidates.clear();
+            const double threshold = (onSkewness ? settings.band : settings.nonOrthogonalityBand) * previous;
+            for (std::int64_t f = 0; f < nf; ++f) {
+                if (measure[std::size_t(f)] < threshold) continue;
+                for (std::int32_t c : {mesh.owner[std::size_t(f)], f < ni ? mesh.neighbour[std::size_t(f)] : -1}) {
+                    if (c < 0) continue;
+                    const std::int32_t* q = shapes.cellNodes(c);
+                    for (int k = 0; k < shapes.nodeCount(c); ++k)
+                        if (movable[std::size_t(q[k])]) candidates.push_back(q[k]);
                 }
             }
-            std::sort(neighbours.begin(), neighbours.end());
-            neighbours.erase(std::unique(neighbours.begin(), neighbours.end()), neighbours.end());
-            if (neighbours.empty()) continue;
-            Vec3 average;
-            for (std::int32_t m : neighbours) average += points[std::size_t(m)];
-            average = average / double(neighbours.size());
-            std::vector<Vec3> trials;
-            for (double t : {0.15, 0.35, 0.7}) trials.push_back(x + t * (average - x));
-            for (std::int32_t m : neighbours)
-                for (double s : {0.05, 0.15, -0.05, -0.15}) trials.push_back(x + s * (points[std::size_t(m)] - x));
-            double best = current;
-            Vec3 bestPlace = x;
-            std::vector<std::pair<std::int32_t, Vec3>> bestCentres;
-            for (Vec3 to : trials) {
-                Vec3 v = to - x;
-                for (const Vec3& normal : slide[n]) v -= dot(v, normal) * normal;
-                to = x + v;
-                if (length(v) == 0) continue;
-                work.points[n] = to;
-                const double w = localWorst(n);
-                if (w < best - 1e-9 && localOrthogonality >= orthogonalityLimit && acceptable(n, to)) {
-                    best = w;
-                    bestPlace = to;
-                    bestCentres = centres;
+            std::sort(candidates.begin(), candidates.end());
+            candidates.erase(std::unique(candidates.begin(), candidates.end()), candidates.end());
+            for (std::int32_t node : candidates) {
+                const std::size_t n = std::size_t(node);
+                const Vec3 x = points[n];
+                gather(n);
+                const Worst start = evaluate();
+                const double here = target(start);
+                // Trial places: towards the average of the edge neighbours, and along each edge.
+                neighbours.clear();
+                for (std::int64_t k = shapes.cellOffsets[n]; k < shapes.cellOffsets[n + 1]; ++k) {
+                    const std::int32_t c = shapes.cellsOfNode[std::size_t(k)];
+                    const std::int32_t* q = shapes.cellNodes(c);
+                    for (const auto& e : shapeEdges(shapes.kind[std::size_t(c)])) {
+                        if (q[e[0]] == node) neighbours.push_back(q[e[1]]);
+                        if (q[e[1]] == node) neighbours.push_back(q[e[0]]);
+                    }
                 }
+                std::sort(neighbours.begin(), neighbours.end());
+                neighbours.erase(std::unique(neighbours.begin(), neighbours.end()), neighbours.end());
+                if (neighbours.empty()) continue;
+                Vec3 average;
+                for (std::int32_t m : neighbours) average += points[std::size_t(m)];
+                average = average / double(neighbours.size());
+                trials.clear();
+                for (double t : {0.15, 0.35, 0.7}) trials.push_back(x + t * (average - x));
+                for (std::int32_t m : neighbours)
+                    for (double s : {0.05, 0.15, -0.05, -0.15, 0.015, -0.015}) trials.push_back(x + s * (points[std::size_t(m)] - x));
+                // And along the skewest face's offset, both ways: a node on that face carries the
+                // face centre towards the centre line, one beside it the cell centre the other way.
+                if (onSkewness)
+                    for (double s : {0.25, 0.5, 1.0, 2.0, -0.25, -0.5, -1.0, -2.0}) trials.push_back(x + s * start.skewOffset);
+                double best = here;
+                Vec3 bestPlace = x;
+                std::vector<Vec3> bestCentres;
+                std::vector<double> bestSkew, bestAngle;  // of the neighbourhood's faces
+                for (Vec3 to : trials) {
+                    Vec3 v = to - x;
+                    for (const Vec3& normal : slide[n]) v -= dot(v, normal) * normal;
+                    to = x + v;
+                    if (length(v) == 0) continue;
+                    work.points[n] = to;
+                    const Worst w = evaluate();
+                    if (target(w) < best - 1e-9 && other(w) <= otherLimit && acceptable(n, to)) {
+                        best = target(w);
+                        bestPlace = to;
+                        bestCentres = hood.cellCentre;
+                        bestSkew = hood.skew;
+                        bestAngle = hood.angle;
+                    }
+                }
+                work.points[n] = bestPlace;
+                if (bestPlace == x) continue;
+                points[n] = bestPlace;
+                for (std::size_t k = 0; k < hood.cells.size(); ++k) centre[std::size_t(hood.cells[k])] = bestCentres[k];
+                for (std::size_t i = 0; i < hood.faces.size(); ++i) {
+                    skew[std::size_t(hood.faces[i])] = bestSkew[i];
+                    angle[std::size_t(hood.faces[i])] = bestAngle[i];
+                }
+                ++report.moves;
             }
-            work.points[n] = bestPlace;
-            if (bestPlace == x) continue;
-            points[n] = bestPlace;
-            for (const auto& [c, cx] : bestCentres) centre[std::size_t(c)] = cx;
-            ++report.moves;
+            // The faces' values are kept up to date move by move: the worst from them.
+            worst = Worst{*std::max_element(skew.begin(), skew.end()), *std::max_element(angle.begin(), angle.end()), {}};
+            const double now = target(worst);
+            if (now > previous - 1e-6 * std::max(1.0, previous)) {
+                if (++stalled >= 3) break;
+            } else {
+                stalled = 0;
+            }
+            previous = now;
         }
-        const double worst = skewAll(skew);
-        report.after = worst;
-        if (worst > previous - 1e-6) {
-            if (++stalled >= 3) break;
-        } else {
-            stalled = 0;
-        }
-        previous = worst;
-    }
+    };
+    auto phaseStart = Clock::now();
+    runPhase(true, settings.maxPasses, report.passes);
+    report.seconds = std::chrono::duration<double>(Clock::now() - phaseStart).count();
+    phaseStart = Clock::now();
+    runPhase(false, settings.nonOrthogonalityPasses, report.nonOrthogonalityPasses);
+    report.nonOrthogonalitySeconds = std::chrono::duration<double>(Clock::now() - phaseStart).count();
+    if (report.moves > 0) worst = measureAll();  // afresh, for the report
+    report.after = worst.skewness;
+    report.nonOrthogonalityAfter = worst.nonOrthogonality;
     return report;
 }
 

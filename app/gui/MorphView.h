@@ -26,6 +26,7 @@ struct MorphUiSettings {
     double torsion = 0;              ///< torsional springs' weight (0: off)
     int springSteps = 1;             ///< increments of the spring solve
     int skewnessPasses = 30;         ///< passes on the worst face skewness after the optimiser (0: off)
+    int nonOrthogonalityPasses = 30; ///< then passes on the worst non-orthogonality (0: off)
     bool autoRun = true;             ///< re-run the morph when a control point is released
 };
 

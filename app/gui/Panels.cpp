@@ -238,6 +238,8 @@ void morphPanel(Viewer& v, PanelState& s) {
     ImGui::InputInt("spring steps", &m->settings.springSteps);
     ImGui::InputInt("skewness passes", &m->settings.skewnessPasses);
     if (ImGui::IsItemHovered()) ImGui::SetTooltip("after the optimiser: lower the worst face skewness, never the other measures' worst (0: off)");
+    ImGui::InputInt("non-orth passes", &m->settings.nonOrthogonalityPasses);
+    if (ImGui::IsItemHovered()) ImGui::SetTooltip("then lower the worst non-orthogonality, never the other measures' worst (0: off)");
     if (ImGui::Button("Morph now", ImVec2(-1, 0))) v.runMorph();
     if (v.busy()) {
         ImGui::TextWrapped("%s", v.job.stage().c_str());

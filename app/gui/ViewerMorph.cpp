@@ -194,6 +194,7 @@ void Viewer::startMorphJob() {
     settings.torsion = morph_->settings.torsion;
     settings.springSteps = std::clamp(morph_->settings.springSteps, 1, 1000);
     settings.skewness.maxPasses = std::clamp(morph_->settings.skewnessPasses, 0, 1000);
+    settings.skewness.nonOrthogonalityPasses = std::clamp(morph_->settings.nonOrthogonalityPasses, 0, 1000);
     settings.optimise = morph_->settings.optimise;
     settings.optimiser.maxSeconds = morph_->settings.optimiseSeconds;
     // Layers are flagged once per wall set (the pointer file's when it matches).

@@ -234,8 +234,11 @@ TEST_CASE("morph: identity FFD leaves the mesh bit for bit; a bump morphs with l
         CHECK(q.negativeCells == 0);
         double worst = 0;
         for (double d : deltaRpi(original.rpi, q.rpi)) worst = std::max(worst, d);
-        CHECK(worst == Approx(r1.optimiser.worstDeltaRpiAfter));
-        // The quality the optimiser hands out is the points' own, to the bit.
+        // The skewness repair after the optimiser may lower the worst ΔRPI, never raise it.
+        CHECK(worst <= r1.optimiser.worstDeltaRpiAfter * (1 + 1e-12));
+        if (r1.skewness.moves == 0) CHECK(worst == Approx(r1.optimiser.worstDeltaRpiAfter));
+        // The quality the morph hands out (the optimiser's, brought up to date after the repair)
+        // is the points' own, to the bit.
         REQUIRE(r1.hasQuality);
         CHECK(r1.quality.rpi == q.rpi);
         CHECK(r1.quality.minTetVolume == q.minTetVolume);
@@ -811,7 +814,29 @@ TEST_CASE("torsional springs: the angle's gradient, the edge springs again at we
     test::requireError([&] { solveTorsionalSprings(mesh, edges, torsion, settings); }, {"increments"});
 }
 
-TEST_CASE("skewness repair: the worst face skewness goes down, the worst ΔRPI, warpage and non-orthogonality do not go up",
+TEST_CASE("refreshQuality: after a few nodes move, equals measuring the whole mesh again", "[morph][quality]") {
+    const VolumeMesh mesh = readMesh(kChannel);
+    const CellShapes shapes = classifyCells(mesh);
+    const CellFaces faces = cellFaces(mesh);
+    std::vector<Vec3> points = mesh.points;
+    MeshQuality quality = meshQuality(mesh, shapes, faces, points);
+    const std::vector<Vec3> before = points;
+    std::mt19937 random(7);
+    std::uniform_int_distribution<std::size_t> pick(0, points.size() - 1);
+    for (int k = 0; k < 20; ++k) points[pick(random)] += Vec3{0.3, -0.2, 0.1} * 0.05;
+    points[pick(random)] = points[pick(random)];  // one far enough to fold a cell, most likely
+    refreshQuality(mesh, shapes, faces, before, points, quality);
+    const MeshQuality fresh = meshQuality(mesh, shapes, faces, points);
+    CHECK(quality.minTetVolume == fresh.minTetVolume);
+    CHECK(quality.rpi == fresh.rpi);
+    CHECK(quality.warpage == fresh.warpage);
+    CHECK(quality.negativeCells == fresh.negativeCells);
+    CHECK(quality.worstWarpage == fresh.worstWarpage);
+    CHECK(fresh.rpi != meshQuality(mesh, shapes, faces, before).rpi);
+}
+
+TEST_CASE("skewness repair: the worst face skewness, then the worst non-orthogonality go down; the worst ΔRPI does not go up, "
+          "nor warpage beyond the allowance",
           "[morph][skewness]") {
     const VolumeMesh mesh = readMesh(kChannel);
     const CellShapes shapes = classifyCells(mesh);
@@ -822,6 +847,7 @@ TEST_CASE("skewness repair: the worst face skewness goes down, the worst ΔRPI, 
     MorphSettings settings;
     settings.walls = {"bottom"};
     settings.skewness.maxPasses = 0;
+    settings.skewness.nonOrthogonalityPasses = 0;
     MorphReport r;
     std::vector<Vec3> points = morphPoints(mesh, shapes, faces, nullptr, parseFfd(bumpFfd(0.08), "bump.toml"), settings, r);
     CHECK_FALSE(r.hasSkewness);
@@ -862,20 +888,49 @@ TEST_CASE("skewness repair: the worst face skewness goes down, the worst ΔRPI, 
                 }
             }
     const std::vector<Vec3> unrepaired = points;
-    const SkewnessRepairReport report = repairSkewness(mesh, shapes, faces, original, meshQuality(mesh, shapes, faces, points), movable, slide, points);
-    const auto after = measures(points);
-    INFO("skewness " << before[0] << " -> " << after[0] << " in " << report.passes << " passes, " << report.moves << " moves");
-    CHECK_THAT(report.before, test::Near(before[0], 1e-12, 1e-9));
-    CHECK_THAT(report.after, test::Near(after[0], 1e-12, 1e-9));
-    CHECK(report.moves > 0);
-    CHECK(after[0] < 0.99 * before[0]);  // measured 0.454 -> 0.436
-    CHECK(after[1] <= before[1] * (1 + 1e-12));
-    CHECK(after[2] <= before[2] * (1 + 1e-12));
-    CHECK(after[3] <= before[3] + 1e-12);
-    CHECK(after[4] == 0);
-    for (std::size_t n = 0; n < points.size(); ++n) {
-        if (!movable[n]) CHECK(points[n] == unrepaired[n]);
-        if (mesh.points[n].z == 0.0) CHECK(points[n].z == 0.0);
+    const MeshQuality unrepairedQuality = meshQuality(mesh, shapes, faces, points);
+    SkewnessRepairSettings repair;
+    const double allowance = repair.warpageAllowance;
+    const auto checkRepaired = [&](const SkewnessRepairReport& report, const std::array<double, 5>& after) {
+        CHECK_THAT(report.before, test::Near(before[0], 1e-12, 1e-9));
+        CHECK_THAT(report.after, test::Near(after[0], 1e-12, 1e-9));
+        CHECK_THAT(report.nonOrthogonalityBefore, test::Near(before[3], 1e-12, 1e-9));
+        CHECK_THAT(report.nonOrthogonalityAfter, test::Near(after[3], 1e-12, 1e-9));
+        CHECK(report.moves > 0);
+        CHECK(after[0] <= before[0] * (1 + 1e-12));
+        CHECK(after[1] <= before[1] * (1 + 1e-12));
+        CHECK(after[2] <= std::max(before[2], allowance) * (1 + 1e-12));
+        CHECK(after[3] <= before[3] + 1e-12);
+        CHECK(after[4] == 0);
+        for (std::size_t n = 0; n < points.size(); ++n) {
+            if (!movable[n]) CHECK(points[n] == unrepaired[n]);
+            if (mesh.points[n].z == 0.0) CHECK(points[n].z == 0.0);
+        }
+    };
+    SECTION("both phases") {
+        const SkewnessRepairReport report = repairSkewness(mesh, shapes, faces, original, unrepairedQuality, movable, slide, points, repair);
+        const auto after = measures(points);
+        INFO("skewness " << before[0] << " -> " << after[0] << ", non-orthogonality " << before[3] * 180 / M_PI << "° -> " << after[3] * 180 / M_PI
+                         << "° in " << report.passes << " passes, " << report.moves << " moves");
+        checkRepaired(report, after);
+        CHECK(after[0] < 0.95 * before[0]);  // measured 0.454 -> 0.402
+        CHECK(after[3] < before[3]);
+    }
+    SECTION("non-orthogonality alone: it goes down, skewness does not go up") {
+        repair.maxPasses = 0;
+        const SkewnessRepairReport report = repairSkewness(mesh, shapes, faces, original, unrepairedQuality, movable, slide, points, repair);
+        const auto after = measures(points);
+        INFO("non-orthogonality " << before[3] * 180 / M_PI << "° -> " << after[3] * 180 / M_PI << "° in " << report.passes << " passes");
+        checkRepaired(report, after);
+        CHECK(after[3] < before[3] - 1e-3);
+    }
+    SECTION("no warpage allowance: the warpage does not go up at all") {
+        repair.warpageAllowance = 0;
+        const SkewnessRepairReport report = repairSkewness(mesh, shapes, faces, original, unrepairedQuality, movable, slide, points, repair);
+        const auto after = measures(points);
+        checkRepaired(report, after);
+        CHECK(after[2] <= before[2] * (1 + 1e-12));
+        CHECK(after[0] < 0.99 * before[0]);  // measured 0.454 -> 0.436 with the warpage held
     }
     // Through the morph: on by default, the same result.
     MorphSettings defaults;
