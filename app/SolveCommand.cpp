@@ -137,6 +137,9 @@ SolveResult runSolve(const SolveOptions& o, Progress* progress) {
     report["seconds"] = timer.seconds();
     const double solveSeconds = timer.seconds().value("solve", 0.0);
     report["seconds_per_iteration"] = flow->iteration() ? solveSeconds / flow->iteration() : 0.0;
+    const solver::SolverProfile& prof = flow->profile();
+    report["solver_profile"] = {{"seconds", {{"gradients", prof.gradients}, {"assembly", prof.assembly}, {"momentum", prof.momentum}, {"pressure", prof.pressure}}},
+                                {"momentum_iterations", prof.momentumIterations}, {"pressure_iterations", prof.pressureIterations}};
     writeJson((out / "report.json").string(), report);
     if (flow->status() == solver::SolverStatus::Diverged) throw Error(flow->message() + " (fields of the last iteration written to " + o.outDir + ")");
     SolveResult result;

@@ -380,6 +380,81 @@ TEST_CASE("morph CLI: flag, apply with a stack, quality against the original", "
     CHECK_FALSE(std::filesystem::exists(dir.file("bad")));
 }
 
+TEST_CASE("layers: three walls meeting at a corner; the corner node roots an n1 x n2 x n3 block, each edge node an n1 x n2 one",
+          "[morph][layers][corner]") {
+    // The unit cube in 8^3 hex cells; the walls x = 0, y = 0 and z = 0 meet at the origin.
+    Tool far;
+    far.shape = ToolShape::Sphere;
+    far.radius = 0.1;
+    far.center = {1e3, 1e3, 1e3};
+    MesherSettings s;
+    s.domain.min = {0, 0, 0};
+    s.domain.max = {1, 1, 1};
+    s.cells = {8, 8, 8};
+    s.levels = 0;
+    s.patchNames = {"side", "far", "hub", "far", "blade", "far"};
+    s.patchTypes = {"wall", "patch", "wall", "patch", "wall", "patch"};
+    const VolumeMesh mesh = fluidRegion(buildOctreeMesh(LevelSet::fromTool(far, 0.05), s));
+    const CellShapes shapes = classifyCells(mesh);
+    REQUIRE(shapes.counts()[std::size_t(CellKind::Hex)] == 512);
+    const LayerFlags flags = flagLayers(mesh, shapes, {"side", "hub", "blade"}, 4);
+    REQUIRE(flags.wallRoots.size() == mesh.points.size());
+    auto gridIndex = [&](std::size_t n) {
+        const Vec3& p = mesh.points[n];
+        return std::array<int, 3>{int(std::lround(p.x * 8)), int(std::lround(p.y * 8)), int(std::lround(p.z * 8))};
+    };
+    std::map<std::array<int, 3>, std::size_t> nodeAt;
+    for (std::size_t n = 0; n < mesh.points.size(); ++n) nodeAt[gridIndex(n)] = n;
+    REQUIRE(nodeAt.size() == 729);
+    int cornerBlock = 0, edgeBlocks = 0, singleWall = 0;
+    for (std::size_t n = 0; n < mesh.points.size(); ++n) {
+        const auto [i, j, k] = gridIndex(n);
+        INFO("node (" << i << ", " << j << ", " << k << ")");
+        const int onWalls = (i == 0) + (j == 0) + (k == 0);
+        if (onWalls > 0) {
+            CHECK(flags.level[n] == 1);
+            CHECK(flags.root[n] == std::int32_t(n));
+            continue;
+        }
+        // Off the walls: within 3 node rows of a wall (4 levels) a node is in the layers.
+        const int near = (i <= 3) + (j <= 3) + (k <= 3);
+        if (near == 0) {
+            CHECK(flags.level[n] == 0);
+            continue;
+        }
+        // Its root: the node on the walls it is near, straight across (the junction node where
+        // it is near two walls, the corner where near all three).
+        const std::size_t root = nodeAt.at({i <= 3 ? 0 : i, j <= 3 ? 0 : j, k <= 3 ? 0 : k});
+        CHECK(flags.root[n] == std::int32_t(root));
+        CHECK(flags.level[n] == 1 + std::min({i <= 3 ? i : 99, j <= 3 ? j : 99, k <= 3 ? k : 99}));
+        if (near == 1) {
+            ++singleWall;
+            CHECK(flags.wallRoots[n][0] == -1);
+            continue;
+        }
+        // A block node: its roots on each wall it is near, straight across, the nearer first.
+        std::vector<std::pair<int, std::size_t>> expected;  // (distance, wall root)
+        if (i <= 3) expected.emplace_back(i, nodeAt.at({0, j, k}));
+        if (j <= 3) expected.emplace_back(j, nodeAt.at({i, 0, k}));
+        if (k <= 3) expected.emplace_back(k, nodeAt.at({i, j, 0}));
+        std::vector<std::size_t> got;
+        for (std::int32_t r : flags.wallRoots[n])
+            if (r >= 0) got.push_back(std::size_t(r));
+        REQUIRE(got.size() == expected.size());
+        std::vector<std::size_t> want;
+        for (const auto& e : expected) want.push_back(e.second);
+        CHECK(std::is_permutation(got.begin(), got.end(), want.begin()));
+        // The nearest first.
+        const int nearest = std::min_element(expected.begin(), expected.end())->first;
+        const auto first = gridIndex(got[0]);
+        CHECK(((first[0] == 0 && i == nearest) || (first[1] == 0 && j == nearest) || (first[2] == 0 && k == nearest)));
+        (near == 3 ? cornerBlock : edgeBlocks) += 1;
+    }
+    CHECK(cornerBlock == 27);            // 3 x 3 x 3 rooted at the origin
+    CHECK(edgeBlocks == 3 * 5 * 9);      // on each of the 3 edges, 5 junction nodes (k = 4..8) with a 3 x 3 block
+    CHECK(singleWall == 3 * 5 * 5 * 3);  // on each wall, 5 x 5 nodes beyond the edges' reach, 3 levels each
+}
+
 TEST_CASE("blade fixture (Gmsh): mixed hex/prism layers flagged; the paper's two cases", "[morph][blade]") {
     const std::string dataDir = std::string(FLOWSCULPT_SOURCE_DIR) + "/tests/data/morph/";
     const VolumeMesh mesh = readMesh(dataDir + "blade.msh");
