@@ -106,6 +106,11 @@ void runMesh(const MeshOptions& options, Progress* progress) {
                           {"negative_cells_after_snap", snap.negativeAfterSnap}, {"scaled_back_nodes", snap.scaledBackNodes}, {"skewed_faces_after_snap", snap.skewedAfterSnap}, {"skewed_faces", snap.skewedFaces}, {"max_skewness", snap.maxSkewness}, {"negative_cells_after_repair", o.negativeAfter},
                           {"worst_delta_rpi_after_repair", std::isfinite(o.worstDeltaRpiAfter) ? o.worstDeltaRpiAfter : 1e300},
                           {"optimiser_steps", o.steps.size()}};
+        if (snap.hasRepair)
+            report["snap"]["repair"] = {{"skewness_before", snap.repair.before}, {"skewness_after", snap.repair.after},
+                                        {"non_orthogonality_before_deg", snap.repair.nonOrthogonalityBefore * 180.0 / M_PI},
+                                        {"non_orthogonality_after_deg", snap.repair.nonOrthogonalityAfter * 180.0 / M_PI},
+                                        {"moves", snap.repair.moves}, {"seconds", snap.repair.seconds + snap.repair.nonOrthogonalitySeconds}};
     }
     nlohmann::json seconds = timer.seconds();
     for (const auto& [stage, s] : mesh.seconds) seconds["mesh_" + stage] = s;

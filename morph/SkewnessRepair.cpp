@@ -64,7 +64,11 @@ SkewnessRepairReport repairSkewness(const VolumeMesh& mesh, const CellShapes& sh
     Worst worst = measureAll();
     report.before = report.after = worst.skewness;
     report.nonOrthogonalityBefore = report.nonOrthogonalityAfter = worst.nonOrthogonality;
-    if (current.negativeCells > 0 || worst.skewness == 0) return report;
+    if (worst.skewness == 0) return report;
+    // A cell inverted already (by the all-decomposition measure, as a snapped mesh may hold a
+    // few) may stay so, but its smallest tetrahedron must not shrink further.
+    std::vector<double> minVolume = current.minTetVolume;
+    std::vector<double> trialVolume, bestVolume;
 
     // One node's neighbourhood: its cells and their faces; the geometry of the faces that do
     // not touch the node is taken once, as no trial place of the node moves them.
@@ -162,11 +166,17 @@ SkewnessRepairReport repairSkewness(const VolumeMesh& mesh, const CellShapes& sh
         return local;
     };
     auto acceptable = [&](std::size_t n, const Vec3& to) {
+        trialVolume.clear();
         for (std::int64_t k = shapes.cellOffsets[n]; k < shapes.cellOffsets[n + 1]; ++k) {
             const std::int32_t c = shapes.cellsOfNode[std::size_t(k)];
             const CellMetrics m = evaluateCell(mesh, shapes, faces, points, c, std::int32_t(n), to);
-            if (!(m.minTetVolume > 0) || deltaRpi(original.rpi[std::size_t(c)], m.rpi) > report.worstDeltaRpi || m.warpage > report.worstWarpage)
+            if (m.warpage > report.worstWarpage) return false;
+            if (minVolume[std::size_t(c)] > 0) {
+                if (!(m.minTetVolume > 0) || deltaRpi(original.rpi[std::size_t(c)], m.rpi) > report.worstDeltaRpi) return false;
+            } else if (!(m.minTetVolume >= minVolume[std::size_t(c)])) {
                 return false;
+            }
+            trialVolume.push_back(m.minTetVolume);
         }
         return true;
     };
@@ -247,12 +257,16 @@ SkewnessRepairReport repairSkewness(const VolumeMesh& mesh, const CellShapes& sh
                         bestCentres = hood.cellCentre;
                         bestSkew = hood.skew;
                         bestAngle = hood.angle;
+                        bestVolume = trialVolume;
                     }
                 }
                 work.points[n] = bestPlace;
                 if (bestPlace == x) continue;
                 points[n] = bestPlace;
-                for (std::size_t k = 0; k < hood.cells.size(); ++k) centre[std::size_t(hood.cells[k])] = bestCentres[k];
+                for (std::size_t k = 0; k < hood.cells.size(); ++k) {
+                    centre[std::size_t(hood.cells[k])] = bestCentres[k];
+                    minVolume[std::size_t(hood.cells[k])] = bestVolume[k];
+                }
                 for (std::size_t i = 0; i < hood.faces.size(); ++i) {
                     skew[std::size_t(hood.faces[i])] = bestSkew[i];
                     angle[std::size_t(hood.faces[i])] = bestAngle[i];

@@ -7,7 +7,9 @@
 // their cells — first for skewness, then for non-orthogonality, each phase holding the other
 // measure to its worst at the phase's start — and only where no cell comes out inverted, above
 // the mesh's current worst ΔRPI, or warped beyond the larger of its worst warpage and a small
-// allowance, so the worst cell's other measures do not get worse.
+// allowance, so the worst cell's other measures do not get worse. A cell that is inverted
+// already (a snapped mesh may hold a few by the all-decomposition measure) may stay so, but its
+// smallest tetrahedron must not shrink.
 #pragma once
 
 #include "engine/Progress.h"

@@ -3,6 +3,7 @@
 #include "engine/LevelSet.h"
 #include "morph/CellShapes.h"
 #include "morph/Quality.h"
+#include "morph/SkewnessRepair.h"
 #include "morph/Springs.h"
 
 #include <algorithm>
@@ -91,7 +92,11 @@ SnapReport snapToSurface(VolumeMesh& mesh, const LevelSet& geometry, const SnapS
         MeshQuality q = meshQuality(mesh, shapes, faces, mesh.points);
         report.negativeAfterSnap = q.negativeCells;
         std::vector<char> halved(nn, 0);
-        for (int round = 0; round < 12; ++round) {
+        // First only the wall node of each bad cell that moved furthest goes back (a squashed
+        // step face needs one of its nodes back, not all of them); where that does not settle
+        // it, all the bad cells' wall nodes, as snappyHexMesh does.
+        constexpr int targetedRounds = 24, allRounds = 12;
+        for (int round = 0; round < targetedRounds + allRounds; ++round) {
             if (settings.optimise && q.negativeCells > 0) {
                 OptimiserSettings quick = settings.optimiser;
                 quick.maxSteps = 0;  // inverted cells only here; the tabu search runs once at the end
@@ -110,9 +115,23 @@ SnapReport snapToSurface(VolumeMesh& mesh, const LevelSet& geometry, const SnapS
             if (round == 0) report.skewedAfterSnap = std::int64_t(std::count_if(skew.begin(), skew.end(), [&](double s) { return s > settings.maxSkewness; }));
             if (badCells == 0) break;
             std::vector<char> back(nn, 0);
-            for (std::int32_t c = 0; c < mesh.cellCount; ++c)
-                if (bad[std::size_t(c)])
-                    for (int k = 0; k < shapes.nodeCount(c); ++k) back[std::size_t(shapes.cellNodes(c)[k])] = 1;
+            std::int64_t targeted = 0;
+            for (std::int32_t c = 0; c < mesh.cellCount; ++c) {
+                if (!bad[std::size_t(c)]) continue;
+                const std::int32_t* q = shapes.cellNodes(c);
+                if (round < targetedRounds) {
+                    std::int32_t furthest = -1;
+                    double distance = 0;
+                    for (int k = 0; k < shapes.nodeCount(c); ++k) {
+                        const double d = onWall[std::size_t(q[k])] ? length(mesh.points[std::size_t(q[k])] - castellatedPoints[std::size_t(q[k])]) : 0.0;
+                        if (d > distance) distance = d, furthest = q[k];
+                    }
+                    if (furthest >= 0) back[std::size_t(furthest)] = 1, ++targeted;
+                } else {
+                    for (int k = 0; k < shapes.nodeCount(c); ++k) back[std::size_t(q[k])] = 1;
+                }
+            }
+            if (round < targetedRounds && targeted == 0) continue;  // nothing left to take back one by one: all of them next
             for (std::size_t i = 0; i < nodes.size(); ++i) {
                 const std::size_t n = std::size_t(nodes[i]);
                 if (!back[n]) continue;
@@ -128,7 +147,13 @@ SnapReport snapToSurface(VolumeMesh& mesh, const LevelSet& geometry, const SnapS
     for (float d : phi) report.meanDistanceAfter += std::fabs(d), report.maxDistanceAfter = std::max(report.maxDistanceAfter, double(std::fabs(d)));
     report.meanDistanceAfter /= double(nodes.size());
     if (settings.optimise) {
-        report.optimiser = optimiseQuality(mesh, shapes, faces, castellated, movable, {}, mesh.points, settings.optimiser);
+        MeshQuality optimised;
+        report.optimiser = optimiseQuality(mesh, shapes, faces, castellated, movable, {}, mesh.points, settings.optimiser, nullptr, &optimised);
+        // Then the worst skewness and non-orthogonality, the interior nodes again.
+        if ((settings.repair.maxPasses > 0 || settings.repair.nonOrthogonalityPasses > 0)) {
+            report.repair = repairSkewness(mesh, shapes, faces, castellated, optimised, movable, std::vector<std::vector<Vec3>>(nn), mesh.points, settings.repair);
+            report.hasRepair = true;
+        }
     }
     const std::vector<double> skew = faceSkewness(mesh);
     report.skewedFaces = std::int64_t(std::count_if(skew.begin(), skew.end(), [&](double s) { return s > settings.maxSkewness; }));

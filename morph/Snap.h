@@ -2,12 +2,14 @@
 // wall faces are moved onto the zero level set (Newton steps along the normalised gradient,
 // each move limited to a fraction of the node's shortest edge), nodes that also lie on the
 // domain box keep to its planes (on periodic planes they stay, so the pairs still match); where that inverts a cell its wall nodes are scaled back
-// towards their castellated place, then the quality optimiser repairs the cells with the
-// interior nodes.
+// towards their castellated place (first the furthest-moved wall node of each bad cell, then,
+// where that does not settle it, all of them), then the quality optimiser and the skewness and
+// non-orthogonality repair work on the cells with the interior nodes.
 #pragma once
 
 #include "engine/VolumeMesh.h"
 #include "morph/Optimiser.h"
+#include "morph/SkewnessRepair.h"
 
 #include <functional>
 #include <string>
@@ -26,6 +28,7 @@ struct SnapSettings {
     double maxSkewness = 3.5;  ///< faces above this (checkMesh's limit is 4) scale their cells' wall nodes back
     bool optimise = true;
     OptimiserSettings optimiser = limited();
+    SkewnessRepairSettings repair;  ///< after the optimiser: the worst skewness, then non-orthogonality
 
 private:
     static OptimiserSettings limited() {
@@ -46,6 +49,8 @@ struct SnapReport {
     std::int64_t skewedFaces = 0;        ///< faces above maxSkewness in the end
     double maxSkewness = 0;              ///< worst face skewness in the end (checkMesh's measure)
     OptimiserReport optimiser;
+    SkewnessRepairReport repair;
+    bool hasRepair = false;
 };
 
 /// Snaps `mesh` (a fluid region whose immersed wall faces are patch settings.wallPatch) onto

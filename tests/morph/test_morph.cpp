@@ -625,13 +625,22 @@ TEST_CASE("snapped export: a sphere's castellated wall snapped onto the surface,
     REQUIRE(r.wallNodes > 100);
     // The staircase is up to a finest cell (1/32) off the surface. Snapped, most nodes sit on
     // it; those of cells the full snap would invert are scaled back part way (measured: the
-    // mean distance halves).
+    // mean distance 0.0118 -> 0.0050).
     INFO("wall nodes " << r.wallNodes << ", scaled back " << r.scaledBackNodes << ", inverted by the full snap " << r.negativeAfterSnap
                        << ", mean |phi| " << r.meanDistanceBefore << " -> " << r.meanDistanceAfter);
     CHECK(r.maxDistanceBefore > 0.01);
     CHECK(r.meanDistanceAfter < 0.6 * r.meanDistanceBefore);
-    CHECK(r.scaledBackNodes < r.wallNodes);
+    // Only the furthest-moved wall node of a bad cell goes back first: measured 747 of 1394
+    // scaled back (taking all of a bad cell's wall nodes back scaled 1382).
+    CHECK(r.scaledBackNodes < 0.7 * double(r.wallNodes));
     CHECK(r.optimiser.negativeAfter == 0);
+    // The repair after the optimiser: the worst skewness and non-orthogonality do not rise.
+    REQUIRE(r.hasRepair);
+    INFO("repair: skewness " << r.repair.before << " -> " << r.repair.after << ", non-orthogonality " << r.repair.nonOrthogonalityBefore * 180 / M_PI
+                             << "° -> " << r.repair.nonOrthogonalityAfter * 180 / M_PI << "°");
+    CHECK(r.repair.after < 0.8 * r.repair.before);                                       // measured 1.07 -> 0.55
+    CHECK(r.repair.nonOrthogonalityAfter < r.repair.nonOrthogonalityBefore - 5 * M_PI / 180);  // measured 36.3° -> 22°
+    CHECK(r.repair.moves > 0);
     CHECK(r.skewedFaces == 0);
     CHECK(r.maxSkewness <= 3.5);
     const CellShapes shapes = classifyCells(mesh);
