@@ -192,6 +192,23 @@ SkewnessRepairReport repairSkewness(const VolumeMesh& mesh, const CellShapes& sh
         const double otherLimit = other(worst);
         double previous = target(worst);
         int stalled = 0;
+        // A node none of whose trial places helped stays stuck until something it depends on
+        // moves (a node of its cells, or of the cells across their faces, whose centres it
+        // reads): trying it again would give the same answer, as the limits hold through the phase.
+        std::vector<char> stuck(points.size(), 0);
+        auto release = [&](std::size_t moved) {
+            for (std::int64_t k = shapes.cellOffsets[moved]; k < shapes.cellOffsets[moved + 1]; ++k) {
+                const std::int32_t c = shapes.cellsOfNode[std::size_t(k)];
+                for (std::int64_t j = faces.offsets[std::size_t(c)]; j < faces.offsets[std::size_t(c) + 1]; ++j) {
+                    const std::int64_t f = faces.faces[std::size_t(j)];
+                    for (std::int32_t d : {mesh.owner[std::size_t(f)], f < ni ? mesh.neighbour[std::size_t(f)] : -1}) {
+                        if (d < 0) continue;
+                        const std::int32_t* q = shapes.cellNodes(d);
+                        for (int i = 0; i < shapes.nodeCount(d); ++i) stuck[std::size_t(q[i])] = 0;
+                    }
+                }
+            }
+        };
         for (int pass = 0; pass < maxPasses; ++pass) {
             progress::checkCancelled(progress);
             if (settings.maxSeconds > 0 && std::chrono::duration<double>(Clock::now() - start).count() > settings.maxSeconds) break;
@@ -212,6 +229,7 @@ SkewnessRepairReport repairSkewness(const VolumeMesh& mesh, const CellShapes& sh
             candidates.erase(std::unique(candidates.begin(), candidates.end()), candidates.end());
             for (std::int32_t node : candidates) {
                 const std::size_t n = std::size_t(node);
+                if (stuck[n]) continue;
                 const Vec3 x = points[n];
                 gather(n);
                 const Worst start = evaluate();
@@ -228,7 +246,10 @@ SkewnessRepairReport repairSkewness(const VolumeMesh& mesh, const CellShapes& sh
                 }
                 std::sort(neighbours.begin(), neighbours.end());
                 neighbours.erase(std::unique(neighbours.begin(), neighbours.end()), neighbours.end());
-                if (neighbours.empty()) continue;
+                if (neighbours.empty()) {
+                    stuck[n] = 1;
+                    continue;
+                }
                 Vec3 average;
                 for (std::int32_t m : neighbours) average += points[std::size_t(m)];
                 average = average / double(neighbours.size());
@@ -261,8 +282,12 @@ SkewnessRepairReport repairSkewness(const VolumeMesh& mesh, const CellShapes& sh
                     }
                 }
                 work.points[n] = bestPlace;
-                if (bestPlace == x) continue;
+                if (bestPlace == x) {
+                    stuck[n] = 1;
+                    continue;
+                }
                 points[n] = bestPlace;
+                release(n);
                 for (std::size_t k = 0; k < hood.cells.size(); ++k) {
                     centre[std::size_t(hood.cells[k])] = bestCentres[k];
                     minVolume[std::size_t(hood.cells[k])] = bestVolume[k];
