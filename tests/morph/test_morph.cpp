@@ -453,6 +453,31 @@ TEST_CASE("layers: three walls meeting at a corner; the corner node roots an n1 
     CHECK(cornerBlock == 27);            // 3 x 3 x 3 rooted at the origin
     CHECK(edgeBlocks == 3 * 5 * 9);      // on each of the 3 edges, 5 junction nodes (k = 4..8) with a 3 x 3 block
     CHECK(singleWall == 3 * 5 * 5 * 3);  // on each wall, 5 x 5 nodes beyond the edges' reach, 3 levels each
+
+    // Morphed: the corner pushed diagonally into the fluid by the FFD. Every layer node keeps
+    // its offset from the root it follows (a block node its nearest wall root, turned with that
+    // wall's normal), and no cell is inverted.
+    std::string ffd = "origin = [-0.01, -0.01, -0.01]\nedges = [[0.5, 0, 0], [0, 0.5, 0], [0, 0, 0.5]]\nresolution = [3, 3, 3]\n";
+    ffd += "[[move]]\nindex = [0, 0, 0]\ndelta = [0.05, 0.05, 0.05]\n";
+    MorphSettings settings;
+    settings.walls = {"side", "hub", "blade"};
+    MorphReport report;
+    const CellFaces faces = cellFaces(mesh);
+    const std::vector<Vec3> p = morphPoints(mesh, shapes, faces, &flags, parseFfd(ffd, "corner.toml"), settings, report);
+    REQUIRE(report.wallNodesMoved > 0);
+    CHECK(report.layerNodesMoved > 0);
+    const std::size_t corner = nodeAt.at({0, 0, 0});
+    CHECK(length(p[corner] - mesh.points[corner]) > 0.03);
+    int checkedBlockNodes = 0;
+    for (std::size_t n = 0; n < mesh.points.size(); ++n) {
+        if (flags.level[n] < 2) continue;
+        const std::size_t followed = flags.wallRoots[n][0] >= 0 ? std::size_t(flags.wallRoots[n][0]) : std::size_t(flags.root[n]);
+        if (p[followed] == mesh.points[followed]) continue;  // an unmoved root keeps its layers
+        CHECK(length(p[n] - p[followed]) == Approx(length(mesh.points[n] - mesh.points[followed])).epsilon(1e-12));
+        checkedBlockNodes += flags.wallRoots[n][0] >= 0 && flags.wallRoots[n][2] >= 0;
+    }
+    CHECK(checkedBlockNodes > 0);  // corner-block nodes among them
+    CHECK(meshQuality(mesh, shapes, faces, p).negativeCells == 0);
 }
 
 TEST_CASE("blade fixture (Gmsh): mixed hex/prism layers flagged; the paper's two cases", "[morph][blade]") {
