@@ -150,7 +150,7 @@ SnapReport snapToSurface(VolumeMesh& mesh, const LevelSet& geometry, const SnapS
         MeshQuality optimised;
         report.optimiser = optimiseQuality(mesh, shapes, faces, castellated, movable, {}, mesh.points, settings.optimiser, nullptr, &optimised);
         // Then the worst skewness and non-orthogonality, the interior nodes again.
-        if ((settings.repair.maxPasses > 0 || settings.repair.nonOrthogonalityPasses > 0)) {
+        if (settings.repair.maxPasses > 0 || settings.repair.nonOrthogonalityPasses > 0) {
             report.repair = repairSkewness(mesh, shapes, faces, castellated, optimised, movable, std::vector<std::vector<Vec3>>(nn), mesh.points, settings.repair);
             report.hasRepair = true;
         }
