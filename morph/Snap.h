@@ -34,7 +34,11 @@ private:
     static OptimiserSettings limited() {
         OptimiserSettings o;
         o.maxNegativePasses = 10;
-        o.maxSeconds = 60;  // the final tabu search; the best state so far is kept
+        // No tabu search: ΔRPI against a castellated cell means little once the snap has
+        // reshaped it on purpose; on the demo cascade 13 steps (60 s) left checkMesh's worst
+        // non-orthogonality and skewness as they were (24.98°, 2.20) after the repair below.
+        o.maxSteps = 0;
+        o.maxSeconds = 60;
         return o;
     }
 };
