@@ -181,9 +181,9 @@ nlohmann::json morphResultJson(const MorphMesh& m, const MorphResult& r, const V
                                 {"moves", mr.skewness.moves}, {"delta_rpi_limit", finiteOr(mr.skewness.worstDeltaRpi, 1e300)},
                                 {"warpage_limit_deg", mr.skewness.worstWarpage * 180.0 / M_PI},
                                 {"non_orthogonality_before_deg", mr.skewness.nonOrthogonalityBefore * 180.0 / M_PI},
+                                {"non_orthogonality_after_deg", mr.skewness.nonOrthogonalityAfter * 180.0 / M_PI},
                                 {"non_orthogonality_passes", mr.skewness.nonOrthogonalityPasses},
-                                {"seconds", {{"skewness", mr.skewness.seconds}, {"non_orthogonality", mr.skewness.nonOrthogonalitySeconds}}},
-                                {"non_orthogonality_after_deg", mr.skewness.nonOrthogonalityAfter * 180.0 / M_PI}};
+                                {"seconds", {{"skewness", mr.skewness.seconds}, {"non_orthogonality", mr.skewness.nonOrthogonalitySeconds}}}};
     const OptimiserReport& op = mr.optimiser;
     nlohmann::json steps = nlohmann::json::array();
     for (const OptimiserStep& s : op.steps)

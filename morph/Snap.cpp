@@ -95,11 +95,12 @@ SnapReport snapToSurface(VolumeMesh& mesh, const LevelSet& geometry, const SnapS
         // First only the wall node of each bad cell that moved furthest goes back (a squashed
         // step face needs one of its nodes back, not all of them); where that does not settle
         // it, all the bad cells' wall nodes, as snappyHexMesh does.
-        constexpr int targetedRounds = 24, allRounds = 12;
-        for (int round = 0; round < targetedRounds + allRounds; ++round) {
+        constexpr int oneNodeRounds = 24, allNodesRounds = 12;
+        int oneNodeDone = 0, allNodesDone = 0;
+        for (int round = 0;; ++round) {
             if (settings.optimise && q.negativeCells > 0) {
                 OptimiserSettings quick = settings.optimiser;
-                quick.maxSteps = 0;  // inverted cells only here; the tabu search runs once at the end
+                quick.maxSteps = 0;  // inverted cells only
                 optimiseQuality(mesh, shapes, faces, castellated, movable, {}, mesh.points, quick, nullptr, &q);
             }
             std::vector<char> bad(std::size_t(mesh.cellCount), 0);
@@ -115,23 +116,31 @@ SnapReport snapToSurface(VolumeMesh& mesh, const LevelSet& geometry, const SnapS
             if (round == 0) report.skewedAfterSnap = std::int64_t(std::count_if(skew.begin(), skew.end(), [&](double s) { return s > settings.maxSkewness; }));
             if (badCells == 0) break;
             std::vector<char> back(nn, 0);
-            std::int64_t targeted = 0;
-            for (std::int32_t c = 0; c < mesh.cellCount; ++c) {
-                if (!bad[std::size_t(c)]) continue;
-                const std::int32_t* q = shapes.cellNodes(c);
-                if (round < targetedRounds) {
+            auto select = [&](bool oneNode) {
+                std::int64_t selected = 0;
+                for (std::int32_t c = 0; c < mesh.cellCount; ++c) {
+                    if (!bad[std::size_t(c)]) continue;
+                    const std::int32_t* q = shapes.cellNodes(c);
                     std::int32_t furthest = -1;
                     double distance = 0;
                     for (int k = 0; k < shapes.nodeCount(c); ++k) {
                         const double d = onWall[std::size_t(q[k])] ? length(mesh.points[std::size_t(q[k])] - castellatedPoints[std::size_t(q[k])]) : 0.0;
-                        if (d > distance) distance = d, furthest = q[k];
+                        if (d == 0) continue;
+                        if (!oneNode) back[std::size_t(q[k])] = 1, ++selected;
+                        else if (d > distance) distance = d, furthest = q[k];
                     }
-                    if (furthest >= 0) back[std::size_t(furthest)] = 1, ++targeted;
-                } else {
-                    for (int k = 0; k < shapes.nodeCount(c); ++k) back[std::size_t(q[k])] = 1;
+                    if (furthest >= 0) back[std::size_t(furthest)] = 1, ++selected;
                 }
+                return selected;
+            };
+            if (oneNodeDone < oneNodeRounds && select(true) > 0) {
+                ++oneNodeDone;
+            } else {
+                oneNodeDone = oneNodeRounds;  // nothing left to take back one by one: all of them from now on
+                if (allNodesDone == allNodesRounds) break;
+                select(false);
+                ++allNodesDone;
             }
-            if (round < targetedRounds && targeted == 0) continue;  // nothing left to take back one by one: all of them next
             for (std::size_t i = 0; i < nodes.size(); ++i) {
                 const std::size_t n = std::size_t(nodes[i]);
                 if (!back[n]) continue;

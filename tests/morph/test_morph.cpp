@@ -933,7 +933,7 @@ TEST_CASE("refreshQuality: after a few nodes move, equals measuring the whole me
     std::mt19937 random(7);
     std::uniform_int_distribution<std::size_t> pick(0, points.size() - 1);
     for (int k = 0; k < 20; ++k) points[pick(random)] += Vec3{0.3, -0.2, 0.1} * 0.05;
-    points[pick(random)] = points[pick(random)];  // one far enough to fold a cell, most likely
+    points[pick(random)] = points[pick(random)];  // and one moved onto another node's place
     refreshQuality(mesh, shapes, faces, before, points, quality);
     const MeshQuality fresh = meshQuality(mesh, shapes, faces, points);
     CHECK(quality.minTetVolume == fresh.minTetVolume);
