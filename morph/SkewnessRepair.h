@@ -28,7 +28,8 @@ struct SkewnessRepairSettings {
     double nonOrthogonalityBand = 0.95;  ///< and above this × the worst non-orthogonality
     double maxSeconds = 30;   ///< time limit (0: none); the best state so far is kept
     /// Radians: moves may warp quad faces up to the larger of the mesh's worst warpage and this.
-    /// 10° keeps a face flat for any solver (checkMesh's face flatness stays above 0.99; the
+    /// 10° keeps a face flat for any solver (checkMesh's face flatness stays above 0.99 by
+    /// estimate: its triangles lean at most about 5° off the mean normal, cos 5° ≈ 0.996; the
     /// optimiser's f_w' = warpage / 0.5 rad is 0.35 there) while a smooth morph, whose mesh is
     /// warped by a degree or two, would otherwise pin its nodes.
     double warpageAllowance = 10.0 * 3.14159265358979323846 / 180.0;
