@@ -119,8 +119,8 @@ void runMorphApply(const MorphOptions& o) {
 
 void runMorphQuality(const MorphOptions& o) {
     const VolumeMesh mesh = readMesh(o.mesh);
-    const CellShapes shapes = classifyCells(mesh);
     const CellFaces faces = cellFaces(mesh);
+    const CellShapes shapes = classifyCells(mesh, faces);
     const MeshQuality q = meshQuality(mesh, shapes, faces, mesh.points);
     nlohmann::json r;
     r["mesh"] = o.mesh;

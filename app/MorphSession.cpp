@@ -8,6 +8,8 @@
 #include <cmath>
 #include <filesystem>
 
+#include <tbb/task_group.h>
+
 namespace fs = std::filesystem;
 
 namespace flowsculpt::app {
@@ -102,8 +104,8 @@ MorphMesh openMorphMesh(const std::string& path) {
     };
     m.mesh = readMesh(path);
     lap("read");
-    m.shapes = classifyCells(m.mesh);
     m.faces = cellFaces(m.mesh);
+    m.shapes = classifyCells(m.mesh, m.faces);
     m.original = meshQuality(m.mesh, m.shapes, m.faces, m.mesh.points);
     lap("cells");
     return m;
@@ -212,15 +214,20 @@ void writeMorphOutputs(const std::string& dirName, const MorphMesh& m, const Mor
         if (f != "fluent" && f != "vtu" && f != "openfoam") throw ConfigError("--format: unknown mesh format '" + f + "' (vtu, openfoam, fluent)");
     const fs::path dir(dirName);
     fs::create_directories(dir);
+    // Each file is written to a temporary name and renamed, so they can be written side by side.
+    tbb::task_group writers;
     for (const std::string& f : formats) {
-        if (f == "fluent") writeFluent((dir / "mesh.msh").string(), morphed);
-        else if (f == "vtu") writeVtu((dir / "mesh.vtu").string(), morphed);
-        else {
-            writeOpenFoam((dir / "openfoam" / "constant" / "polyMesh").string(), morphed);
-            writeOpenFoamSystemFiles((dir / "openfoam").string());
-        }
+        writers.run([&, f] {
+            if (f == "fluent") writeFluent((dir / "mesh.msh").string(), morphed);
+            else if (f == "vtu") writeVtu((dir / "mesh.vtu").string(), morphed);
+            else {
+                writeOpenFoam((dir / "openfoam" / "constant" / "polyMesh").string(), morphed);
+                writeOpenFoamSystemFiles((dir / "openfoam").string());
+            }
+        });
     }
-    writeQualityVtu((dir / "quality.vtu").string(), morphed, m.shapes, r.quality, r.delta);
+    writers.run([&] { writeQualityVtu((dir / "quality.vtu").string(), morphed, m.shapes, r.quality, r.delta); });
+    writers.wait();
 }
 
 }  // namespace flowsculpt::app

@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <map>
 
+#include <tbb/parallel_invoke.h>
 #include <unistd.h>
 
 namespace flowsculpt {
@@ -57,7 +58,8 @@ void writeOpenFoam(const std::string& polyMeshDir, const VolumeMesh& mesh) {
         const std::string note = "nPoints:" + std::to_string(mesh.pointCount()) + "  nCells:" + std::to_string(mesh.cellCount) +
                                  "  nFaces:" + std::to_string(mesh.faceCount()) +
                                  "  nInternalFaces:" + std::to_string(mesh.internalFaceCount());
-        {
+        // The four big files are independent: assembled and written side by side.
+        auto points = [&] {
             TextBuffer b;
             b.text.reserve(std::size_t(mesh.pointCount()) * 60);
             header(b, "vectorField", "points");
@@ -65,8 +67,8 @@ void writeOpenFoam(const std::string& polyMeshDir, const VolumeMesh& mesh) {
             for (const Vec3& p : mesh.points) b << '(' << p.x << ' ' << p.y << ' ' << p.z << ")\n";
             b << ")\n";
             writeText(tmp / "points", b);
-        }
-        {
+        };
+        auto faces = [&] {
             TextBuffer b;
             b.text.reserve(std::size_t(mesh.facePoints.size()) * 9 + std::size_t(mesh.faceCount()) * 4);
             header(b, "faceList", "faces");
@@ -83,7 +85,7 @@ void writeOpenFoam(const std::string& polyMeshDir, const VolumeMesh& mesh) {
             }
             b << ")\n";
             writeText(tmp / "faces", b);
-        }
+        };
         auto labels = [&](const char* object, const std::vector<std::int32_t>& v) {
             TextBuffer b;
             b.text.reserve(v.size() * 9);
@@ -93,8 +95,7 @@ void writeOpenFoam(const std::string& polyMeshDir, const VolumeMesh& mesh) {
             b << ")\n";
             writeText(tmp / object, b);
         };
-        labels("owner", mesh.owner);
-        labels("neighbour", mesh.neighbour);
+        tbb::parallel_invoke(points, faces, [&] { labels("owner", mesh.owner); }, [&] { labels("neighbour", mesh.neighbour); });
         {
             TextBuffer b;
             header(b, "polyBoundaryMesh", "boundary");

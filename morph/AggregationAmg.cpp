@@ -5,6 +5,10 @@
 #include <algorithm>
 #include <cmath>
 
+#include <tbb/blocked_range.h>
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
+
 namespace flowsculpt::morph {
 
 namespace {
@@ -59,6 +63,75 @@ Index aggregate(const Matrix& a, const std::vector<char>& strongMask, const std:
         ++count;
     }
     return count;
+}
+
+/// C = A B for column-major matrices, column by column (Gustavson's method with a dense
+/// accumulator), in parallel over blocks of columns. Each column is summed in one fixed order,
+/// so the product is the same on any number of threads; its columns' entries are sorted.
+/// Eigen's own product of these sizes (a million rows) is single-threaded and sorts twice.
+Matrix multiply(const Matrix& a, const Matrix& b) {
+    const Index rows = a.rows(), cols = b.cols();
+    constexpr Index blockColumns = 2048;
+    const Index blocks = (cols + blockColumns - 1) / blockColumns;
+    struct BlockOut {
+        std::vector<int> inner;
+        std::vector<double> values;
+        std::vector<Index> counts;
+    };
+    std::vector<BlockOut> out(std::size_t(std::max<Index>(blocks, 0)));
+    struct Accumulator {
+        std::vector<double> sum;
+        std::vector<Index> mark;
+        std::vector<int> touched;
+    };
+    tbb::enumerable_thread_specific<Accumulator> accumulators;
+    tbb::parallel_for(tbb::blocked_range<Index>(0, blocks, 1), [&](const tbb::blocked_range<Index>& range) {
+        Accumulator& acc = accumulators.local();
+        if (acc.mark.empty()) {
+            acc.sum.assign(std::size_t(rows), 0.0);
+            acc.mark.assign(std::size_t(rows), -1);
+        }
+        for (Index block = range.begin(); block < range.end(); ++block) {
+            BlockOut& o = out[std::size_t(block)];
+            for (Index j = block * blockColumns; j < std::min(cols, (block + 1) * blockColumns); ++j) {
+                acc.touched.clear();
+                for (Matrix::InnerIterator bk(b, j); bk; ++bk) {
+                    const double bkj = bk.value();
+                    for (Matrix::InnerIterator ai(a, bk.row()); ai; ++ai) {
+                        const int i = int(ai.row());
+                        if (acc.mark[std::size_t(i)] != j) {
+                            acc.mark[std::size_t(i)] = j;
+                            acc.sum[std::size_t(i)] = 0.0;
+                            acc.touched.push_back(i);
+                        }
+                        acc.sum[std::size_t(i)] += ai.value() * bkj;
+                    }
+                }
+                std::sort(acc.touched.begin(), acc.touched.end());
+                for (int i : acc.touched) {
+                    o.inner.push_back(i);
+                    o.values.push_back(acc.sum[std::size_t(i)]);
+                }
+                o.counts.push_back(Index(acc.touched.size()));
+            }
+        }
+    });
+    Matrix c(rows, cols);
+    Index nnz = 0;
+    for (const BlockOut& o : out) nnz += Index(o.inner.size());
+    c.resizeNonZeros(nnz);
+    Index at = 0, column = 0;
+    c.outerIndexPtr()[0] = 0;
+    for (const BlockOut& o : out) {
+        std::copy(o.inner.begin(), o.inner.end(), c.innerIndexPtr() + at);
+        std::copy(o.values.begin(), o.values.end(), c.valuePtr() + at);
+        at += Index(o.inner.size());
+        for (Index count : o.counts) {
+            c.outerIndexPtr()[column + 1] = c.outerIndexPtr()[column] + int(count);
+            ++column;
+        }
+    }
+    return c;
 }
 
 }  // namespace
@@ -162,9 +235,8 @@ void SmoothedAggregationAmg::build(Matrix a) {
         level.p.resize(n, nc);
         level.p.setFromTriplets(entries.begin(), entries.end());
         level.pt = level.p.transpose();
-        Matrix ap = a * level.p;
-        Matrix next = level.pt * ap;
-        next.makeCompressed();
+        const Matrix ap = multiply(a, level.p);
+        Matrix next = multiply(level.pt, ap);
         level.a = std::move(a);
         h_->levels.push_back(std::move(level));
         a = std::move(next);

@@ -3,6 +3,7 @@
 #include "engine/Error.h"
 
 #include <algorithm>
+#include <iterator>
 #include <string>
 
 #include <tbb/blocked_range.h>
@@ -64,55 +65,70 @@ const std::vector<std::array<int, 2>>& shapeEdges(CellKind kind) {
 
 namespace {
 
-/// One cell's faces with outward point order, and what can be derived from them.
+/// One cell's faces with outward point order, and what can be derived from them. Flat arrays
+/// reused from cell to cell: classifying a million cells must not allocate per face.
 struct LocalCell {
-    std::vector<std::vector<std::int32_t>> faces;  // outward order
-    std::vector<std::int32_t> nodes;                // distinct, first seen
-    std::vector<std::array<std::int32_t, 2>> edges;  // undirected, sorted pairs
+    std::vector<std::int32_t> points;      // every face's points, outward order
+    std::vector<int> start;                // face i is points[start[i], start[i + 1])
+    std::vector<std::int32_t> nodes;       // distinct, first seen
+    std::vector<std::uint64_t> edges;      // undirected, (smaller << 32) | larger
 
-    bool hasEdge(std::int32_t a, std::int32_t b) const {
-        const std::array<std::int32_t, 2> e = {std::min(a, b), std::max(a, b)};
-        return std::find(edges.begin(), edges.end(), e) != edges.end();
+    static std::uint64_t edgeKey(std::int32_t a, std::int32_t b) {
+        return (std::uint64_t(std::uint32_t(std::min(a, b))) << 32) | std::uint32_t(std::max(a, b));
     }
-    bool hasFace(const std::vector<std::int32_t>& pts) const {
-        std::vector<std::int32_t> want = pts;
-        std::sort(want.begin(), want.end());
-        for (const auto& f : faces) {
-            std::vector<std::int32_t> have = f;
-            std::sort(have.begin(), have.end());
-            if (have == want) return true;
+    void clear() {
+        points.clear();
+        start.assign(1, 0);
+        nodes.clear();
+        edges.clear();
+    }
+    int faceCount() const { return int(start.size()) - 1; }
+    int faceSize(int i) const { return start[std::size_t(i) + 1] - start[std::size_t(i)]; }
+    const std::int32_t* face(int i) const { return points.data() + start[std::size_t(i)]; }
+    bool hasEdge(std::int32_t a, std::int32_t b) const { return std::find(edges.begin(), edges.end(), edgeKey(a, b)) != edges.end(); }
+    /// Whether some face has exactly these points (in any order); n is at most 4 here.
+    bool hasFace(const std::int32_t* pts, int n) const {
+        std::int32_t want[4], have[4];
+        std::copy(pts, pts + n, want);
+        std::sort(want, want + n);
+        for (int i = 0; i < faceCount(); ++i) {
+            if (faceSize(i) != n) continue;
+            std::copy(face(i), face(i) + n, have);
+            std::sort(have, have + n);
+            if (std::equal(want, want + n, have)) return true;
         }
         return false;
     }
 };
 
 /// Bottom face (inward order) plus, for each of its nodes, the one node off the face joined to
-/// it by an edge; empty when the cell does not have that structure.
-bool extrude(const LocalCell& cell, const std::vector<std::int32_t>& outwardBottom, std::vector<std::int32_t>& ordered) {
-    std::vector<std::int32_t> bottom(outwardBottom.rbegin(), outwardBottom.rend());
-    ordered = bottom;
-    for (std::int32_t b : bottom) {
+/// it by an edge; false when the cell does not have that structure. The face has 3 or 4 points.
+bool extrude(const LocalCell& cell, const std::int32_t* outwardBottom, int n, std::vector<std::int32_t>& ordered) {
+    ordered.assign(std::reverse_iterator<const std::int32_t*>(outwardBottom + n), std::reverse_iterator<const std::int32_t*>(outwardBottom));
+    for (int i = 0; i < n; ++i) {
+        const std::int32_t b = ordered[std::size_t(i)];
         std::int32_t top = -1;
-        for (std::int32_t n : cell.nodes) {
-            if (std::find(bottom.begin(), bottom.end(), n) != bottom.end()) continue;
-            if (!cell.hasEdge(b, n)) continue;
+        for (std::int32_t node : cell.nodes) {
+            if (std::find(outwardBottom, outwardBottom + n, node) != outwardBottom + n) continue;
+            if (!cell.hasEdge(b, node)) continue;
             if (top >= 0) return false;  // two edges off the face from one node: not a prism/hex
-            top = n;
+            top = node;
         }
         if (top < 0) return false;
         ordered.push_back(top);
     }
-    std::vector<std::int32_t> topFace(ordered.begin() + std::ptrdiff_t(bottom.size()), ordered.end());
-    std::vector<std::int32_t> sorted = topFace;
-    std::sort(sorted.begin(), sorted.end());
-    if (std::adjacent_find(sorted.begin(), sorted.end()) != sorted.end()) return false;
-    return cell.hasFace(topFace);
+    std::int32_t sorted[4];
+    std::copy(ordered.begin() + n, ordered.end(), sorted);
+    std::sort(sorted, sorted + n);
+    if (std::adjacent_find(sorted, sorted + n) != sorted + n) return false;
+    return cell.hasFace(ordered.data() + n, n);
 }
 
 }  // namespace
 
-CellShapes classifyCells(const VolumeMesh& mesh) {
-    const CellFaces cf = cellFaces(mesh);
+CellShapes classifyCells(const VolumeMesh& mesh) { return classifyCells(mesh, cellFaces(mesh)); }
+
+CellShapes classifyCells(const VolumeMesh& mesh, const CellFaces& cf) {
     CellShapes shapes;
     const std::int32_t nc = mesh.cellCount;
     // Broken input first, in a fixed order, so the error names the same place on any number of threads.
@@ -132,52 +148,51 @@ CellShapes classifyCells(const VolumeMesh& mesh) {
     const std::int32_t blocks = (nc + blockSize - 1) / blockSize;
     std::vector<std::vector<std::int32_t>> blockNodes(std::size_t(std::max(blocks, 0)));
     std::vector<std::int32_t> nodeCount(static_cast<std::size_t>(nc));
-    auto classifyBlock = [&](std::int32_t block, LocalCell& cell) {
+    auto classifyBlock = [&](std::int32_t block, LocalCell& cell, std::vector<std::int32_t>& ordered) {
         std::vector<std::int32_t>& out = blockNodes[std::size_t(block)];
         for (std::int32_t c = block * blockSize; c < std::min(nc, (block + 1) * blockSize); ++c) {
-            cell.faces.clear();
-            cell.nodes.clear();
-            cell.edges.clear();
+            cell.clear();
             int tris = 0, quads = 0;
             for (std::int64_t k = cf.offsets[std::size_t(c)]; k < cf.offsets[std::size_t(c) + 1]; ++k) {
                 const std::int64_t f = cf.faces[std::size_t(k)];
                 const int n = mesh.facePointCount(f);
                 const std::int32_t* p = mesh.face(f);
-                std::vector<std::int32_t> pts(p, p + n);
-                if (!cf.owned[std::size_t(k)]) std::reverse(pts.begin(), pts.end());
+                const std::size_t first = cell.points.size();
+                cell.points.insert(cell.points.end(), p, p + n);
+                if (!cf.owned[std::size_t(k)]) std::reverse(cell.points.begin() + std::ptrdiff_t(first), cell.points.end());
+                const std::int32_t* pts = cell.points.data() + first;
                 for (int i = 0; i < n; ++i) {
-                    const std::int32_t a = pts[std::size_t(i)], b = pts[std::size_t((i + 1) % n)];
-                    const std::array<std::int32_t, 2> e = {std::min(a, b), std::max(a, b)};
+                    const std::int32_t a = pts[i], b = pts[(i + 1) % n];
+                    const std::uint64_t e = LocalCell::edgeKey(a, b);
                     if (std::find(cell.edges.begin(), cell.edges.end(), e) == cell.edges.end()) cell.edges.push_back(e);
                     if (std::find(cell.nodes.begin(), cell.nodes.end(), a) == cell.nodes.end()) cell.nodes.push_back(a);
                 }
                 tris += n == 3;
                 quads += n == 4;
-                cell.faces.push_back(std::move(pts));
+                cell.start.push_back(int(cell.points.size()));
             }
-            const std::size_t nf = cell.faces.size(), nn = cell.nodes.size();
+            const std::size_t nf = std::size_t(cell.faceCount()), nn = cell.nodes.size();
             CellKind kind = CellKind::Polyhedron;
-            std::vector<std::int32_t> ordered;
-            auto firstFaceWith = [&](std::size_t points) -> const std::vector<std::int32_t>* {
-                for (const auto& f : cell.faces)
-                    if (f.size() == points) return &f;
-                return nullptr;
+            auto firstFaceWith = [&](int points) {
+                for (int i = 0; i < cell.faceCount(); ++i)
+                    if (cell.faceSize(i) == points) return i;
+                return -1;
             };
             if (nf == 6 && quads == 6 && nn == 8) {
-                if (extrude(cell, *firstFaceWith(4), ordered)) kind = CellKind::Hex;
+                if (extrude(cell, cell.face(firstFaceWith(4)), 4, ordered)) kind = CellKind::Hex;
             } else if (nf == 5 && tris == 2 && quads == 3 && nn == 6) {
-                if (extrude(cell, *firstFaceWith(3), ordered)) kind = CellKind::Prism;
+                if (extrude(cell, cell.face(firstFaceWith(3)), 3, ordered)) kind = CellKind::Prism;
             } else if (nf == 5 && tris == 4 && quads == 1 && nn == 5) {
-                const auto& base = *firstFaceWith(4);
-                ordered.assign(base.rbegin(), base.rend());
+                const std::int32_t* base = cell.face(firstFaceWith(4));
+                ordered.assign({base[3], base[2], base[1], base[0]});
                 for (std::int32_t n : cell.nodes)
-                    if (std::find(base.begin(), base.end(), n) == base.end()) ordered.push_back(n);
+                    if (std::find(base, base + 4, n) == base + 4) ordered.push_back(n);
                 kind = CellKind::Pyramid;
             } else if (nf == 4 && tris == 4 && nn == 4) {
-                const auto& base = cell.faces[0];
-                ordered.assign(base.rbegin(), base.rend());
+                const std::int32_t* base = cell.face(0);
+                ordered.assign({base[2], base[1], base[0]});
                 for (std::int32_t n : cell.nodes)
-                    if (std::find(base.begin(), base.end(), n) == base.end()) ordered.push_back(n);
+                    if (std::find(base, base + 3, n) == base + 3) ordered.push_back(n);
                 kind = CellKind::Tet;
             }
             if (kind == CellKind::Polyhedron) ordered = cell.nodes;
@@ -188,7 +203,8 @@ CellShapes classifyCells(const VolumeMesh& mesh) {
     };
     tbb::parallel_for(tbb::blocked_range<std::int32_t>(0, blocks, 1), [&](const tbb::blocked_range<std::int32_t>& range) {
         LocalCell cell;
-        for (std::int32_t block = range.begin(); block < range.end(); ++block) classifyBlock(block, cell);
+        std::vector<std::int32_t> ordered;
+        for (std::int32_t block = range.begin(); block < range.end(); ++block) classifyBlock(block, cell, ordered);
     });
     shapes.nodeOffsets.assign(std::size_t(nc) + 1, 0);
     for (std::int32_t c = 0; c < nc; ++c) shapes.nodeOffsets[std::size_t(c) + 1] = shapes.nodeOffsets[std::size_t(c)] + nodeCount[std::size_t(c)];

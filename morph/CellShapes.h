@@ -49,6 +49,10 @@ struct CellFaces {
 };
 CellFaces cellFaces(const VolumeMesh& mesh);
 
+/// As classifyCells(mesh), with the cells' faces already gathered (saves gathering them twice).
+/// @param faces  cellFaces(mesh)
+CellShapes classifyCells(const VolumeMesh& mesh, const CellFaces& faces);
+
 /// The entry for `kind` of five per-kind values (the shape tables).
 template <class T>
 const T& perKind(CellKind kind, const T& tet, const T& pyramid, const T& prism, const T& hex, const T& polyhedron) {

@@ -33,15 +33,14 @@ std::vector<std::array<int, 4>> tetsOf(const std::vector<Vec3>& ref) {
     return out;
 }
 
-double warpageOf(const Vec3* p, int n) {
-    if (n != 4) return 0;
+/// The smallest cosine between a quad's four corner normals (its warpage is the acos of it).
+double warpageCosine(const Vec3* p) {
     Vec3 normal[4];
     for (int i = 0; i < 4; ++i) normal[i] = normalized(cross(p[(i + 1) % 4] - p[i], p[(i + 3) % 4] - p[i]));
-    // acos falls monotonically: the worst angle is the acos of the smallest cosine.
     double least = 1;
     for (int i = 0; i < 4; ++i)
         for (int j = i + 1; j < 4; ++j) least = std::min(least, std::clamp(dot(normal[i], normal[j]), -1.0, 1.0));
-    return std::acos(least);
+    return least;
 }
 
 /// A standard shape's tetrahedra with their four faces as indices into the shape's distinct
@@ -146,13 +145,16 @@ CellMetrics evaluateWith(const VolumeMesh& mesh, const CellShapes& shapes, const
             }
         }
     }
+    // acos falls monotonically: the worst angle of all the faces is the acos of their smallest cosine.
     Vec3 corner[4];
+    double leastCosine = 1;
     for (std::int64_t k = faces.offsets[std::size_t(c)]; k < faces.offsets[std::size_t(c) + 1]; ++k) {
         const std::int64_t f = faces.faces[std::size_t(k)];
         if (mesh.facePointCount(f) != 4) continue;
         for (int i = 0; i < 4; ++i) corner[i] = at(mesh.face(f)[i]);
-        m.warpage = std::max(m.warpage, warpageOf(corner, 4));
+        leastCosine = std::min(leastCosine, warpageCosine(corner));
     }
+    m.warpage = std::acos(leastCosine);
     return m;
 }
 

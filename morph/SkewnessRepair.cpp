@@ -36,9 +36,8 @@ SkewnessRepairReport repairSkewness(const VolumeMesh& mesh, const CellShapes& sh
 
     // Non-orthogonality of an internal face: the angle between the cell-centre line and the
     // face normal, as checkMesh measures it.
-    auto angleBetween = [](const Vec3& a, const Vec3& d) {
-        return std::acos(std::clamp(dot(a, d) / (length(a) * length(d) + 1e-300), -1.0, 1.0));
-    };
+    auto cosineBetween = [](const Vec3& a, const Vec3& d) { return std::clamp(dot(a, d) / (length(a) * length(d) + 1e-300), -1.0, 1.0); };
+    auto angleBetween = [&](const Vec3& a, const Vec3& d) { return std::acos(cosineBetween(a, d)); };
     std::vector<double> volume;
     std::vector<Vec3> centre, area, faceCentre;
     std::vector<double> skew, angle;  // per face
@@ -81,7 +80,8 @@ SkewnessRepairReport repairSkewness(const VolumeMesh& mesh, const CellShapes& sh
         std::vector<std::int64_t> cellFacesStart;
         std::vector<std::pair<std::int32_t, bool>> cellFaces;  // (index into faces, owned)
         std::vector<Vec3> cellCentre;
-        std::vector<double> skew, angle;  // per face, at the place last evaluated
+        std::vector<double> skew, cosine;  // per face, at the place last evaluated (cosine: of the non-orthogonality)
+        std::vector<std::int32_t> order;    // the faces in the order a trial measures them
     } hood;
     auto gather = [&](std::size_t n) {
         hood.cells.assign(shapes.cellsOfNode.begin() + shapes.cellOffsets[n], shapes.cellsOfNode.begin() + shapes.cellOffsets[n + 1]);
@@ -120,11 +120,19 @@ SkewnessRepairReport repairSkewness(const VolumeMesh& mesh, const CellShapes& sh
             hood.cellFacesStart.push_back(std::int64_t(hood.cellFaces.size()));
         }
         hood.cellCentre.resize(hood.cells.size());
+        hood.order.resize(m);
+        for (std::size_t i = 0; i < m; ++i) hood.order[i] = std::int32_t(i);
     };
     // The worst skewness and non-orthogonality among the neighbourhood's faces, with the node
     // where work.points has it (the centroids as cellGeometry takes them: the face-centre
-    // average, then pyramids from it).
-    auto evaluate = [&] {
+    // average, then pyramids from it). With `bound`, the measuring stops (returning false) at
+    // the first face that rules the trial out: its target value at or above bound->target, or
+    // its other value above bound->other; the faces most likely to do so come first.
+    struct Bound {
+        bool onSkewness;
+        double target, other;
+    };
+    auto evaluate = [&](Worst& local, const Bound* bound) {
         for (std::size_t i = 0; i < hood.faces.size(); ++i)
             if (hood.touches[i]) faceGeometry(work, hood.faces[i], hood.area[i], hood.faceCentre[i]);
         for (std::size_t k = 0; k < hood.cells.size(); ++k) {
@@ -143,27 +151,37 @@ SkewnessRepairReport repairSkewness(const VolumeMesh& mesh, const CellShapes& sh
             }
             hood.cellCentre[k] = volume != 0 ? weighted / volume : estimate;
         }
-        Worst local;
+        local = Worst{};
         hood.skew.assign(hood.faces.size(), 0.0);
-        hood.angle.assign(hood.faces.size(), 0.0);
-        for (std::size_t i = 0; i < hood.faces.size(); ++i) {
-            const std::int64_t f = hood.faces[i];
+        hood.cosine.assign(hood.faces.size(), 1.0);
+        // acos falls monotonically: the worst angle is the acos of the smallest cosine, so
+        // only a new smallest cosine needs its angle.
+        double leastCosine = 1.0;
+        for (std::int32_t i : hood.order) {
+            const std::int64_t f = hood.faces[std::size_t(i)];
             if (cyclic[std::size_t(f)]) continue;
-            const Vec3 owner = hood.ownerAt[i] >= 0 ? hood.cellCentre[std::size_t(hood.ownerAt[i])] : centre[std::size_t(mesh.owner[std::size_t(f)])];
+            const Vec3 owner = hood.ownerAt[std::size_t(i)] >= 0 ? hood.cellCentre[std::size_t(hood.ownerAt[std::size_t(i)])] : centre[std::size_t(mesh.owner[std::size_t(f)])];
             Vec3 neighbour;
             if (f < ni) {
-                neighbour = hood.neighbourAt[i] >= 0 ? hood.cellCentre[std::size_t(hood.neighbourAt[i])] : centre[std::size_t(mesh.neighbour[std::size_t(f)])];
-                hood.angle[i] = angleBetween(hood.area[i], neighbour - owner);
-                local.nonOrthogonality = std::max(local.nonOrthogonality, hood.angle[i]);
+                neighbour = hood.neighbourAt[std::size_t(i)] >= 0 ? hood.cellCentre[std::size_t(hood.neighbourAt[std::size_t(i)])] : centre[std::size_t(mesh.neighbour[std::size_t(f)])];
+                const double c = cosineBetween(hood.area[std::size_t(i)], neighbour - owner);
+                hood.cosine[std::size_t(i)] = c;
+                if (c < leastCosine) {
+                    leastCosine = c;
+                    local.nonOrthogonality = std::acos(c);
+                    if (bound && (bound->onSkewness ? local.nonOrthogonality > bound->other : local.nonOrthogonality >= bound->target)) return false;
+                }
             }
             Vec3 offset;
-            hood.skew[i] = faceSkewness(work, work.points, f, hood.area[i], hood.faceCentre[i], owner, f < ni ? &neighbour : nullptr, &offset);
-            if (hood.skew[i] > local.skewness) {
-                local.skewness = hood.skew[i];
+            const double skewness = faceSkewness(work, work.points, f, hood.area[std::size_t(i)], hood.faceCentre[std::size_t(i)], owner, f < ni ? &neighbour : nullptr, &offset);
+            hood.skew[std::size_t(i)] = skewness;
+            if (skewness > local.skewness) {
+                local.skewness = skewness;
                 local.skewOffset = offset;
+                if (bound && (bound->onSkewness ? skewness >= bound->target : skewness > bound->other)) return false;
             }
         }
-        return local;
+        return true;
     };
     auto acceptable = [&](std::size_t n, const Vec3& to) {
         trialVolume.clear();
@@ -232,8 +250,14 @@ SkewnessRepairReport repairSkewness(const VolumeMesh& mesh, const CellShapes& sh
                 if (stuck[n]) continue;
                 const Vec3 x = points[n];
                 gather(n);
-                const Worst start = evaluate();
+                Worst start;
+                evaluate(start, nullptr);
                 const double here = target(start);
+                // The faces worst by the target measure first: they rule most trials out.
+                const std::vector<double>& startValue = onSkewness ? hood.skew : hood.cosine;
+                std::stable_sort(hood.order.begin(), hood.order.end(), [&](std::int32_t a, std::int32_t b) {
+                    return onSkewness ? startValue[std::size_t(a)] > startValue[std::size_t(b)] : startValue[std::size_t(a)] < startValue[std::size_t(b)];
+                });
                 // Trial places: towards the average of the edge neighbours, and along each edge.
                 neighbours.clear();
                 for (std::int64_t k = shapes.cellOffsets[n]; k < shapes.cellOffsets[n + 1]; ++k) {
@@ -264,20 +288,22 @@ SkewnessRepairReport repairSkewness(const VolumeMesh& mesh, const CellShapes& sh
                 double best = here;
                 Vec3 bestPlace = x;
                 std::vector<Vec3> bestCentres;
-                std::vector<double> bestSkew, bestAngle;  // of the neighbourhood's faces
+                std::vector<double> bestSkew, bestCosine;  // of the neighbourhood's faces
                 for (Vec3 to : trials) {
                     Vec3 v = to - x;
                     for (const Vec3& normal : slide[n]) v -= dot(v, normal) * normal;
                     to = x + v;
                     if (length(v) == 0) continue;
                     work.points[n] = to;
-                    const Worst w = evaluate();
+                    Worst w;
+                    const Bound bound{onSkewness, best - 1e-9, otherLimit};
+                    if (!evaluate(w, &bound)) continue;
                     if (target(w) < best - 1e-9 && other(w) <= otherLimit && acceptable(n, to)) {
                         best = target(w);
                         bestPlace = to;
                         bestCentres = hood.cellCentre;
                         bestSkew = hood.skew;
-                        bestAngle = hood.angle;
+                        bestCosine = hood.cosine;
                         bestVolume = trialVolume;
                     }
                 }
@@ -294,7 +320,7 @@ SkewnessRepairReport repairSkewness(const VolumeMesh& mesh, const CellShapes& sh
                 }
                 for (std::size_t i = 0; i < hood.faces.size(); ++i) {
                     skew[std::size_t(hood.faces[i])] = bestSkew[i];
-                    angle[std::size_t(hood.faces[i])] = bestAngle[i];
+                    angle[std::size_t(hood.faces[i])] = std::acos(bestCosine[i]);
                 }
                 ++report.moves;
             }

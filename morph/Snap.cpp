@@ -52,8 +52,8 @@ SnapReport snapToSurface(VolumeMesh& mesh, const LevelSet& geometry, const SnapS
     report.wallNodes = std::int64_t(nodes.size());
     if (nodes.empty()) return report;
 
-    const CellShapes shapes = classifyCells(mesh);
     const CellFaces faces = cellFaces(mesh);
+    const CellShapes shapes = classifyCells(mesh, faces);
     const MeshQuality castellated = meshQuality(mesh, shapes, faces, mesh.points);
     const std::vector<Vec3> castellatedPoints = mesh.points;
 
