@@ -8,6 +8,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstring>
+#include <exception>
 #include <filesystem>
 #include <map>
 
@@ -387,24 +388,50 @@ FoamReader openFoamFile(const fs::path& dir, const std::string& name, bool requi
 
 VolumeMesh readOpenFoam(const std::string& path) {
     const fs::path dir = polyMeshFolder(path);
-    bool found = false;
-    FoamReader pr = openFoamFile(dir, "points", true, found);
-    pr.header();
-    std::vector<Vec3> points = pr.vectorList();
-
-    FoamReader fr = openFoamFile(dir, "faces", true, found);
-    const auto fh = fr.header();
+    // The four big files are parsed side by side; an error is reported from the first broken
+    // file in a fixed order (points, faces, owner, neighbour), whichever thread met it first.
+    std::vector<Vec3> points;
     std::vector<std::int64_t> offsets;
     std::vector<std::int32_t> facePts;
-    fr.faceList(fh.count("class") ? fh.at("class") : "faceList", offsets, facePts);
+    std::vector<std::int32_t> owner, neighbour;
+    std::exception_ptr failed[4];
+    auto guarded = [&failed](int k, auto parse) {
+        return [&failed, k, parse] {
+            try {
+                parse();
+            } catch (...) {
+                failed[k] = std::current_exception();
+            }
+        };
+    };
+    tbb::parallel_invoke(guarded(0, [&] {
+                             bool present = false;
+                             FoamReader pr = openFoamFile(dir, "points", true, present);
+                             pr.header();
+                             points = pr.vectorList();
+                         }),
+                         guarded(1, [&] {
+                             bool present = false;
+                             FoamReader fr = openFoamFile(dir, "faces", true, present);
+                             const auto fh = fr.header();
+                             fr.faceList(fh.count("class") ? fh.at("class") : "faceList", offsets, facePts);
+                         }),
+                         guarded(2, [&] {
+                             bool present = false;
+                             FoamReader orr = openFoamFile(dir, "owner", true, present);
+                             orr.header();
+                             owner = orr.labelList();
+                         }),
+                         guarded(3, [&] {
+                             bool present = false;
+                             FoamReader nr = openFoamFile(dir, "neighbour", true, present);
+                             nr.header();
+                             neighbour = nr.labelList();
+                         }));
+    for (const std::exception_ptr& e : failed)
+        if (e) std::rethrow_exception(e);
+    bool found = false;
     const std::size_t nFaces = offsets.size() - 1;
-
-    FoamReader orr = openFoamFile(dir, "owner", true, found);
-    orr.header();
-    const std::vector<std::int32_t> owner = orr.labelList();
-    FoamReader nr = openFoamFile(dir, "neighbour", true, found);
-    nr.header();
-    const std::vector<std::int32_t> neighbour = nr.labelList();
     const std::string ownerFile = (dir / "owner").string();
     if (owner.size() != nFaces)
         throw InputError(ownerFile, "", std::to_string(owner.size()) + " owners for " + std::to_string(nFaces) + " faces");
