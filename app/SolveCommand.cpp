@@ -138,7 +138,7 @@ SolveResult runSolve(const SolveOptions& o, Progress* progress) {
     const double solveSeconds = timer.seconds().value("solve", 0.0);
     report["seconds_per_iteration"] = flow->iteration() ? solveSeconds / flow->iteration() : 0.0;
     const solver::SolverProfile& prof = flow->profile();
-    report["solver_profile"] = {{"seconds", {{"gradients", prof.gradients}, {"assembly", prof.assembly}, {"momentum", prof.momentum}, {"pressure", prof.pressure}}},
+    report["solver_profile"] = {{"seconds", {{"gradients", prof.gradients}, {"assembly", prof.assembly}, {"momentum", prof.momentum}, {"pressure", prof.pressure}, {"pressure_preconditioner", prof.pressurePreconditioner}}},
                                 {"momentum_iterations", prof.momentumIterations}, {"pressure_iterations", prof.pressureIterations}};
     writeJson((out / "report.json").string(), report);
     if (flow->status() == solver::SolverStatus::Diverged) throw Error(flow->message() + " (fields of the last iteration written to " + o.outDir + ")");

@@ -349,7 +349,7 @@ void FlowSolver::solveMomentum() {
     clock.charge(profile_.momentum);
 }
 
-void FlowSolver::pressureCorrection() {
+bool FlowSolver::pressureCorrection() {
     StageClock clock;
     const std::size_t n = std::size_t(mesh_.cellCount);
     // Rhie–Chow face fluxes from the momentum predictor.
@@ -409,11 +409,18 @@ void FlowSolver::pressureCorrection() {
     // Continuity residual: the imbalance the correction has to remove, normalised.
     residuals_.continuity = norm1(rhs) / (norm1(flux_) + norm1(bflux_) + 1e-300);
 
+    const auto amgStart = std::chrono::steady_clock::now();
     if (!amg_) amg_ = std::make_unique<AmgPreconditioner>(P_, closed_);
     else amg_->update(P_);
+    profile_.pressurePreconditioner += std::chrono::duration<double>(std::chrono::steady_clock::now() - amgStart).count();
     std::vector<double>& pc = pc_;
     pc.assign(n, 0.0);
-    profile_.pressureIterations += solveCg(P_, *amg_, rhs, pc, 0.02, 100, closed_).iterations;
+    const SolveStats pressureSolve = solveCg(P_, *amg_, rhs, pc, 0.02, 100, closed_, interrupt_);
+    profile_.pressureIterations += pressureSolve.iterations;
+    if (pressureSolve.stopped) {
+        clock.charge(profile_.pressure);
+        return false;  // interrupted: iterate() puts the fields back
+    }
     // Correct fluxes, pressure, velocity.
     forFaces(nf, [&](std::size_t fi) {
         const auto& f = mesh_.internal[fi];
@@ -436,6 +443,7 @@ void FlowSolver::pressureCorrection() {
         interpolatedFlux_[fi] = dot(f.weight * U_[std::size_t(f.owner)] + (1 - f.weight) * U_[std::size_t(f.neighbour)], f.area);
     });
     clock.charge(profile_.pressure);
+    return true;
 }
 
 bool FlowSolver::iterate() {
@@ -454,7 +462,17 @@ bool FlowSolver::iterate() {
         residuals_ = before;
         return interrupted_ = true;
     }
-    pressureCorrection();
+    if (interrupt_) {  // the pressure solve may be interrupted too: the fluxes it changes first
+        savedFlux_ = flux_;
+        savedBoundaryFlux_ = bflux_;
+    }
+    if (!pressureCorrection()) {
+        U_.swap(savedU_);
+        flux_.swap(savedFlux_);
+        bflux_.swap(savedBoundaryFlux_);
+        residuals_ = before;
+        return interrupted_ = true;
+    }
     profile_.total += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     ++iteration_;
     history_.push_back(residuals_);

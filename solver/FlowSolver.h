@@ -61,6 +61,7 @@ const char* statusName(SolverStatus s);
 /// Where the time of the iterations so far went (seconds, and linear-solver iterations).
 struct SolverProfile {
     double gradients = 0, assembly = 0, momentum = 0, pressure = 0, total = 0;
+    double pressurePreconditioner = 0;  ///< of `pressure`: building (first iteration) or updating the AMG hierarchy
     std::int64_t momentumIterations = 0, pressureIterations = 0;
 };
 
@@ -102,7 +103,7 @@ public:
 private:
     void assembleMomentum();
     void solveMomentum();
-    void pressureCorrection();
+    bool pressureCorrection();  ///< false: interrupted in its linear solve
     Vec3 boundaryVelocity(std::int32_t b) const;
     double normalisedResidual(const SparseMatrix& A, const std::vector<double>& b, const std::vector<double>& x) const;
 
@@ -137,6 +138,7 @@ private:
     std::function<bool()> interrupt_;
     bool interrupted_ = false;
     std::vector<Vec3> savedU_;  ///< the velocity before the momentum solve (restored on an interrupt)
+    std::vector<double> savedFlux_, savedBoundaryFlux_;  ///< the face fluxes before the pressure correction (likewise)
 };
 
 }  // namespace flowsculpt::solver

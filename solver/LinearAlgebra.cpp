@@ -145,8 +145,8 @@ struct AmgPreconditioner::Level {
     std::int32_t coarseRows = 0;
     /// The fine rows of each coarse row, ascending (restriction as a parallel gather).
     std::vector<std::int32_t> memberStart, members;
-    /// Work vectors of the V-cycle on this level (the cycle allocates nothing).
-    mutable std::vector<double> x, b, Ax;
+    /// Work vectors of the cycle on this level (allocated once, on the first cycle).
+    mutable std::vector<double> x, b, Ax, r, e;
     std::vector<double> invDiagonal;
     // Coarsest level: dense LU (row-major) with pivots.
     std::vector<double> lu;
@@ -195,38 +195,55 @@ std::vector<std::int32_t> aggregateRows(const SparseMatrix& A, std::int32_t& cou
 
 /// A_c = Pᵀ A P with piecewise-constant P: A_c[I][J] = Σ_{i∈I, j∈J} a_ij. Also returns
 /// where every fine entry is summed (coarse off-diagonal index, or -1 - I for a diagonal).
-SparseMatrix galerkin(const SparseMatrix& A, const std::vector<std::int32_t>& agg, std::int32_t nc,
-                      std::vector<std::int64_t>& offMap, std::vector<std::int64_t>& diagMap) {
-    std::vector<std::vector<std::int32_t>> rows(static_cast<std::size_t>(nc));
-    for (std::int32_t i = 0; i < A.rows; ++i) {
-        const std::int32_t I = agg[std::size_t(i)];
-        for (std::int64_t k = A.start[std::size_t(i)]; k < A.start[std::size_t(i) + 1]; ++k) {
-            const std::int32_t J = agg[std::size_t(A.column[std::size_t(k)])];
-            if (J != I) rows[std::size_t(I)].push_back(J);
-        }
-    }
+/// Row by coarse row over its members (memberStart/members: the fine rows of each coarse
+/// row), with a marker per coarse column: linear in the non-zeros, no search.
+SparseMatrix galerkin(const SparseMatrix& A, const std::vector<std::int32_t>& agg, std::int32_t nc, const std::vector<std::int32_t>& memberStart,
+                      const std::vector<std::int32_t>& members, std::vector<std::int64_t>& offMap, std::vector<std::int64_t>& diagMap) {
     SparseMatrix c;
     c.rows = nc;
     c.start.assign(std::size_t(nc) + 1, 0);
+    c.column.reserve(A.column.size() / 2);
+    offMap.resize(A.column.size());
+    diagMap.resize(std::size_t(A.rows));
+    std::vector<std::int32_t> seenIn(static_cast<std::size_t>(nc), -1);  // the coarse row that last met column J
+    std::vector<std::int64_t> slot(static_cast<std::size_t>(nc), 0);      // J's place in that row (before sorting)
+    std::vector<std::int32_t> rowColumns, order;
+    std::vector<std::int64_t> sortedAt;
     for (std::int32_t I = 0; I < nc; ++I) {
-        auto& r = rows[std::size_t(I)];
-        std::sort(r.begin(), r.end());
-        r.erase(std::unique(r.begin(), r.end()), r.end());
-        c.column.insert(c.column.end(), r.begin(), r.end());
+        rowColumns.clear();
+        for (std::int32_t m = memberStart[std::size_t(I)]; m < memberStart[std::size_t(I) + 1]; ++m) {
+            const std::int32_t i = members[std::size_t(m)];
+            for (std::int64_t k = A.start[std::size_t(i)]; k < A.start[std::size_t(i) + 1]; ++k) {
+                const std::int32_t J = agg[std::size_t(A.column[std::size_t(k)])];
+                if (J == I || seenIn[std::size_t(J)] == I) continue;
+                seenIn[std::size_t(J)] = I;
+                slot[std::size_t(J)] = std::int64_t(rowColumns.size());
+                rowColumns.push_back(J);
+            }
+        }
+        // Columns ascending, as find() and the products expect.
+        order.resize(rowColumns.size());
+        for (std::size_t q = 0; q < order.size(); ++q) order[q] = std::int32_t(q);
+        std::sort(order.begin(), order.end(), [&](std::int32_t a, std::int32_t b) { return rowColumns[std::size_t(a)] < rowColumns[std::size_t(b)]; });
+        sortedAt.resize(order.size());
+        const std::int64_t first = std::int64_t(c.column.size());
+        for (std::size_t q = 0; q < order.size(); ++q) {
+            sortedAt[std::size_t(order[q])] = first + std::int64_t(q);
+            c.column.push_back(rowColumns[std::size_t(order[q])]);
+        }
+        for (std::size_t q = 0; q < rowColumns.size(); ++q) slot[std::size_t(rowColumns[q])] = sortedAt[q];
         c.start[std::size_t(I) + 1] = std::int64_t(c.column.size());
+        for (std::int32_t m = memberStart[std::size_t(I)]; m < memberStart[std::size_t(I) + 1]; ++m) {
+            const std::int32_t i = members[std::size_t(m)];
+            diagMap[std::size_t(i)] = -1 - I;
+            for (std::int64_t k = A.start[std::size_t(i)]; k < A.start[std::size_t(i) + 1]; ++k) {
+                const std::int32_t J = agg[std::size_t(A.column[std::size_t(k)])];
+                offMap[std::size_t(k)] = J == I ? -1 - I : slot[std::size_t(J)];
+            }
+        }
     }
     c.value.assign(c.column.size(), 0.0);
     c.diagonal.assign(std::size_t(nc), 0.0);
-    offMap.resize(A.column.size());
-    diagMap.resize(std::size_t(A.rows));
-    for (std::int32_t i = 0; i < A.rows; ++i) {
-        const std::int32_t I = agg[std::size_t(i)];
-        diagMap[std::size_t(i)] = -1 - I;
-        for (std::int64_t k = A.start[std::size_t(i)]; k < A.start[std::size_t(i) + 1]; ++k) {
-            const std::int32_t J = agg[std::size_t(A.column[std::size_t(k)])];
-            offMap[std::size_t(k)] = J == I ? -1 - I : c.find(I, J);
-        }
-    }
     return c;
 }
 
@@ -265,7 +282,7 @@ AmgPreconditioner::AmgPreconditioner(const SparseMatrix& A, bool singular) : sin
             for (std::int32_t i = 0; i < L.A.rows; ++i) L.members[std::size_t(fill[std::size_t(L.aggregate[std::size_t(i)])]++)] = i;
         }
         auto next = std::make_unique<Level>();
-        next->A = galerkin(L.A, L.aggregate, nc, L.offMap, L.diagMap);
+        next->A = galerkin(L.A, L.aggregate, nc, L.memberStart, L.members, L.offMap, L.diagMap);
         galerkinValues(L.A, L.offMap, L.diagMap, next->A);
         levels_.push_back(std::move(next));
     }
@@ -368,6 +385,18 @@ void AmgPreconditioner::cycle(std::size_t l, const std::vector<double>& b, std::
         C.b[std::size_t(I)] = sum;
     });
     cycle(l + 1, C.b, C.x);
+    // A W-cycle: the coarse problem is visited twice (its residual after the first visit
+    // corrected by a second), as a V-cycle on plain aggregates converges slowly (cascade
+    // pressure, first iteration on a new mesh: 13 CG iterations to 0.02 with V, 7 with W;
+    // each coarse level has an eighth of the rows, so the cycle costs ~1.3 V-cycles).
+    if (l + 2 < levels_.size()) {
+        const std::size_t nc = C.b.size();
+        C.r.resize(nc);
+        C.A.multiply(C.x, C.r);
+        forRows(std::int64_t(nc), [&](std::int64_t i) { C.r[std::size_t(i)] = C.b[std::size_t(i)] - C.r[std::size_t(i)]; });
+        cycle(l + 1, C.r, C.e);
+        forRows(std::int64_t(nc), [&](std::int64_t i) { C.x[std::size_t(i)] += C.e[std::size_t(i)]; });
+    }
     // Unsmoothed aggregation under-corrects smooth errors; a scaled correction helps.
     const double scale = 1.5;
     forRows(std::int64_t(n), [&](std::int64_t i) { x[std::size_t(i)] += scale * C.x[std::size_t(L.aggregate[std::size_t(i)])]; });
@@ -377,7 +406,7 @@ void AmgPreconditioner::cycle(std::size_t l, const std::vector<double>& b, std::
 void AmgPreconditioner::apply(const std::vector<double>& r, std::vector<double>& z) const { cycle(0, r, z); }
 
 SolveStats solveCg(const SparseMatrix& A, const AmgPreconditioner& M, const std::vector<double>& bIn, std::vector<double>& x,
-                   double relTol, int maxIter, bool singular) {
+                   double relTol, int maxIter, bool singular, const std::function<bool()>& stop) {
     const std::size_t n = std::size_t(A.rows);
     SolveStats st;
     x.resize(n, 0.0);
@@ -402,6 +431,10 @@ SolveStats solveCg(const SparseMatrix& A, const AmgPreconditioner& M, const std:
     double rz = dot(r, z);
     double res = r0;
     for (int it = 0; it < maxIter && res > relTol * r0; ++it) {
+        if (stop && stop()) {
+            st.stopped = true;
+            return st;
+        }
         A.multiply(p, Ap);
         const double pAp = dot(p, Ap);
         if (pAp <= 0) break;

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <vector>
 
@@ -32,6 +33,7 @@ double sum(const std::vector<double>& a);  ///< in a fixed order
 struct SolveStats {
     int iterations = 0;
     double initialResidual = 0, finalResidual = 0;  ///< relative to |b| (or to the first residual)
+    bool stopped = false;                           ///< `stop` said so before convergence (x is partial)
 };
 
 /// Jacobi-preconditioned BiCGStab. Stops when |r| <= relTol * |r0| or after maxIter.
@@ -46,7 +48,7 @@ public:
     /// New values on the same sparsity pattern: keeps the aggregates, recomputes the coarse
     /// operators (cheaper than a new hierarchy; the pressure matrix changes every iteration).
     void update(const SparseMatrix& A);
-    /// One V-cycle: z ≈ A⁻¹ r. Uses work vectors of the hierarchy: one caller at a time.
+    /// One W-cycle: z ≈ A⁻¹ r. Uses work vectors of the hierarchy: one caller at a time.
     void apply(const std::vector<double>& r, std::vector<double>& z) const;
     int levels() const;
     std::int64_t operatorComplexityCells() const;  ///< unknowns summed over levels
@@ -61,7 +63,8 @@ private:
 
 /// Preconditioned conjugate gradients. With `singular`, the mean is projected out of the
 /// right-hand side and the solution (consistent Neumann problems).
+/// @param stop  asked before every iteration (empty: never); true abandons the solve
 SolveStats solveCg(const SparseMatrix& A, const AmgPreconditioner& M, const std::vector<double>& b, std::vector<double>& x,
-                   double relTol, int maxIter, bool singular);
+                   double relTol, int maxIter, bool singular, const std::function<bool()>& stop = {});
 
 }  // namespace flowsculpt::solver

@@ -4,11 +4,16 @@
 // seconds from the edit to the first updated field, split by stage; after the last one, to
 // convergence again (the others follow 3 s apart, while the flow settles).
 //   usage: bench_edit_latency [EDITS] [CASE.toml]
+//          bench_edit_latency --pipeline N [CASE.toml]   the remesh -> first iteration pipeline run
+//          N times in the foreground, with no worker thread (to profile it, e.g. under perf)
 #include "app/Case.h"
 #include "app/MemoryTuning.h"
 #include "app/gui/FlowWorker.h"
 #include "engine/Document.h"
+#include "engine/OctreeMesher.h"
 #include "engine/Tool.h"
+#include "solver/FlowSolver.h"
+#include "solver/ImmersedWall.h"
 
 #include <algorithm>
 #include <chrono>
@@ -31,10 +36,47 @@ std::shared_ptr<const gui::FlowSnapshot> waitFor(const gui::FlowWorker& worker, 
     }
 }
 
+int runPipeline(int repeats, const std::string& casePath) {
+    const app::CaseFile c = app::readCase(casePath);
+    Document doc;
+    app::buildGeometry(c, doc, nullptr);
+    using Clock = std::chrono::steady_clock;
+    auto since = [](Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); };
+    for (int r = 0; r < repeats; ++r) {
+        const auto t0 = Clock::now();
+        auto t = t0;
+        const OctreeMesh octree = buildOctreeMesh(doc.geometry(), c.mesher);
+        const double mesh = since(t);
+        t = Clock::now();
+        const VolumeMesh region = fluidRegion(octree);
+        const double fluid = since(t);
+        t = Clock::now();
+        solver::FvMesh fv = solver::buildFvMesh(region);
+        const double fvMesh = since(t);
+        t = Clock::now();
+        solver::applyImmersedWallDistances(fv, "wall", doc.geometry(), periodicShifts(c.mesher));
+        const double walls = since(t);
+        t = Clock::now();
+        solver::FlowSolver flow(std::move(fv), c.flow);
+        const double setup = since(t);
+        t = Clock::now();
+        flow.iterate();
+        const double first = since(t);
+        const solver::SolverProfile& p = flow.profile();
+        std::printf("  pipeline %d: %.3f s (octree mesh %.3f, fluid region %.3f, FV mesh %.3f, wall distances %.3f, solver set-up %.3f, "
+                    "first iteration %.3f: gradients %.3f, assembly %.3f, momentum %.3f (%lld its), pressure %.3f (AMG %.3f, %lld its)), %d cells\n",
+                    r + 1, since(t0), mesh, fluid, fvMesh, walls, setup, first, p.gradients, p.assembly, p.momentum,
+                    static_cast<long long>(p.momentumIterations), p.pressure, p.pressurePreconditioner, static_cast<long long>(p.pressureIterations), flow.mesh().cellCount);
+    }
+    return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
     app::tuneMemory(argv);  // as the application does
+    if (argc > 2 && std::string(argv[1]) == "--pipeline")
+        return runPipeline(std::atoi(argv[2]), argc > 3 ? argv[3] : std::string(FLOWSCULPT_SOURCE_DIR) + "/assets/cascade/cascade.toml");
     const int edits = argc > 1 ? std::atoi(argv[1]) : 3;
     const std::string casePath = argc > 2 ? argv[2] : std::string(FLOWSCULPT_SOURCE_DIR) + "/assets/cascade/cascade.toml";
     const app::CaseFile c = app::readCase(casePath);

@@ -259,9 +259,10 @@ TEST_CASE("an interrupted iteration leaves the fields as they were and is not co
         reference.iterate();
         solver.iterate();
     }
-    // Interrupted at each of the three points an iteration asks: before it starts, after the
-    // momentum assembly, after the momentum solve (the velocity is put back).
-    for (int stopAt = 1; stopAt <= 3; ++stopAt) {
+    // Interrupted at each point an iteration asks: before it starts, after the momentum
+    // assembly, after the momentum solve (the velocity is put back), and in the first and the
+    // third iteration of the pressure solve (the velocity and the face fluxes are put back).
+    for (int stopAt = 1; stopAt <= 6; stopAt += stopAt == 4 ? 2 : 1) {
         int asked = 0;
         solver.setInterrupt([&] { return ++asked == stopAt; });
         const std::vector<Vec3> u = solver.velocity();
