@@ -7,8 +7,11 @@
 # and both meshes' worst quality: checkMesh's max non-orthogonality and skewness, our ΔRPI.
 #   usage: bench_morph.sh FLOWSCULPT_EXE [CELLS_PER_EDGE]   (OPTIMISE_SECONDS caps the tabu
 #   search, default 120 s; the best state so far is kept and the report says it timed out;
-#   MORPH_ARGS adds options to morph apply, e.g. "--stiffness-exponent 2"; LEVELS sets the
-#   layer levels flagged, default 5, 1 = the wall nodes alone, every other node by springs)
+#   MORPH_ARGS adds options to morph apply, default "--stiffness-exponent 3"; LEVELS sets the
+#   layer levels flagged, default 1 = the wall nodes alone, every other node by springs. These
+#   defaults are the settings that beat moveMesh on every measure at 100^3; the morph's own
+#   defaults, LEVELS=5 MORPH_ARGS=" " (5 rigid layer levels, Batina's 1/length springs), keep
+#   the layers orthogonal to the wall at the price of a worse worst cell on this bump)
 set -euo pipefail
 exe=$(readlink -f "$1")
 n=${2:-100}
@@ -65,9 +68,9 @@ for i in 1 2; do for k in 1 2; do printf '[[move]]\nindex = [%d, 0, %d]\ndelta =
 nodes=$(head -c 2000 "$base/constant/polyMesh/points" | grep -a -m1 -E '^[0-9]+$')
 echo "bench_morph: blockMesh hex mesh ${n}^3 cells, $nodes nodes, $(nproc) CPUs"
 t0=$(date +%s.%N)
-"$exe" morph flag "$base" --walls bottom --levels "${LEVELS:-5}" > "$work/flag.log"
+"$exe" morph flag "$base" --walls bottom --levels "${LEVELS:-1}" > "$work/flag.log"
 t1=$(date +%s.%N)
-"$exe" morph apply "$base" --ffd "$work/bump.toml" --format openfoam --optimise-seconds "${OPTIMISE_SECONDS:-120}" ${MORPH_ARGS:-} --out "$work/ours" > "$work/apply.log"
+"$exe" morph apply "$base" --ffd "$work/bump.toml" --format openfoam --optimise-seconds "${OPTIMISE_SECONDS:-120}" ${MORPH_ARGS:---stiffness-exponent 3} --out "$work/ours" > "$work/apply.log"
 t2=$(date +%s.%N)
 /usr/bin/python3 - "$work" "$t0" "$t1" "$t2" <<'PY'
 import json, sys
