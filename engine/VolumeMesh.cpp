@@ -174,10 +174,17 @@ VolumeMesh extractCells(const VolumeMesh& mesh, const std::vector<char>& keep, c
                         const std::vector<char>* toCut) {
     std::vector<std::int32_t> newIndex(std::size_t(mesh.cellCount), -1);
     std::vector<std::int32_t> cellMap;
+    cellMap.reserve(std::size_t(mesh.cellCount));
     for (std::int32_t c = 0; c < mesh.cellCount; ++c)
         if (keep[std::size_t(c)]) { newIndex[std::size_t(c)] = std::int32_t(cellMap.size()); cellMap.push_back(c); }
     VolumeMesh out;
     out.cellCount = std::int32_t(cellMap.size());
+    // At most the input's sizes: reserved once, not grown by doubling (copies and fresh pages).
+    out.points.reserve(mesh.points.size());
+    out.facePoints.reserve(mesh.facePoints.size());
+    out.faceOffsets.reserve(std::size_t(mesh.faceCount()) + 1);
+    out.owner.reserve(std::size_t(mesh.faceCount()));
+    out.neighbour.reserve(std::size_t(mesh.internalFaceCount()));
     std::vector<std::int32_t> pointIndex(mesh.points.size(), -1);
     std::vector<std::int32_t> buffer;
     auto addFace = [&](std::int64_t f, bool reverse, std::int32_t own) {

@@ -136,13 +136,13 @@ FlowSolver::FlowSolver(FvMesh mesh, FlowSettings settings) : mesh_(std::move(mes
         else if (t == BoundaryType::PressureOutlet) bflux_[b] = dot(settings_.initialVelocity, mesh_.boundary[b].area);
     }
     A_ = facePattern(mesh_);
-    P_ = facePattern(mesh_);
+    P_ = A_;  // the same pattern
     entryPN_.resize(mesh_.internal.size());
     entryNP_.resize(mesh_.internal.size());
-    for (std::size_t f = 0; f < mesh_.internal.size(); ++f) {
+    forFaces(mesh_.internal.size(), [&](std::size_t f) {
         entryPN_[f] = A_.find(mesh_.internal[f].owner, mesh_.internal[f].neighbour);
         entryNP_[f] = A_.find(mesh_.internal[f].neighbour, mesh_.internal[f].owner);
-    }
+    });
     for (int c = 0; c < 3; ++c) {
         diag_[c].assign(n, 0.0);
         source_[c].assign(n, 0.0);
@@ -333,7 +333,7 @@ void FlowSolver::assembleMomentum() {
     clock.charge(profile_.assembly);
 }
 
-void FlowSolver::solveMomentum() {
+bool FlowSolver::solveMomentum() {
     StageClock clock;
     const std::size_t n = std::size_t(mesh_.cellCount);
     double* residual[3] = {&residuals_.ux, &residuals_.uy, &residuals_.uz};
@@ -343,10 +343,16 @@ void FlowSolver::solveMomentum() {
         std::vector<double> x(n);
         for (std::size_t i = 0; i < n; ++i) x[i] = component(U_[i], c);
         *residual[c] = normalisedResidual(Ak, source_[c], x);
-        profile_.momentumIterations += solveBiCGStab(Ak, source_[c], x, 0.05, 50).iterations;
+        const SolveStats solved = solveBiCGStab(Ak, source_[c], x, 0.05, 50, interrupt_);
+        profile_.momentumIterations += solved.iterations;
+        if (solved.stopped) {
+            clock.charge(profile_.momentum);
+            return false;  // interrupted: iterate() puts the velocity back
+        }
         for (std::size_t i = 0; i < n; ++i) (c == 0 ? U_[i].x : c == 1 ? U_[i].y : U_[i].z) = x[i];
     }
     clock.charge(profile_.momentum);
+    return true;
 }
 
 bool FlowSolver::pressureCorrection() {
@@ -456,8 +462,7 @@ bool FlowSolver::iterate() {
     if (interruptRequested()) return interrupted_ = true;
     if (interrupt_) savedU_ = U_;  // only where an interrupt can come: a copy of every velocity
     const Residuals before = residuals_;
-    solveMomentum();
-    if (interruptRequested()) {
+    if (!solveMomentum() || interruptRequested()) {
         U_.swap(savedU_);
         residuals_ = before;
         return interrupted_ = true;

@@ -102,7 +102,7 @@ public:
 
 private:
     void assembleMomentum();
-    void solveMomentum();
+    bool solveMomentum();  ///< false: interrupted in a linear solve
     bool pressureCorrection();  ///< false: interrupted in its linear solve
     Vec3 boundaryVelocity(std::int32_t b) const;
     double normalisedResidual(const SparseMatrix& A, const std::vector<double>& b, const std::vector<double>& x) const;

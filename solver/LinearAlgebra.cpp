@@ -54,7 +54,7 @@ SparseMatrix SparseMatrix::fromPattern(std::int32_t rows, const std::vector<std:
     m.column.resize(off.size());
     std::vector<std::int64_t> fill(m.start.begin(), m.start.end() - 1);
     for (const auto& [r, c] : off) m.column[std::size_t(fill[std::size_t(r)]++)] = c;
-    for (std::int32_t i = 0; i < rows; ++i) std::sort(m.column.begin() + m.start[std::size_t(i)], m.column.begin() + m.start[std::size_t(i) + 1]);
+    forRows(rows, [&](std::int64_t i) { std::sort(m.column.begin() + m.start[std::size_t(i)], m.column.begin() + m.start[std::size_t(i) + 1]); });
     m.value.assign(m.column.size(), 0.0);
     m.diagonal.assign(std::size_t(rows), 0.0);
     return m;
@@ -78,7 +78,8 @@ double norm1(const std::vector<double>& a) {
     return deterministicSum(std::int64_t(a.size()), [&](std::int64_t i) { return std::fabs(a[std::size_t(i)]); });
 }
 
-SolveStats solveBiCGStab(const SparseMatrix& A, const std::vector<double>& b, std::vector<double>& x, double relTol, int maxIter) {
+SolveStats solveBiCGStab(const SparseMatrix& A, const std::vector<double>& b, std::vector<double>& x, double relTol, int maxIter,
+                         const std::function<bool()>& stop) {
     const std::size_t n = std::size_t(A.rows);
     SolveStats st;
     x.resize(n, 0.0);
@@ -102,6 +103,10 @@ SolveStats solveBiCGStab(const SparseMatrix& A, const std::vector<double>& b, st
     double rho = 1, alpha = 1, omega = 1;
     double res = r0;
     for (int it = 0; it < maxIter && res > relTol * r0; ++it) {
+        if (stop && stop()) {
+            st.stopped = true;
+            return st;
+        }
         const double rhoNew = dot(rhat, r);
         if (rhoNew == 0) break;
         const double beta = (rhoNew / rho) * (alpha / omega);
@@ -140,7 +145,7 @@ SolveStats solveBiCGStab(const SparseMatrix& A, const std::vector<double>& b, st
 struct AmgPreconditioner::Level {
     SparseMatrix A;
     /// Galerkin map: where each fine entry lands on the next level (-1 - I: its diagonal).
-    std::vector<std::int64_t> offMap, diagMap;
+    std::vector<std::int64_t> offMap;
     std::vector<std::int32_t> aggregate;  ///< fine row -> coarse row (to the next level)
     std::int32_t coarseRows = 0;
     /// The fine rows of each coarse row, ascending (restriction as a parallel gather).
@@ -198,13 +203,12 @@ std::vector<std::int32_t> aggregateRows(const SparseMatrix& A, std::int32_t& cou
 /// Row by coarse row over its members (memberStart/members: the fine rows of each coarse
 /// row), with a marker per coarse column: linear in the non-zeros, no search.
 SparseMatrix galerkin(const SparseMatrix& A, const std::vector<std::int32_t>& agg, std::int32_t nc, const std::vector<std::int32_t>& memberStart,
-                      const std::vector<std::int32_t>& members, std::vector<std::int64_t>& offMap, std::vector<std::int64_t>& diagMap) {
+                      const std::vector<std::int32_t>& members, std::vector<std::int64_t>& offMap) {
     SparseMatrix c;
     c.rows = nc;
     c.start.assign(std::size_t(nc) + 1, 0);
     c.column.reserve(A.column.size() / 2);
     offMap.resize(A.column.size());
-    diagMap.resize(std::size_t(A.rows));
     std::vector<std::int32_t> seenIn(static_cast<std::size_t>(nc), -1);  // the coarse row that last met column J
     std::vector<std::int64_t> slot(static_cast<std::size_t>(nc), 0);      // J's place in that row (before sorting)
     std::vector<std::int32_t> rowColumns, order;
@@ -235,7 +239,6 @@ SparseMatrix galerkin(const SparseMatrix& A, const std::vector<std::int32_t>& ag
         c.start[std::size_t(I) + 1] = std::int64_t(c.column.size());
         for (std::int32_t m = memberStart[std::size_t(I)]; m < memberStart[std::size_t(I) + 1]; ++m) {
             const std::int32_t i = members[std::size_t(m)];
-            diagMap[std::size_t(i)] = -1 - I;
             for (std::int64_t k = A.start[std::size_t(i)]; k < A.start[std::size_t(i) + 1]; ++k) {
                 const std::int32_t J = agg[std::size_t(A.column[std::size_t(k)])];
                 offMap[std::size_t(k)] = J == I ? -1 - I : slot[std::size_t(J)];
@@ -247,18 +250,25 @@ SparseMatrix galerkin(const SparseMatrix& A, const std::vector<std::int32_t>& ag
     return c;
 }
 
-/// Sums the fine values into the coarse operator through the maps (fixed order).
-void galerkinValues(const SparseMatrix& A, const std::vector<std::int64_t>& offMap, const std::vector<std::int64_t>& diagMap, SparseMatrix& c) {
-    std::fill(c.value.begin(), c.value.end(), 0.0);
-    std::fill(c.diagonal.begin(), c.diagonal.end(), 0.0);
-    for (std::int32_t i = 0; i < A.rows; ++i) {
-        c.diagonal[std::size_t(-1 - diagMap[std::size_t(i)])] += A.diagonal[std::size_t(i)];
-        for (std::int64_t k = A.start[std::size_t(i)]; k < A.start[std::size_t(i) + 1]; ++k) {
-            const std::int64_t t = offMap[std::size_t(k)];
-            if (t < 0) c.diagonal[std::size_t(-1 - t)] += A.value[std::size_t(k)];
-            else c.value[std::size_t(t)] += A.value[std::size_t(k)];
+/// Sums the fine values into the coarse operator through the maps: coarse row by coarse row
+/// in parallel, each over its members in ascending order (every coarse entry gets its terms
+/// in the same order as a single loop over the fine rows would add them).
+void galerkinValues(const SparseMatrix& A, const std::vector<std::int64_t>& offMap,
+                    const std::vector<std::int32_t>& memberStart, const std::vector<std::int32_t>& members, SparseMatrix& c) {
+    forRows(c.rows, [&](std::int64_t I) {
+        double diagonal = 0;
+        for (std::int64_t k = c.start[std::size_t(I)]; k < c.start[std::size_t(I) + 1]; ++k) c.value[std::size_t(k)] = 0.0;
+        for (std::int32_t m = memberStart[std::size_t(I)]; m < memberStart[std::size_t(I) + 1]; ++m) {
+            const std::int32_t i = members[std::size_t(m)];
+            diagonal += A.diagonal[std::size_t(i)];
+            for (std::int64_t k = A.start[std::size_t(i)]; k < A.start[std::size_t(i) + 1]; ++k) {
+                const std::int64_t t = offMap[std::size_t(k)];
+                if (t < 0) diagonal += A.value[std::size_t(k)];
+                else c.value[std::size_t(t)] += A.value[std::size_t(k)];
+            }
         }
-    }
+        c.diagonal[std::size_t(I)] = diagonal;
+    });
 }
 
 }  // namespace
@@ -282,8 +292,8 @@ AmgPreconditioner::AmgPreconditioner(const SparseMatrix& A, bool singular) : sin
             for (std::int32_t i = 0; i < L.A.rows; ++i) L.members[std::size_t(fill[std::size_t(L.aggregate[std::size_t(i)])]++)] = i;
         }
         auto next = std::make_unique<Level>();
-        next->A = galerkin(L.A, L.aggregate, nc, L.memberStart, L.members, L.offMap, L.diagMap);
-        galerkinValues(L.A, L.offMap, L.diagMap, next->A);
+        next->A = galerkin(L.A, L.aggregate, nc, L.memberStart, L.members, L.offMap);
+        galerkinValues(L.A, L.offMap, L.memberStart, L.members, next->A);
         levels_.push_back(std::move(next));
     }
     factorCoarsest();
@@ -293,7 +303,7 @@ void AmgPreconditioner::update(const SparseMatrix& A) {
     levels_[0]->A.value = A.value;
     levels_[0]->A.diagonal = A.diagonal;
     for (std::size_t l = 0; l + 1 < levels_.size(); ++l)
-        galerkinValues(levels_[l]->A, levels_[l]->offMap, levels_[l]->diagMap, levels_[l + 1]->A);
+        galerkinValues(levels_[l]->A, levels_[l]->offMap, levels_[l]->memberStart, levels_[l]->members, levels_[l + 1]->A);
     factorCoarsest();
 }
 

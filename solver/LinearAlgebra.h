@@ -37,7 +37,9 @@ struct SolveStats {
 };
 
 /// Jacobi-preconditioned BiCGStab. Stops when |r| <= relTol * |r0| or after maxIter.
-SolveStats solveBiCGStab(const SparseMatrix& A, const std::vector<double>& b, std::vector<double>& x, double relTol, int maxIter);
+/// @param stop  asked before every iteration (empty: never); true abandons the solve
+SolveStats solveBiCGStab(const SparseMatrix& A, const std::vector<double>& b, std::vector<double>& x, double relTol, int maxIter,
+                         const std::function<bool()>& stop = {});
 
 /// Aggregation AMG hierarchy for symmetric M-matrix-like systems (the pressure Laplacian).
 class AmgPreconditioner {

@@ -212,6 +212,15 @@ void FlowWorker::loop() {
                 stages = {};
                 stages.wait = secondsSince(geometryTime);
                 setStatus("meshing");
+                // Only the old fields are needed from here (to map them): the old solver goes
+                // now, so the new mesh reuses its memory rather than fresh pages.
+                std::vector<Vec3> oldU;
+                std::vector<double> oldP;
+                if (solver && cells) {
+                    oldU = solver->velocity();
+                    oldP = solver->pressure();
+                }
+                solver.reset();
                 auto t = Clock::now();
                 const OctreeMesh octree = buildOctreeMesh(*geometry, mesher_);
                 stages.mesh = secondsSince(t);
@@ -231,10 +240,8 @@ void FlowWorker::loop() {
                 next->setInterrupt([this] { return geometryWaiting_.load(std::memory_order_relaxed); });
                 stages.setup = secondsSince(t);
                 t = Clock::now();
-                if (solver && cells) {
+                if (cells && !oldU.empty()) {
                     // Carry the solution over: each new cell takes its nearest old cell's values.
-                    const std::vector<double> oldP = solver->pressure();
-                    const std::vector<Vec3>& oldU = solver->velocity();
                     const solver::FvMesh& m = next->mesh();
                     std::vector<Vec3> u(std::size_t(m.cellCount));
                     std::vector<double> p(u.size());

@@ -259,10 +259,19 @@ TEST_CASE("an interrupted iteration leaves the fields as they were and is not co
         reference.iterate();
         solver.iterate();
     }
-    // Interrupted at each point an iteration asks: before it starts, after the momentum
-    // assembly, after the momentum solve (the velocity is put back), and in the first and the
-    // third iteration of the pressure solve (the velocity and the face fluxes are put back).
-    for (int stopAt = 1; stopAt <= 6; stopAt += stopAt == 4 ? 2 : 1) {
+    // Interrupted at each of the first 30 questions an iteration asks: before it starts, after
+    // the momentum assembly, in every iteration of the three momentum solves and after them
+    // (the velocity is put back), in the iterations of the pressure solve (the velocity and the
+    // face fluxes are put back).
+    int questions = 0;
+    {
+        FlowSolver probe = makeSolver();  // the same state as `solver`: it counts the questions
+        for (int i = 0; i < 3; ++i) probe.iterate();
+        probe.setInterrupt([&] { return ++questions, false; });
+        probe.iterate();
+    }
+    REQUIRE(questions > 6);
+    for (int stopAt = 1; stopAt <= std::min(questions, 30); ++stopAt) {
         int asked = 0;
         solver.setInterrupt([&] { return ++asked == stopAt; });
         const std::vector<Vec3> u = solver.velocity();
