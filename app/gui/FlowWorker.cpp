@@ -294,7 +294,16 @@ void FlowWorker::loop() {
                 wake_.wait_for(lock, took, [&] { return stop_.load() || pendingGeometry_ != nullptr || pendingReset_ || pendingSettings_; });
             }
             if (solver->interrupted()) continue;  // a new geometry waits: take it now
-            if (solver->iteration() == 1 || stages.firstIteration == 0) stages.firstIteration = secondsSince(iterationStart);
+            if (solver->iteration() == 1 || stages.firstIteration == 0) {
+                stages.firstIteration = secondsSince(iterationStart);
+                const solver::SolverProfile& p = solver->profile();
+                stages.gradients = p.gradients;
+                stages.assembly = p.assembly;
+                stages.momentum = p.momentum;
+                stages.pressure = p.pressure;
+                stages.momentumIterations = p.momentumIterations;
+                stages.pressureIterations = p.pressureIterations;
+            }
             const auto now = Clock::now();
             const double since = std::chrono::duration<double>(now - lastPublish).count();
             if (since >= publishInterval || solver->status() != solver::SolverStatus::Running) {

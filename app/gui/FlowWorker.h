@@ -61,6 +61,9 @@ struct FlowSnapshot {
     struct Stages {
         double wait = 0, mesh = 0, walls = 0, setup = 0, map = 0, firstIteration = 0;
         double region = 0, fvMesh = 0, wallDistances = 0;  ///< the parts of `walls`
+        /// The parts of `firstIteration`, and its linear-solver iterations (all components).
+        double gradients = 0, assembly = 0, momentum = 0, pressure = 0;
+        std::int64_t momentumIterations = 0, pressureIterations = 0;
     } stages;
 };
 

@@ -103,9 +103,11 @@ int main(int argc, char** argv) {
         const auto& st = s->stages;
         best = std::min(best, s->secondsSinceGeometry);
         std::printf("  edit %d: first field %.3f s (wait %.3f, octree mesh %.3f, fluid region %.3f, FV mesh %.3f, wall distances %.3f, "
-                    "solver set-up %.3f, map %.3f, first iteration %.3f), %d cells\n",
+                    "solver set-up %.3f, map %.3f, first iteration %.3f: gradients %.3f, assembly %.3f, momentum %.3f (%lld its), "
+                    "pressure %.3f (%lld its)), %d cells\n",
                     e + 1, s->secondsSinceGeometry, st.wait, st.mesh, st.region, st.fvMesh, st.wallDistances, st.setup, st.map, st.firstIteration,
-                    s->cellCount);
+                    st.gradients, st.assembly, st.momentum, static_cast<long long>(st.momentumIterations), st.pressure,
+                    static_cast<long long>(st.pressureIterations), s->cellCount);
         if (e + 1 == edits) {
             auto done = waitFor(worker, doc.version(), true, 600);
             std::printf("          converged again after %.2f s (%d iterations)\n", done->secondsSinceGeometry, done->iteration);
