@@ -440,6 +440,18 @@ double LevelSet::area() const {
 std::uint64_t LevelSet::activeVoxelCount() const { return impl_->grid ? impl_->grid->activeVoxelCount() : 0; }
 std::uint64_t LevelSet::memoryBytes() const { return impl_->grid ? impl_->grid->memUsage() : 0; }
 
+Aabb LevelSet::bandBounds() const {
+    Aabb box;
+    if (!impl_->grid || impl_->grid->tree().activeVoxelCount() == 0) return box;
+    const openvdb::CoordBBox b = impl_->grid->evalActiveVoxelBoundingBox();
+    // A trilinear sample reads the 8 voxels around it: one voxel more on every side.
+    const openvdb::Vec3d lo = impl_->grid->transform().indexToWorld(b.min().offsetBy(-1).asVec3d());
+    const openvdb::Vec3d hi = impl_->grid->transform().indexToWorld(b.max().offsetBy(1).asVec3d());
+    box.expand(Vec3{lo.x(), lo.y(), lo.z()});
+    box.expand(Vec3{hi.x(), hi.y(), hi.z()});
+    return box;
+}
+
 Aabb LevelSet::bounds() const {
     Aabb box;
     if (!impl_->grid) return box;

@@ -65,6 +65,10 @@ public:
     double area() const;
     /// World bounding box of the zero level set (to within a fraction of a voxel).
     Aabb bounds() const;
+    /// A world box outside which signedDistance() is exactly +halfWidth() (the active voxels'
+    /// box grown by the interpolation stencil); cheap (from the tree's nodes). Empty when the
+    /// level set is.
+    Aabb bandBounds() const;
     /// Points on the zero level set: the voxel centres within one voxel of it, projected
     /// onto it (p - φ ∇φ). About two per voxel face of surface; for meshing and picking.
     std::vector<Vec3> surfacePoints() const;

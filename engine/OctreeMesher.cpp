@@ -360,15 +360,27 @@ std::vector<float> sampleDistance(const LevelSet& geometry, const std::vector<Ve
                                   const Aabb& domain) {
     std::vector<float> d;
     geometry.signedDistances(points, d);
+    // An image is sampled only where the shifted point falls in the level set's band box:
+    // elsewhere it reads +halfWidth, which no sample exceeds, so the minimum is unchanged.
+    const Aabb band = geometry.bandBounds();
     for (int a = 0; a < 3; ++a) {
         if (!g.periodic[std::size_t(a)]) continue;
         const double period = domain.max[a] - domain.min[a];
         for (double s : {-period, period}) {
-            std::vector<Vec3> shifted = points;
-            for (Vec3& p : shifted) p[a] += s;
+            std::vector<std::size_t> near;
+            std::vector<Vec3> shifted;
+            for (std::size_t i = 0; i < points.size(); ++i) {
+                Vec3 p = points[i];
+                p[a] += s;
+                if (band.contains(p)) {
+                    near.push_back(i);
+                    shifted.push_back(p);
+                }
+            }
+            if (near.empty()) continue;
             std::vector<float> e;
             geometry.signedDistances(shifted, e);
-            for (std::size_t i = 0; i < d.size(); ++i) d[i] = std::min(d[i], e[i]);
+            for (std::size_t j = 0; j < near.size(); ++j) d[near[j]] = std::min(d[near[j]], e[j]);
         }
     }
     return d;
