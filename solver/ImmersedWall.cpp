@@ -22,21 +22,15 @@ std::size_t applyImmersedWallDistances(FvMesh& mesh, const std::string& patch, c
     geometry.signedDistances(centres, phi);
     geometry.signedDistances(faceCentres, phiFace);
     std::vector<Vec3> nearest(faces.size(), Vec3{0, 0, 0});
-    // An image can only be nearer where the shifted point comes closer to the geometry's box
-    // than the distance found so far: only those few points (near the periodic boundaries)
-    // are queried again.
-    const Aabb box = geometry.bounds();
-    auto boxDistance = [&](const Vec3& q) {
-        const double dx = std::max({box.min.x - q.x, 0.0, q.x - box.max.x});
-        const double dy = std::max({box.min.y - q.y, 0.0, q.y - box.max.y});
-        const double dz = std::max({box.min.z - q.z, 0.0, q.z - box.max.z});
-        return std::sqrt(dx * dx + dy * dy + dz * dz);
-    };
+    // An image can only be nearer where the shifted point falls in the level set's band box:
+    // outside it the sample reads +halfWidth, which no sample exceeds. Only those few points
+    // (near the periodic boundaries) are queried again.
+    const Aabb band = geometry.bandBounds();
     for (const Vec3& shift : periodicShifts) {
         std::vector<std::size_t> near;
         std::vector<Vec3> moved, movedFaces;
         for (std::size_t k = 0; k < faces.size(); ++k)
-            if (boxDistance(centres[k] + shift) < phi[k] || boxDistance(faceCentres[k] + shift) < phiFace[k]) {
+            if (band.contains(centres[k] + shift) || band.contains(faceCentres[k] + shift)) {
                 near.push_back(k);
                 moved.push_back(centres[k] + shift);
                 movedFaces.push_back(faceCentres[k] + shift);
