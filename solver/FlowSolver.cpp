@@ -358,11 +358,9 @@ bool FlowSolver::solveMomentum() {
 bool FlowSolver::pressureCorrection() {
     StageClock clock;
     const std::size_t n = std::size_t(mesh_.cellCount);
-    // Rhie–Chow face fluxes from the momentum predictor.
-    std::vector<Vec3> gradP;
-    leastSquaresGradient(mesh_, p_.data(), 1, 0, [&](std::int32_t b, int) {
-        return boundaryType_[std::size_t(b)] == BoundaryType::PressureOutlet ? boundaryPressure_[std::size_t(b)] : p_[std::size_t(mesh_.boundary[std::size_t(b)].owner)];
-    }, gradP);
+    // Rhie–Chow face fluxes from the momentum predictor, with the pressure gradient the
+    // momentum assembly took (p has not changed since).
+    const std::vector<Vec3>& gradP = gradP_;
     const std::size_t nf = mesh_.internal.size();
     std::vector<double>& faceD = faceD_;
     std::vector<double>& rhs = rhs_;
