@@ -210,7 +210,7 @@ double FlowSolver::normalisedResidual(const SparseMatrix& A, const std::vector<d
     return norm1(residual) / (norm1(scale) + 1e-300);
 }
 
-void FlowSolver::assembleMomentum() {
+bool FlowSolver::assembleMomentum() {
     StageClock clock;
     const std::size_t n = std::size_t(mesh_.cellCount);
     const double nu = settings_.viscosity;
@@ -230,6 +230,8 @@ void FlowSolver::assembleMomentum() {
         return boundaryType_[std::size_t(b)] == BoundaryType::PressureOutlet ? boundaryPressure_[std::size_t(b)] : p_[std::size_t(mesh_.boundary[std::size_t(b)].owner)];
     }, gradP_);
     clock.charge(profile_.gradients);
+    // A new geometry may wait no longer than the assembly: the gradients are recomputed anyway.
+    if (interrupt_ && interrupt_()) return false;
 
     std::fill(A_.value.begin(), A_.value.end(), 0.0);
     for (int c = 0; c < 3; ++c) std::fill(diag_[c].begin(), diag_[c].end(), 0.0);
@@ -331,6 +333,7 @@ void FlowSolver::assembleMomentum() {
         rAU_[c] = V / std::max(aP - h1, 1e-12 * aP);
     });
     clock.charge(profile_.assembly);
+    return true;
 }
 
 bool FlowSolver::solveMomentum() {
@@ -456,8 +459,7 @@ bool FlowSolver::iterate() {
     interrupted_ = false;
     auto interruptRequested = [&] { return interrupt_ && interrupt_(); };
     if (interruptRequested()) return interrupted_ = true;
-    assembleMomentum();
-    if (interruptRequested()) return interrupted_ = true;
+    if (!assembleMomentum() || interruptRequested()) return interrupted_ = true;
     if (interrupt_) savedU_ = U_;  // only where an interrupt can come: a copy of every velocity
     const Residuals before = residuals_;
     if (!solveMomentum() || interruptRequested()) {

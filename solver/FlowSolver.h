@@ -101,7 +101,7 @@ public:
     Vec3 force(const std::string& patch) const;
 
 private:
-    void assembleMomentum();
+    bool assembleMomentum();  ///< false: interrupted after the gradients
     bool solveMomentum();  ///< false: interrupted in a linear solve
     bool pressureCorrection();  ///< false: interrupted in its linear solve
     Vec3 boundaryVelocity(std::int32_t b) const;

@@ -260,7 +260,7 @@ TEST_CASE("an interrupted iteration leaves the fields as they were and is not co
         solver.iterate();
     }
     // Interrupted at each of the first 30 questions an iteration asks: before it starts, after
-    // the momentum assembly, in every iteration of the three momentum solves and after them
+    // the gradients, after the momentum assembly, in every iteration of the three momentum solves and after them
     // (the velocity is put back), in the iterations of the pressure solve (the velocity and the
     // face fluxes are put back).
     int questions = 0;
