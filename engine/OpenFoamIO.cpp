@@ -395,39 +395,22 @@ VolumeMesh readOpenFoam(const std::string& path) {
     std::vector<std::int32_t> facePts;
     std::vector<std::int32_t> owner, neighbour;
     std::exception_ptr failed[4];
-    auto guarded = [&failed](int k, auto parse) {
-        return [&failed, k, parse] {
+    // Each file's parse as a task that keeps its exception for the fixed-order report below.
+    auto parse = [&dir, &failed](int k, const char* name, auto read) {
+        return [&dir, &failed, k, name, read] {
             try {
-                parse();
+                bool present = false;
+                FoamReader r = openFoamFile(dir, name, true, present);
+                read(r, r.header());
             } catch (...) {
                 failed[k] = std::current_exception();
             }
         };
     };
-    tbb::parallel_invoke(guarded(0, [&] {
-                             bool present = false;
-                             FoamReader pr = openFoamFile(dir, "points", true, present);
-                             pr.header();
-                             points = pr.vectorList();
-                         }),
-                         guarded(1, [&] {
-                             bool present = false;
-                             FoamReader fr = openFoamFile(dir, "faces", true, present);
-                             const auto fh = fr.header();
-                             fr.faceList(fh.count("class") ? fh.at("class") : "faceList", offsets, facePts);
-                         }),
-                         guarded(2, [&] {
-                             bool present = false;
-                             FoamReader orr = openFoamFile(dir, "owner", true, present);
-                             orr.header();
-                             owner = orr.labelList();
-                         }),
-                         guarded(3, [&] {
-                             bool present = false;
-                             FoamReader nr = openFoamFile(dir, "neighbour", true, present);
-                             nr.header();
-                             neighbour = nr.labelList();
-                         }));
+    tbb::parallel_invoke(parse(0, "points", [&](FoamReader& r, const auto&) { points = r.vectorList(); }),
+                         parse(1, "faces", [&](FoamReader& r, const auto& h) { r.faceList(h.count("class") ? h.at("class") : "faceList", offsets, facePts); }),
+                         parse(2, "owner", [&](FoamReader& r, const auto&) { owner = r.labelList(); }),
+                         parse(3, "neighbour", [&](FoamReader& r, const auto&) { neighbour = r.labelList(); }));
     for (const std::exception_ptr& e : failed)
         if (e) std::rethrow_exception(e);
     bool found = false;

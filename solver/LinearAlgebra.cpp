@@ -210,9 +210,8 @@ SparseMatrix galerkin(const SparseMatrix& A, const std::vector<std::int32_t>& ag
     c.column.reserve(A.column.size() / 2);
     offMap.resize(A.column.size());
     std::vector<std::int32_t> seenIn(static_cast<std::size_t>(nc), -1);  // the coarse row that last met column J
-    std::vector<std::int64_t> slot(static_cast<std::size_t>(nc), 0);      // J's place in that row (before sorting)
-    std::vector<std::int32_t> rowColumns, order;
-    std::vector<std::int64_t> sortedAt;
+    std::vector<std::int64_t> slot(static_cast<std::size_t>(nc), 0);      // J's place in that row of c
+    std::vector<std::int32_t> rowColumns;
     for (std::int32_t I = 0; I < nc; ++I) {
         rowColumns.clear();
         for (std::int32_t m = memberStart[std::size_t(I)]; m < memberStart[std::size_t(I) + 1]; ++m) {
@@ -221,21 +220,15 @@ SparseMatrix galerkin(const SparseMatrix& A, const std::vector<std::int32_t>& ag
                 const std::int32_t J = agg[std::size_t(A.column[std::size_t(k)])];
                 if (J == I || seenIn[std::size_t(J)] == I) continue;
                 seenIn[std::size_t(J)] = I;
-                slot[std::size_t(J)] = std::int64_t(rowColumns.size());
                 rowColumns.push_back(J);
             }
         }
         // Columns ascending, as find() and the products expect.
-        order.resize(rowColumns.size());
-        for (std::size_t q = 0; q < order.size(); ++q) order[q] = std::int32_t(q);
-        std::sort(order.begin(), order.end(), [&](std::int32_t a, std::int32_t b) { return rowColumns[std::size_t(a)] < rowColumns[std::size_t(b)]; });
-        sortedAt.resize(order.size());
-        const std::int64_t first = std::int64_t(c.column.size());
-        for (std::size_t q = 0; q < order.size(); ++q) {
-            sortedAt[std::size_t(order[q])] = first + std::int64_t(q);
-            c.column.push_back(rowColumns[std::size_t(order[q])]);
+        std::sort(rowColumns.begin(), rowColumns.end());
+        for (std::int32_t J : rowColumns) {
+            slot[std::size_t(J)] = std::int64_t(c.column.size());
+            c.column.push_back(J);
         }
-        for (std::size_t q = 0; q < rowColumns.size(); ++q) slot[std::size_t(rowColumns[q])] = sortedAt[q];
         c.start[std::size_t(I) + 1] = std::int64_t(c.column.size());
         for (std::int32_t m = memberStart[std::size_t(I)]; m < memberStart[std::size_t(I) + 1]; ++m) {
             const std::int32_t i = members[std::size_t(m)];
