@@ -118,6 +118,15 @@ FlowSolver::FlowSolver(FvMesh mesh, FlowSettings settings) : mesh_(std::move(mes
         }
     }
     const std::size_t n = std::size_t(mesh_.cellCount);
+    // The fluid volume of a cell at an immersed wall: the castellated cell plus (or minus) the
+    // prism between each wall face and the true surface along the face normal.
+    fluidVolume_ = mesh_.volume;
+    for (std::size_t b = 0; b < nb; ++b) {
+        if (boundaryType_[b] != BoundaryType::Wall) continue;
+        const auto& bf = mesh_.boundary[b];
+        fluidVolume_[std::size_t(bf.owner)] += dot(bf.wallPoint - bf.centre, bf.area);
+    }
+    for (std::size_t c = 0; c < n; ++c) fluidVolume_[c] = std::max(fluidVolume_[c], 0.1 * mesh_.volume[c]);
     U_.assign(n, settings_.initialVelocity);
     p_.assign(n, 0.0);
     flux_.assign(mesh_.internal.size(), 0.0);
@@ -150,6 +159,7 @@ FlowSolver::FlowSolver(FvMesh mesh, FlowSettings settings) : mesh_(std::move(mes
     rAU_.assign(n, 0.0);
     netOutflow_.assign(n, 0.0);
     gradP_.assign(n, Vec3{});
+    wallGradP_.assign(n, Vec3{});
 }
 
 FlowSolver::~FlowSolver() = default;
@@ -175,8 +185,16 @@ std::vector<double> FlowSolver::pressure() const {
 
 Vec3 FlowSolver::boundaryVelocity(std::int32_t b) const {
     switch (boundaryType_[std::size_t(b)]) {
-    case BoundaryType::VelocityInlet:
-    case BoundaryType::Wall: return boundaryValue_[std::size_t(b)];
+    case BoundaryType::VelocityInlet: return boundaryValue_[std::size_t(b)];
+    case BoundaryType::Wall: {
+        // The face centre's value on the linear wall-normal profile through the cell: an
+        // immersed wall lies at `distance` from the centre, not at the castellated face (the
+        // face centre may even be inside the solid: a ghost value).
+        const FvMesh::BoundaryFace& bf = mesh_.boundary[std::size_t(b)];
+        const double faceHeight = dot(bf.centre - bf.wallPoint, bf.wallNormal);
+        const Vec3 wall = boundaryValue_[std::size_t(b)];
+        return wall + (faceHeight / std::max(bf.distance, 1e-30)) * (U_[std::size_t(bf.owner)] - wall);
+    }
     case BoundaryType::PressureOutlet: return U_[std::size_t(mesh_.boundary[std::size_t(b)].owner)];
     case BoundaryType::Symmetry: {
         const Vec3 u = U_[std::size_t(mesh_.boundary[std::size_t(b)].owner)];
@@ -226,8 +244,20 @@ bool FlowSolver::assembleMomentum() {
     for (std::size_t b = 0; b < bu.size(); ++b) bu[b] = boundaryVelocity(std::int32_t(b));
     for (int c = 0; c < 3; ++c)
         leastSquaresGradient(mesh_, flat.data(), 3, c, [&](std::int32_t b, int comp) { return component(bu[std::size_t(b)], comp); }, gradU[c]);
+    // Walls: zero gradient along the wall's own normal, which for an immersed wall is not the
+    // castellated face's: the face value follows the tangential part of the gradient of the
+    // last completed iteration (lagged; an interrupted iteration leaves it as it was).
     leastSquaresGradient(mesh_, p_.data(), 1, 0, [&](std::int32_t b, int) {
-        return boundaryType_[std::size_t(b)] == BoundaryType::PressureOutlet ? boundaryPressure_[std::size_t(b)] : p_[std::size_t(mesh_.boundary[std::size_t(b)].owner)];
+        const FvMesh::BoundaryFace& bf = mesh_.boundary[std::size_t(b)];
+        const std::size_t P = std::size_t(bf.owner);
+        switch (boundaryType_[std::size_t(b)]) {
+        case BoundaryType::PressureOutlet: return boundaryPressure_[std::size_t(b)];
+        case BoundaryType::Wall: {
+            const Vec3 g = wallGradP_[P];
+            return p_[P] + dot(g - dot(g, bf.wallNormal) * bf.wallNormal, bf.centre - mesh_.centre[P]);
+        }
+        default: return p_[P];
+        }
     }, gradP_);
     clock.charge(profile_.gradients);
     // A new geometry may wait no longer than the assembly: the gradients are recomputed anyway.
@@ -292,6 +322,12 @@ bool FlowSolver::assembleMomentum() {
             const Vec3 slip = U_[P] - boundaryValue_[b];
             const Vec3 keep = boundaryValue_[b] + dot(slip, bf.wallNormal) * bf.wallNormal;
             for (int k = 0; k < 3; ++k) source_[k][P] += c * component(keep, k);
+            // Next to a no-slip wall the profile is quadratic with the tangential pressure
+            // gradient as its curvature (nu u'' = dp/ds): the shear is the linear estimate less
+            // d/2 of that gradient. Without it the wall flux is first order (exact Poiseuille
+            // flow is not a discrete solution).
+            const Vec3 g = gradP_[P] - dot(gradP_[P], bf.wallNormal) * bf.wallNormal;
+            for (int k = 0; k < 3; ++k) source_[k][P] += 0.5 * bf.distance * bf.shearArea * component(g, k);
             break;
         }
         case BoundaryType::VelocityInlet: {
@@ -321,7 +357,7 @@ bool FlowSolver::assembleMomentum() {
     const double alpha = settings_.relaxVelocity;
     forCells(mesh_.cellCount, [&](std::int32_t i) {
         const std::size_t c = std::size_t(i);
-        const double V = mesh_.volume[c];
+        const double V = fluidVolume_[c];  // the pressure force acts on the fluid part only
         A_.diagonal[c] -= netOutflow_[c];
         for (int k = 0; k < 3; ++k) {
             diag_[k][c] = (A_.diagonal[c] + diag_[k][c]) / alpha;
@@ -481,6 +517,7 @@ bool FlowSolver::iterate() {
     profile_.total += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     ++iteration_;
     history_.push_back(residuals_);
+    wallGradP_ = gradP_;
     // Divergence guard: NaN anywhere, or speeds far beyond anything prescribed.
     double maxSpeed = 0;
     bool finite = true;
@@ -536,6 +573,8 @@ std::vector<PatchFlow> FlowSolver::patchFlows() const {
                 Vec3 du = U_[P] - boundaryValue_[std::size_t(b)];
                 du -= dot(du, n) * n;  // shear: the tangential slip over the wall distance
                 pf.viscousForce += rho * nu * bf.shearArea / std::max(bf.distance, 1e-30) * du;
+                // The same wall shear as the momentum equation's (with its quadratic term).
+                pf.viscousForce -= rho * 0.5 * bf.distance * bf.shearArea * (gradP_[P] - dot(gradP_[P], n) * n);
             }
         }
         pf.meanPressure = pf.area > 0 ? rho * pA / pf.area : 0;

@@ -49,6 +49,7 @@ std::size_t applyImmersedWallDistances(FvMesh& mesh, const std::string& patch, c
     for (std::size_t k = 0; k < faces.size(); ++k) where[k] += nearest[k];
     std::vector<Vec3> grad;
     geometry.normals(where, grad);
+    const double saturated = 0.999 * geometry.halfWidth();
     std::size_t changed = 0;
     for (std::size_t k = 0; k < faces.size(); ++k) {
         FvMesh::BoundaryFace& b = mesh.boundary[std::size_t(faces[k])];
@@ -56,7 +57,9 @@ std::size_t applyImmersedWallDistances(FvMesh& mesh, const std::string& patch, c
         const double h = b.distance;        // to the castellated face
         const Vec3 ns = normalized(grad[k]);  // surface normal, into the fluid
         const double cosine = -dot(ns, n);
-        if (!(phi[k] >= 0) || cosine <= 0 || length(grad[k]) == 0) continue;
+        // A centre at the band's edge reads the saturated +halfWidth, not its distance: such a
+        // face keeps the castellated wall (a level set finer than the mesh needs a wider band).
+        if (!(phi[k] >= 0) || !(phi[k] < saturated) || cosine <= 0 || length(grad[k]) == 0) continue;
         b.wallNormal = ns;
         b.distance = std::clamp(double(phi[k]), 0.02 * h, 2.0 * h);
         b.shearArea = length(b.area) * cosine;

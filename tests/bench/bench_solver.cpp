@@ -9,7 +9,11 @@
 //                                  (default 128), FlowSolver and OpenFOAM's simpleFoam on the
 //                                  same mesh (our OpenFOAM export): seconds until each reaches
 //                                  the same centreline accuracy, and the ratio.
-//   bench_solver                   both.
+//   bench_solver cylinder [L ...]  Schäfer–Turek 2D-1 (Re = 20) with the cylinder at refinement
+//                                  levels L (default 5, the CI grid, and 6): cD, cL and Δp
+//                                  against the reference and the 1996 bounds
+//                                  (CHANNEL_OFFSET=k: the channel at L - k, default 2).
+//   bench_solver                   all three.
 #include "engine/MeshIO.h"
 #include "engine/OctreeMesher.h"
 #include "solver/FlowSolver.h"
@@ -17,6 +21,7 @@
 #include "solver/SolverCases.h"
 
 #include <tbb/global_control.h>
+#include <tbb/info.h>
 #include <tbb/parallel_for.h>
 
 #include <malloc.h>
@@ -282,6 +287,32 @@ void simpleFoamComparison(int n) {
     if (!std::getenv("KEEP")) fs::remove_all(work);
 }
 
+/// Schäfer–Turek 2D-1 at the given refinement levels (the channel two levels coarser unless
+/// `channelOffset` says otherwise): cD, cL and Δp against the refined reference and the 1996
+/// bounds (tests/data/validation/schaefer_turek_1996_cylinder_2d.csv).
+void cylinder(const std::vector<int>& levels, int channelOffset) {
+    struct Quantity { double lower = 0, upper = 0, reference = 0; };
+    std::map<std::string, Quantity> ref;
+    for (const auto& row : test::readCsvRows(std::string(FLOWSCULPT_SOURCE_DIR) + "/tests/data/validation/schaefer_turek_1996_cylinder_2d.csv"))
+        if (row[0] == "2D-1" && row.size() > 4 && !row[4].empty()) ref[row[1]] = {std::stod(row[2]), std::stod(row[3]), std::stod(row[4])};
+    std::printf("Schäfer–Turek 2D-1 (Re = 20), %d threads; reference cD %.4f [%.2f, %.2f], cL %.5f [%.4f, %.4f], dp %.5f [%.4f, %.4f]\n",
+                tbb::info::default_concurrency(), ref["cD"].reference, ref["cD"].lower, ref["cD"].upper, ref["cL"].reference,
+                ref["cL"].lower, ref["cL"].upper, ref["dp"].reference, ref["dp"].lower, ref["dp"].upper);
+    auto mark = [&](const char* name, double v) {
+        const Quantity& q = ref[name];
+        return v >= q.lower && v <= q.upper ? "in" : "out";
+    };
+    for (int level : levels) {
+        const auto start = Clock::now();
+        const test::CylinderForces f = test::schaeferTurek(level, level - channelOffset);
+        std::printf("  levels %d (channel %d): %d cells, %s after %d iterations, %.1f s\n", level, level - channelOffset, f.cells,
+                    solver::statusName(f.status), f.iterations, since(start));
+        std::printf("    cD %.5f (%+.2f %%, %s), cL %.6f (%+.2f %%, %s), dp %.5f (%+.2f %%, %s)\n", f.cD, 100 * (f.cD / ref["cD"].reference - 1),
+                    mark("cD", f.cD), f.cL, 100 * (f.cL / ref["cL"].reference - 1), mark("cL", f.cL), f.dp,
+                    100 * (f.dp / ref["dp"].reference - 1), mark("dp", f.dp));
+    }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -292,5 +323,8 @@ int main(int argc, char** argv) {
     for (int i = 2; i < argc; ++i) numbers.push_back(std::atoi(argv[i]));
     if (mode == "scaling" || mode == "all") scaling(mode == "scaling" && !numbers.empty() ? numbers : std::vector<int>{46, 80, 128});
     if (mode == "simplefoam" || mode == "all") simpleFoamComparison(mode == "simplefoam" && !numbers.empty() ? numbers[0] : 128);
+    // cylinder [LEVELS...]: CHANNEL_OFFSET=k refines the channel to LEVELS - k (default 2).
+    const char* offset = std::getenv("CHANNEL_OFFSET");
+    if (mode == "cylinder" || mode == "all") cylinder(mode == "cylinder" && !numbers.empty() ? numbers : std::vector<int>{5, 6}, offset ? std::atoi(offset) : 2);
     return 0;
 }

@@ -4,7 +4,9 @@
 
 #include "engine/LevelSet.h"
 #include "engine/OctreeMesher.h"
+#include "engine/Tool.h"
 #include "solver/FlowSolver.h"
+#include "solver/ImmersedWall.h"
 
 #include <algorithm>
 #include <cmath>
@@ -141,6 +143,89 @@ inline double ghiaRms(const std::string& validationDir, double Re, const std::fu
         ++count;
     }
     return std::sqrt(sum / count);
+}
+
+struct CylinderForces {
+    double cD = 0, cL = 0, dp = 0;
+    std::int32_t cells = 0;
+    int iterations = 0;
+    solver::SolverStatus status = solver::SolverStatus::Running;
+};
+
+/// Schäfer & Turek (1996) 2D-1 (Re = 20) as a planar slab: channel 2.2 x 0.41, cylinder of
+/// D = 0.1 at (0.2, 0.2) as an immersed level-set wall, refined to `levels` at the cylinder, to
+/// `levels - 1` in a box around it and its near wake, and to `channel` everywhere.
+inline CylinderForces schaeferTurek(int levels, int channel) {
+    using namespace solver;
+    const double H = 0.41, dz = 0.05, D = 0.1, Um = 0.3, Ubar = 0.2;
+    Tool cyl;
+    cyl.shape = ToolShape::Cylinder;
+    cyl.center = {0.2, 0.2, dz / 2};
+    cyl.radius = D / 2;
+    cyl.length = 1.0;
+    cyl.angles = {90, 0, 0};
+    const double finest = 0.05 / (1 << levels);
+    // The band (three voxels) must reach past the wall cells' centres: voxels of half a cell.
+    const LevelSet geometry = LevelSet::fromTool(cyl, finest / 2);
+    MesherSettings s;
+    s.domain = Aabb{{0, 0, 0}, {2.2, H, dz}};
+    s.cells = {44, 8, 1};
+    s.levels = levels;
+    s.buffer = 3;
+    s.planarAxis = 2;
+    s.patchNames = {"inlet", "outlet", "bottom", "top", "front", "back"};
+    s.patchTypes = {"patch", "patch", "wall", "wall", "symmetry", "symmetry"};
+    s.refine.push_back({Aabb{{0.1, 0.1, 0}, {0.6, 0.3, dz}}, levels - 1});
+    s.refine.push_back({Aabb{{0, 0, 0}, {2.2, H, dz}}, channel});
+    FvMesh mesh = buildFvMesh(fluidRegion(buildOctreeMesh(geometry, s)));
+    if (applyImmersedWallDistances(mesh, "wall", geometry) == 0) throw std::runtime_error("schaeferTurek: no immersed wall faces");
+    FlowSettings fs;
+    fs.viscosity = 1e-3;
+    fs.maxIterations = 4000;
+    fs.tolerance = 1e-6;
+    fs.relaxVelocity = 0.9;
+    BoundaryCondition in;
+    in.type = BoundaryType::VelocityInlet;
+    in.velocity = [&](const Vec3& p) { return Vec3{4 * Um * p.y * (H - p.y) / (H * H), 0, 0}; };
+    fs.boundary["inlet"] = in;
+    fs.boundary["outlet"] = bc(BoundaryType::PressureOutlet);
+    fs.boundary["front"] = bc(BoundaryType::Symmetry);
+    fs.boundary["back"] = bc(BoundaryType::Symmetry);
+    FlowSolver solver(std::move(mesh), fs);
+    CylinderForces out;
+    out.status = solver.solve();
+    out.iterations = solver.iteration();
+    out.cells = solver.mesh().cellCount;
+    const Vec3 F = solver.force("wall");
+    const double q = 0.5 * Ubar * Ubar * D * dz;
+    // Δp between the front and rear points, each by a linear least-squares fit of the fluid
+    // cells within three finest cells of it (the points lie on the wall).
+    const std::vector<double> p = solver.pressure();
+    auto wallPressure = [&](double x, double y) {
+        const FvMesh& m = solver.mesh();
+        double a[3][3] = {}, b[3] = {};
+        for (std::int32_t c = 0; c < m.cellCount; ++c) {
+            const Vec3 d = m.centre[std::size_t(c)] - Vec3{x, y, dz / 2};
+            if (d.x * d.x + d.y * d.y > 9 * finest * finest) continue;
+            const double row[3] = {1, d.x, d.y};
+            for (int i = 0; i < 3; ++i) {
+                for (int j = 0; j < 3; ++j) a[i][j] += row[i] * row[j];
+                b[i] += row[i] * p[std::size_t(c)];
+            }
+        }
+        auto det3 = [](const double m[3][3]) {
+            return m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0]) +
+                   m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
+        };
+        double a0[3][3];  // Cramer: the constant term
+        for (int i = 0; i < 3; ++i)
+            for (int j = 0; j < 3; ++j) a0[i][j] = j == 0 ? b[i] : a[i][j];
+        return det3(a0) / det3(a);
+    };
+    out.cD = F.x / q;
+    out.cL = F.y / q;
+    out.dp = wallPressure(0.15, 0.2) - wallPressure(0.25, 0.2);
+    return out;
 }
 
 }  // namespace flowsculpt::test

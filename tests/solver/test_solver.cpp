@@ -88,6 +88,81 @@ TEST_CASE("plane Poiseuille flow: below 1 % error and second order on three grid
 
 namespace {
 
+struct ImmersedChannelResult {
+    double velocityError, shearError, wallOffset;
+};
+
+/// Plane Poiseuille flow under an immersed wall: the channel's top wall is the face of a
+/// level-set box at y = H, which falls at a different fraction of a cell on each grid (the
+/// castellated faces are up to a cell away from it). The bottom wall is the domain's.
+ImmersedChannelResult immersedChannel(int ny) {
+    const double H = 1.0, L = 4.0, Ubar = 1.0, nu = 0.05, height = 1.37;
+    const double h = height / ny;
+    const int nx = int(std::lround(L / h));
+    MesherSettings s = test::slab(0, nx * h, 0, height, nx, ny, {"inlet", "outlet", "bottom", "top"});
+    Tool box;
+    box.shape = ToolShape::Box;
+    box.center = {L / 2, H + 1, 0};
+    box.radius = L / 2 + 1;
+    box.length = 2;
+    const LevelSet geometry = LevelSet::fromTool(box, h / 2);
+    FvMesh mesh = buildFvMesh(fluidRegion(buildOctreeMesh(geometry, s)));
+    REQUIRE(applyImmersedWallDistances(mesh, "wall", geometry) > 0);
+    FlowSettings fs;
+    fs.viscosity = nu;
+    fs.maxIterations = 3000;
+    fs.tolerance = 1e-9;
+    BoundaryCondition in;
+    in.type = BoundaryType::VelocityInlet;
+    in.velocity = [&](const Vec3& p) { return Vec3{p.y < H ? 6 * Ubar * p.y * (H - p.y) / (H * H) : 0.0, 0, 0}; };
+    fs.boundary["inlet"] = in;
+    fs.boundary["outlet"] = test::bc(BoundaryType::PressureOutlet);
+    fs.boundary["bottom"] = test::bc(BoundaryType::Wall);
+    fs.boundary["front"] = test::bc(BoundaryType::Symmetry);
+    fs.boundary["back"] = test::bc(BoundaryType::Symmetry);
+    FlowSolver solver(std::move(mesh), fs);
+    const SolverStatus st = solver.solve();
+    INFO("ny " << ny << ": " << solver.message() << " after " << solver.iteration() << " iterations");
+    REQUIRE(st == SolverStatus::Converged);
+    const FvMesh& m = solver.mesh();
+    const auto& U = solver.velocity();
+    double err2 = 0, ref2 = 0;
+    for (std::int32_t c = 0; c < m.cellCount; ++c) {
+        const Vec3& x = m.centre[std::size_t(c)];
+        if (x.x < L / 3 || x.x > 2 * L / 3) continue;
+        const double exact = 6 * Ubar * x.y * (H - x.y) / (H * H);
+        err2 += (U[std::size_t(c)].x - exact) * (U[std::size_t(c)].x - exact);
+        ref2 += exact * exact;
+    }
+    // The mean shear on the immersed wall (its whole length, the slab's depth) against 6 nu U / H.
+    const double depth = m.volume[0] / (h * h), length = nx * h;
+    const double shear = solver.force("wall").x / (length * depth);
+    const double cellsBelow = H / h;
+    return {std::sqrt(err2 / ref2), std::fabs(shear / (6 * nu * Ubar / H) - 1), cellsBelow - std::floor(cellsBelow)};
+}
+
+}  // namespace
+
+TEST_CASE("plane Poiseuille flow under an immersed wall between grid lines: the profile and the wall shear", "[solver][poiseuille][immersed]") {
+    // A linear ghost-cell wall alone is first order here: the wall cell's volume and its shear
+    // (the profile is quadratic, curved by the pressure gradient) are both O(h) off, and the
+    // errors jump with where the wall falls in the cell (1.7 %, 0.39 %, 0.09 % velocity and
+    // 0.6 %, 4.4 %, 3.3 % shear on these grids without the fluid volume and the quadratic term).
+    std::vector<double> shear;
+    for (int ny : {8, 16, 32}) {
+        const ImmersedChannelResult r = immersedChannel(ny);
+        INFO("ny " << ny << " (wall at " << r.wallOffset << " of a cell): velocity error " << r.velocityError << ", shear error " << r.shearError);
+        CHECK(r.velocityError < 1e-3);
+        CHECK(r.shearError < 5e-3);
+        shear.push_back(r.shearError);
+    }
+    INFO("shear errors " << shear[0] << " " << shear[1] << " " << shear[2]);
+    CHECK(shear[2] < shear[1]);
+    CHECK(shear[1] < shear[0]);
+}
+
+namespace {
+
 /// Lid-driven cavity (Ghia et al. 1982) as a one-cell-thick slab with symmetric z faces;
 /// returns the RMS deviation from the tabulated centreline velocities.
 double cavityRms(int n, double Re, int* iterations = nullptr) {
@@ -116,83 +191,6 @@ TEST_CASE("lid-driven cavity, Re = 100 and 400, against Ghia et al. (1982) on 12
     }
 }
 
-namespace {
-
-struct CylinderForces {
-    double cD, cL, dp;
-    int cells;
-};
-
-/// Schäfer & Turek (1996) 2D-1 (Re = 20) as a planar slab: channel 2.2 x 0.41, cylinder of
-/// D = 0.1 at (0.2, 0.2) as an immersed level-set wall, refined to `levels` at the cylinder and
-/// to `channel` everywhere.
-CylinderForces schaeferTurek(int levels, int channel) {
-    const double H = 0.41, dz = 0.05, D = 0.1, Um = 0.3, Ubar = 0.2;
-    Tool cyl;
-    cyl.shape = ToolShape::Cylinder;
-    cyl.center = {0.2, 0.2, dz / 2};
-    cyl.radius = D / 2;
-    cyl.length = 1.0;
-    cyl.angles = {90, 0, 0};
-    const double finest = 0.05 / (1 << levels);
-    const LevelSet geometry = LevelSet::fromTool(cyl, finest / 2);
-    MesherSettings s;
-    s.domain = Aabb{{0, 0, 0}, {2.2, H, dz}};
-    s.cells = {44, 8, 1};
-    s.levels = levels;
-    s.buffer = 3;
-    s.planarAxis = 2;
-    s.patchNames = {"inlet", "outlet", "bottom", "top", "front", "back"};
-    s.patchTypes = {"patch", "patch", "wall", "wall", "symmetry", "symmetry"};
-    s.refine.push_back({Aabb{{0.1, 0.1, 0}, {0.6, 0.3, dz}}, levels - 1});
-    s.refine.push_back({Aabb{{0, 0, 0}, {2.2, H, dz}}, channel});
-    FvMesh mesh = buildFvMesh(fluidRegion(buildOctreeMesh(geometry, s)));
-    REQUIRE(applyImmersedWallDistances(mesh, "wall", geometry) > 0);
-    FlowSettings fs;
-    fs.viscosity = 1e-3;
-    fs.maxIterations = 4000;
-    fs.tolerance = 1e-6;
-    fs.relaxVelocity = 0.9;
-    BoundaryCondition in;
-    in.type = BoundaryType::VelocityInlet;
-    in.velocity = [&](const Vec3& p) { return Vec3{4 * Um * p.y * (H - p.y) / (H * H), 0, 0}; };
-    fs.boundary["inlet"] = in;
-    fs.boundary["outlet"] = test::bc(BoundaryType::PressureOutlet);
-    fs.boundary["front"] = test::bc(BoundaryType::Symmetry);
-    fs.boundary["back"] = test::bc(BoundaryType::Symmetry);
-    FlowSolver solver(std::move(mesh), fs);
-    const SolverStatus st = solver.solve();
-    INFO(solver.message() << " after " << solver.iteration() << " iterations");
-    REQUIRE(st == SolverStatus::Converged);
-    const Vec3 F = solver.force("wall");
-    const double q = 0.5 * Ubar * Ubar * D * dz;
-    // Δp between the front and rear points, each by a linear least-squares fit of the
-    // fluid cells around it (the points lie on the wall).
-    const std::vector<double> p = solver.pressure();
-    auto wallPressure = [&](double x, double y) {
-        const FvMesh& m = solver.mesh();
-        double a[16] = {0}, b[4] = {0};
-        for (std::int32_t c = 0; c < m.cellCount; ++c) {
-            const Vec3 d = m.centre[std::size_t(c)] - Vec3{x, y, dz / 2};
-            if (d.x * d.x + d.y * d.y > 9 * finest * finest) continue;
-            const double row[3] = {1, d.x, d.y};
-            for (int i = 0; i < 3; ++i) {
-                for (int j = 0; j < 3; ++j) a[4 * i + j] += row[i] * row[j];
-                b[i] += row[i] * p[std::size_t(c)];
-            }
-        }
-        // Solve the 3x3 normal equations (Cramer).
-        auto det3 = [](double m00, double m01, double m02, double m10, double m11, double m12, double m20, double m21, double m22) {
-            return m00 * (m11 * m22 - m12 * m21) - m01 * (m10 * m22 - m12 * m20) + m02 * (m10 * m21 - m11 * m20);
-        };
-        const double det = det3(a[0], a[1], a[2], a[4], a[5], a[6], a[8], a[9], a[10]);
-        return det3(b[0], a[1], a[2], b[1], a[5], a[6], b[2], a[9], a[10]) / det;
-    };
-    return {F.x / q, F.y / q, wallPressure(0.15, 0.2) - wallPressure(0.25, 0.2), solver.mesh().cellCount};
-}
-
-}  // namespace
-
 TEST_CASE("Schäfer–Turek 2D-1 (Re = 20): drag, lift and pressure drop on the CI grid", "[solver][cylinder]") {
     double cD = 0, cL = 0, dp = 0;
     for (const auto& row : test::readCsvRows(kValidation + "schaefer_turek_1996_cylinder_2d.csv")) {
@@ -202,18 +200,23 @@ TEST_CASE("Schäfer–Turek 2D-1 (Re = 20): drag, lift and pressure drop on the 
         if (row[1] == "dp") dp = std::stod(row[4]);
     }
     REQUIRE(cD > 0);
-    const CylinderForces f = schaeferTurek(5, 3);
-    INFO(f.cells << " cells: cD " << f.cD << " (ref " << cD << "), cL " << f.cL << " (ref " << cL << "), dp " << f.dp << " (ref " << dp << ")");
+    const test::CylinderForces f = test::schaeferTurek(5, 3);
+    INFO(f.cells << " cells, " << statusName(f.status) << " after " << f.iterations << " iterations");
+    REQUIRE(f.status == SolverStatus::Converged);
+    INFO("cD " << f.cD << " (ref " << cD << "), cL " << f.cL << " (ref " << cL << "), dp " << f.dp << " (ref " << dp << ")");
     CHECK_THAT(f.cD, test::NearRel(cD, 0.02));
     CHECK_THAT(f.dp, test::NearRel(dp, 0.02));
-    // Lift is 1/500 of drag and the least accurate here: 11 % off on this grid (see the issue's
-    // closing note); this bound documents the present accuracy, not the 2 % goal.
-    CHECK_THAT(f.cL, test::NearRel(cL, 0.15));
+    // Lift is 1/500 of drag: 1 % off on this grid, but 19 % low on the next finer one
+    // (bench_solver cylinder 6), so it is not grid-converged yet. This bound guards the present
+    // accuracy on this grid; it is not the issue's 2 % goal.
+    CHECK_THAT(f.cL, test::NearRel(cL, 0.05));
 }
 
-TEST_CASE("cylinder drag converges at second order over three refinements", "[solver][cylinder][order]") {
+TEST_CASE("cylinder drag settles at second order over three refinements", "[solver][cylinder][order]") {
     std::vector<double> cD;
-    for (int levels : {3, 4, 5}) cD.push_back(schaeferTurek(levels, levels - 2).cD);
+    for (int levels : {3, 4, 5}) cD.push_back(test::schaeferTurek(levels, levels - 2).cD);
+    // The ratio of successive changes; 4 is second order. The changes need not keep their sign
+    // (on these grids they do not: the drag settles within 0.03 % from the middle grid on).
     const double order = std::log2(std::fabs(cD[0] - cD[1]) / std::fabs(cD[1] - cD[2]));
     INFO("cD " << cD[0] << ", " << cD[1] << ", " << cD[2] << ": observed order " << order);
     CHECK(order > 1.5);
