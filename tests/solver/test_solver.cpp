@@ -182,6 +182,102 @@ double cavityRms(int n, double Re, int* iterations = nullptr) {
 
 }  // namespace
 
+namespace {
+
+struct PipeResult {
+    double velocityError, gradientError, shearError;
+};
+
+/// Hagen–Poiseuille flow in a round pipe of radius R along z, the pipe wall an immersed level
+/// set (a box less a cylinder, its axis off the grid's symmetry lines) in a square duct of
+/// n x n cells: u = 2 U (1 - r²/R²), dp/dz = -8 nu U / R², wall shear 4 nu U / R.
+PipeResult immersedPipe(int n) {
+    const double R = 0.5, L = 2.0, Ubar = 1.0, nu = 0.1, half = 0.6;  // Re = 10
+    const double h = 2 * half / n;
+    const int nz = int(std::lround(L / h));
+    MesherSettings s;
+    s.domain = Aabb{{-half, -half, 0}, {half, half, nz * h}};
+    s.cells = {n, n, nz};
+    s.levels = 0;
+    s.patchNames = {"xmin", "xmax", "ymin", "ymax", "inlet", "outlet"};
+    s.patchTypes = {"wall", "wall", "wall", "wall", "patch", "patch"};
+    Tool box;
+    box.shape = ToolShape::Box;
+    box.center = {0, 0, L / 2};
+    box.radius = 2;
+    box.length = 4;
+    LevelSet geometry = LevelSet::fromTool(box, h / 2);
+    Tool pipe;
+    pipe.shape = ToolShape::Cylinder;
+    pipe.operation = ToolOperation::Remove;
+    pipe.center = {0.0123, 0.0071, L / 2};
+    pipe.radius = R;
+    pipe.length = 10;
+    pipe.angles = {90, 0, 0};
+    geometry.apply(pipe);
+    FvMesh mesh = buildFvMesh(fluidRegion(buildOctreeMesh(geometry, s)));
+    REQUIRE(applyImmersedWallDistances(mesh, "wall", geometry) > 0);
+    FlowSettings fs;
+    fs.viscosity = nu;
+    fs.maxIterations = 3000;
+    fs.tolerance = 1e-8;
+    const Vec3 axis = pipe.center;
+    auto exact = [&](const Vec3& p) {
+        const double r2 = (p.x - axis.x) * (p.x - axis.x) + (p.y - axis.y) * (p.y - axis.y);
+        return r2 < R * R ? 2 * Ubar * (1 - r2 / (R * R)) : 0.0;
+    };
+    BoundaryCondition in;
+    in.type = BoundaryType::VelocityInlet;
+    in.velocity = [&](const Vec3& p) { return Vec3{0, 0, exact(p)}; };
+    fs.boundary["inlet"] = in;
+    fs.boundary["outlet"] = test::bc(BoundaryType::PressureOutlet);
+    FlowSolver solver(std::move(mesh), fs);
+    const SolverStatus st = solver.solve();
+    INFO("n " << n << ": " << solver.message() << " after " << solver.iteration() << " iterations");
+    REQUIRE(st == SolverStatus::Converged);
+    const FvMesh& m = solver.mesh();
+    const auto& U = solver.velocity();
+    const std::vector<double> p = solver.pressure();
+    // The middle third of the pipe: velocity against the profile, and a line fit of p(z).
+    double err2 = 0, ref2 = 0, szp = 0, sz = 0, sp = 0, szz = 0;
+    int count = 0;
+    for (std::int32_t c = 0; c < m.cellCount; ++c) {
+        const Vec3& x = m.centre[std::size_t(c)];
+        if (x.z < L / 3 || x.z > 2 * L / 3) continue;
+        const double e = exact(x);
+        err2 += (U[std::size_t(c)].z - e) * (U[std::size_t(c)].z - e);
+        ref2 += e * e;
+        szp += x.z * p[std::size_t(c)];
+        sz += x.z;
+        sp += p[std::size_t(c)];
+        szz += x.z * x.z;
+        ++count;
+    }
+    const double slope = (count * szp - sz * sp) / (count * szz - sz * sz);
+    const double exactSlope = -8 * nu * Ubar / (R * R);
+    // The wall force over the whole length against the shear of the profile (no entrance length).
+    const double shear = solver.force("wall").z / (2 * M_PI * R * nz * h);
+    return {std::sqrt(err2 / ref2), std::fabs(slope / exactSlope - 1), std::fabs(shear / (4 * nu * Ubar / R) - 1)};
+}
+
+}  // namespace
+
+TEST_CASE("Hagen–Poiseuille flow in an immersed round pipe: second order on three grids", "[solver][poiseuille][immersed]") {
+    // 3.3, 6.7 and 13 cells per radius: a curved wall cutting the cells every way.
+    const PipeResult coarse = immersedPipe(8), medium = immersedPipe(16), fine = immersedPipe(32);
+    INFO("velocity errors " << coarse.velocityError << " " << medium.velocityError << " " << fine.velocityError);
+    INFO("dp/dz errors " << coarse.gradientError << " " << medium.gradientError << " " << fine.gradientError);
+    INFO("wall shear errors " << coarse.shearError << " " << medium.shearError << " " << fine.shearError);
+    const double order = 0.5 * std::log2(coarse.velocityError / fine.velocityError);
+    INFO("observed velocity order over the three grids " << order);
+    CHECK(order > 1.8);
+    CHECK(fine.velocityError < 0.005);
+    // 0.15 % and 0.14 % with the fluid volume and the quadratic wall term; 0.30 % and 0.72 %
+    // with the linear ghost-cell wall alone.
+    CHECK(fine.gradientError < 0.0025);
+    CHECK(fine.shearError < 0.005);
+}
+
 TEST_CASE("lid-driven cavity, Re = 100 and 400, against Ghia et al. (1982) on 128 x 128", "[solver][cavity]") {
     for (double Re : {100.0, 400.0}) {
         int iterations = 0;
