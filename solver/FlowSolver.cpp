@@ -157,6 +157,7 @@ FlowSolver::FlowSolver(FvMesh mesh, FlowSettings settings) : mesh_(std::move(mes
         source_[c].assign(n, 0.0);
     }
     rAU_.assign(n, 0.0);
+    rAUSimple_.assign(n, 0.0);
     netOutflow_.assign(n, 0.0);
     gradP_.assign(n, Vec3{});
     wallGradP_.assign(n, Vec3{});
@@ -367,6 +368,7 @@ bool FlowSolver::assembleMomentum() {
         for (std::int64_t j = A_.start[c]; j < A_.start[c + 1]; ++j) h1 -= A_.value[std::size_t(j)];
         const double aP = A_.diagonal[c] / alpha;
         rAU_[c] = V / std::max(aP - h1, 1e-12 * aP);
+        rAUSimple_[c] = V / aP;
     });
     clock.charge(profile_.assembly);
     return true;
@@ -413,9 +415,12 @@ bool FlowSolver::pressureCorrection() {
         const Vec3 uf = f.weight * U_[P] + (1 - f.weight) * U_[N];
         const Vec3 gpf = f.weight * gradP[P] + (1 - f.weight) * gradP[N];
         const Vec3 ortho = f.delta * f.coefficient;
-        // Rhie–Chow, with the under-relaxation made consistent (Majumdar 1988): the converged
-        // fluxes do not depend on the relaxation factor.
-        flux_[fi] = dot(uf, f.area) - d * (f.coefficient * (p_[N] - p_[P]) - dot(gpf, ortho)) +
+        // Rhie–Chow, with the under-relaxation made consistent (Majumdar 1988): the smoothing
+        // takes V / (a_P / alpha), so that at convergence it is V / a_P whatever alpha is.
+        // (SIMPLEC's V / (a_P / alpha - H1) would leave the converged fluxes, and the drag,
+        // depending on alpha.) The correction equation keeps SIMPLEC's coefficient.
+        const double smoothing = f.weight * rAUSimple_[P] + (1 - f.weight) * rAUSimple_[N];
+        flux_[fi] = dot(uf, f.area) - smoothing * (f.coefficient * (p_[N] - p_[P]) - dot(gpf, ortho)) +
                     (1 - settings_.relaxVelocity) * (flux_[fi] - interpolatedFlux_[fi]);
         faceD[fi] = d * f.coefficient;
     });

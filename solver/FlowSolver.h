@@ -120,6 +120,7 @@ private:
     SparseMatrix A_;               ///< momentum (shared off-diagonals)
     std::vector<double> diag_[3], source_[3];
     std::vector<double> rAU_;      ///< V / (a_P - H1): SIMPLEC
+    std::vector<double> rAUSimple_;  ///< V / a_P (a_P relaxed): the Rhie–Chow smoothing
     std::vector<double> netOutflow_;  ///< per cell, the sum of the outgoing face fluxes (bounded convection)
     std::vector<double> faceDiffusion_, faceSource_[3];  ///< per internal face, assembly work arrays
     std::vector<double> faceD_, rhs_, pc_;               ///< pressure correction work arrays

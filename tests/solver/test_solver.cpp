@@ -302,20 +302,47 @@ TEST_CASE("Schäfer–Turek 2D-1 (Re = 20): drag, lift and pressure drop on the 
     INFO("cD " << f.cD << " (ref " << cD << "), cL " << f.cL << " (ref " << cL << "), dp " << f.dp << " (ref " << dp << ")");
     CHECK_THAT(f.cD, test::NearRel(cD, 0.02));
     CHECK_THAT(f.dp, test::NearRel(dp, 0.02));
-    // Lift is 1/500 of drag: 1 % off on this grid, but 19 % low on the next finer one
-    // (bench_solver cylinder 6), so it is not grid-converged yet. This bound guards the present
-    // accuracy on this grid; it is not the issue's 2 % goal.
-    CHECK_THAT(f.cL, test::NearRel(cL, 0.05));
+    // Lift, 1/500 of drag: -0.85 % here and -0.74 % on the next finer grid (bench_solver
+    // cylinder 6), where it lies inside the 1996 bounds.
+    CHECK_THAT(f.cL, test::NearRel(cL, 0.02));
 }
 
-TEST_CASE("cylinder drag settles at second order over three refinements", "[solver][cylinder][order]") {
+TEST_CASE("cylinder drag on three successive refinements", "[solver][cylinder][order]") {
+    // No order can be read off these three: the changes alternate in sign (the castellated cut
+    // of the cylinder differs from grid to grid), and the drag stays 0.2-0.6 % above the
+    // reference up to the finest benchmark grid (bench_solver cylinder 6; see the issue's note).
+    // What holds, and is checked: every grid within 1 % of the reference, the two finer ones
+    // within 0.5 % of each other.
+    double reference = 0;
+    for (const auto& row : test::readCsvRows(kValidation + "schaefer_turek_1996_cylinder_2d.csv"))
+        if (row[0] == "2D-1" && row[1] == "cD") reference = std::stod(row[4]);
     std::vector<double> cD;
     for (int levels : {3, 4, 5}) cD.push_back(test::schaeferTurek(levels, levels - 2).cD);
-    // The ratio of successive changes; 4 is second order. The changes need not keep their sign
-    // (on these grids they do not: the drag settles within 0.03 % from the middle grid on).
-    const double order = std::log2(std::fabs(cD[0] - cD[1]) / std::fabs(cD[1] - cD[2]));
-    INFO("cD " << cD[0] << ", " << cD[1] << ", " << cD[2] << ": observed order " << order);
-    CHECK(order > 1.5);
+    INFO("cD " << cD[0] << ", " << cD[1] << ", " << cD[2] << " (reference " << reference << ")");
+    for (double c : cD) CHECK_THAT(c, test::NearRel(reference, 0.01));
+    CHECK_THAT(cD[2], test::NearRel(cD[1], 0.005));
+}
+
+TEST_CASE("the converged solution does not depend on the velocity relaxation", "[solver][relaxation]") {
+    // Rhie–Chow's smoothing is what the relaxation could leak into: with SIMPLEC's coefficient
+    // in it the converged velocities here differed by up to 0.09 (of a lid speed of 1) between
+    // the two factors.
+    auto solve = [](double relax) {
+        MesherSettings s = test::slab(0, 1, 0, 1, 32, 32, {"left", "right", "bottom", "lid"});
+        FlowSettings fs = test::cavitySettings(100);
+        fs.relaxVelocity = relax;
+        fs.tolerance = 1e-9;
+        FlowSolver solver(buildFvMesh(fluidRegion(buildOctreeMesh(test::emptyGeometry(), s))), fs);
+        const SolverStatus st = solver.solve();
+        INFO("relaxation " << relax << ": " << solver.message() << " after " << solver.iteration() << " iterations");
+        REQUIRE(st == SolverStatus::Converged);
+        return solver.velocity();
+    };
+    const std::vector<Vec3> a = solve(0.9), b = solve(0.6);
+    double largest = 0;
+    for (std::size_t i = 0; i < a.size(); ++i) largest = std::max(largest, length(a[i] - b[i]));
+    INFO("largest velocity difference " << largest);
+    CHECK(largest < 1e-6);
 }
 
 TEST_CASE("the solution is the same to round-off on one thread or several", "[solver][threads]") {
