@@ -51,6 +51,17 @@ void forFaces(std::size_t n, F&& f) {
     });
 }
 
+/// The part of v tangential to the unit normal n.
+Vec3 tangential(const Vec3& v, const Vec3& n) { return v - dot(v, n) * n; }
+
+/// The quadratic term of a wall's shear force (kinematic): next to a no-slip wall the profile
+/// is curved by the tangential pressure gradient (nu u'' = dp/ds), so the shear is the linear
+/// estimate nu du / d less this. Without it the wall flux is first order (exact Poiseuille
+/// flow is not a discrete solution). The momentum equation and the reported forces share it.
+Vec3 wallShearCurvature(const FvMesh::BoundaryFace& bf, const Vec3& gradP) {
+    return 0.5 * bf.distance * bf.shearArea * tangential(gradP, bf.wallNormal);
+}
+
 /// Calls internal(face, isOwner) for the internal faces of cell c in the mesh's fixed order
 /// (the gather half of a face loop: each cell sums its own faces, so the loop over cells
 /// runs in parallel without races and gives the same bits on any number of threads).
@@ -200,7 +211,7 @@ Vec3 FlowSolver::boundaryVelocity(std::int32_t b) const {
     case BoundaryType::Symmetry: {
         const Vec3 u = U_[std::size_t(mesh_.boundary[std::size_t(b)].owner)];
         const Vec3 n = normalized(mesh_.boundary[std::size_t(b)].area);
-        return u - dot(u, n) * n;
+        return tangential(u, n);
     }
     }
     return Vec3{};
@@ -254,8 +265,7 @@ bool FlowSolver::assembleMomentum() {
         switch (boundaryType_[std::size_t(b)]) {
         case BoundaryType::PressureOutlet: return boundaryPressure_[std::size_t(b)];
         case BoundaryType::Wall: {
-            const Vec3 g = wallGradP_[P];
-            return p_[P] + dot(g - dot(g, bf.wallNormal) * bf.wallNormal, bf.centre - mesh_.centre[P]);
+            return p_[P] + dot(tangential(wallGradP_[P], bf.wallNormal), bf.centre - mesh_.centre[P]);
         }
         default: return p_[P];
         }
@@ -322,13 +332,8 @@ bool FlowSolver::assembleMomentum() {
             A_.diagonal[P] += c;
             const Vec3 slip = U_[P] - boundaryValue_[b];
             const Vec3 keep = boundaryValue_[b] + dot(slip, bf.wallNormal) * bf.wallNormal;
-            for (int k = 0; k < 3; ++k) source_[k][P] += c * component(keep, k);
-            // Next to a no-slip wall the profile is quadratic with the tangential pressure
-            // gradient as its curvature (nu u'' = dp/ds): the shear is the linear estimate less
-            // d/2 of that gradient. Without it the wall flux is first order (exact Poiseuille
-            // flow is not a discrete solution).
-            const Vec3 g = gradP_[P] - dot(gradP_[P], bf.wallNormal) * bf.wallNormal;
-            for (int k = 0; k < 3; ++k) source_[k][P] += 0.5 * bf.distance * bf.shearArea * component(g, k);
+            const Vec3 curvature = wallShearCurvature(bf, gradP_[P]);
+            for (int k = 0; k < 3; ++k) source_[k][P] += c * component(keep, k) + component(curvature, k);
             break;
         }
         case BoundaryType::VelocityInlet: {
@@ -574,12 +579,9 @@ std::vector<PatchFlow> FlowSolver::patchFlows() const {
             pf.area += area;
             pf.pressureForce += rho * pb * bf.area;
             if (boundaryType_[std::size_t(b)] == BoundaryType::Wall) {
-                const Vec3& n = bf.wallNormal;
-                Vec3 du = U_[P] - boundaryValue_[std::size_t(b)];
-                du -= dot(du, n) * n;  // shear: the tangential slip over the wall distance
-                pf.viscousForce += rho * nu * bf.shearArea / std::max(bf.distance, 1e-30) * du;
-                // The same wall shear as the momentum equation's (with its quadratic term).
-                pf.viscousForce -= rho * 0.5 * bf.distance * bf.shearArea * (gradP_[P] - dot(gradP_[P], n) * n);
+                // Shear: the tangential slip over the wall distance, less the profile's curvature.
+                const Vec3 du = tangential(U_[P] - boundaryValue_[std::size_t(b)], bf.wallNormal);
+                pf.viscousForce += rho * (nu * bf.shearArea / std::max(bf.distance, 1e-30) * du - wallShearCurvature(bf, gradP_[P]));
             }
         }
         pf.meanPressure = pf.area > 0 ? rho * pA / pf.area : 0;

@@ -19,6 +19,49 @@ namespace {
 
 const std::string kValidation = std::string(FLOWSCULPT_SOURCE_DIR) + "/tests/data/validation/";
 
+/// Fully developed duct flow along `axis` (0 x, 2 z) over the middle third of a length L: the
+/// relative L2 error of that velocity component against `exact`, and the least-squares slope
+/// of the pressure along the axis.
+struct DevelopedFlow {
+    double velocityError, pressureSlope;
+};
+
+DevelopedFlow middleThird(const FlowSolver& solver, int axis, double L, const std::function<double(const Vec3&)>& exact) {
+    const FvMesh& m = solver.mesh();
+    const auto& U = solver.velocity();
+    const std::vector<double> p = solver.pressure();
+    double err2 = 0, ref2 = 0, sxp = 0, sx = 0, sp = 0, sxx = 0;
+    int count = 0;
+    for (std::int32_t c = 0; c < m.cellCount; ++c) {
+        const Vec3& x = m.centre[std::size_t(c)];
+        const double along = axis == 0 ? x.x : x.z;
+        if (along < L / 3 || along > 2 * L / 3) continue;
+        const double e = exact(x), u = axis == 0 ? U[std::size_t(c)].x : U[std::size_t(c)].z;
+        err2 += (u - e) * (u - e);
+        ref2 += e * e;
+        sxp += along * p[std::size_t(c)];
+        sx += along;
+        sp += p[std::size_t(c)];
+        sxx += along * along;
+        ++count;
+    }
+    return {std::sqrt(err2 / ref2), (count * sxp - sx * sp) / (count * sxx - sx * sx)};
+}
+
+/// Settings for a duct with the given inlet profile and a pressure outlet (walls by default).
+FlowSettings ductFlow(double nu, double tolerance, std::function<Vec3(const Vec3&)> inlet) {
+    FlowSettings fs;
+    fs.viscosity = nu;
+    fs.maxIterations = 3000;
+    fs.tolerance = tolerance;
+    BoundaryCondition in;
+    in.type = BoundaryType::VelocityInlet;
+    in.velocity = std::move(inlet);
+    fs.boundary["inlet"] = in;
+    fs.boundary["outlet"] = test::bc(BoundaryType::PressureOutlet);
+    return fs;
+}
+
 struct PoiseuilleResult {
     double velocityError, gradientError;
 };
@@ -30,15 +73,8 @@ PoiseuilleResult poiseuille(int ny) {
     const int nx = 4 * ny;
     MesherSettings s = test::slab(0, L, 0, H, nx, ny, {"inlet", "outlet", "bottom", "top"});
     FvMesh mesh = buildFvMesh(fluidRegion(buildOctreeMesh(test::emptyGeometry(), s)));
-    FlowSettings fs;
-    fs.viscosity = nu;
-    fs.maxIterations = 3000;
-    fs.tolerance = 1e-9;
-    BoundaryCondition in;
-    in.type = BoundaryType::VelocityInlet;
-    in.velocity = [&](const Vec3& p) { return Vec3{6 * Ubar * p.y * (H - p.y) / (H * H), 0, 0}; };
-    fs.boundary["inlet"] = in;
-    fs.boundary["outlet"] = test::bc(BoundaryType::PressureOutlet);
+    auto exact = [&](const Vec3& p) { return 6 * Ubar * p.y * (H - p.y) / (H * H); };
+    FlowSettings fs = ductFlow(nu, 1e-9, [&](const Vec3& p) { return Vec3{exact(p), 0, 0}; });
     fs.boundary["bottom"] = test::bc(BoundaryType::Wall);
     fs.boundary["top"] = test::bc(BoundaryType::Wall);
     fs.boundary["front"] = test::bc(BoundaryType::Symmetry);
@@ -47,28 +83,10 @@ PoiseuilleResult poiseuille(int ny) {
     const SolverStatus st = solver.solve();
     INFO("ny " << ny << ": " << solver.message() << " after " << solver.iteration() << " iterations");
     REQUIRE(st == SolverStatus::Converged);
-    const FvMesh& m = solver.mesh();
-    const auto& U = solver.velocity();
-    const std::vector<double> p = solver.pressure();
     // Velocity profile over the middle third of the channel, and the pressure gradient there.
-    double err2 = 0, ref2 = 0;
-    double sxp = 0, sx = 0, sp = 0, sxx = 0;
-    int count = 0;
-    for (std::int32_t c = 0; c < m.cellCount; ++c) {
-        const Vec3& x = m.centre[std::size_t(c)];
-        if (x.x < L / 3 || x.x > 2 * L / 3) continue;
-        const double exact = 6 * Ubar * x.y * (H - x.y) / (H * H);
-        err2 += (U[std::size_t(c)].x - exact) * (U[std::size_t(c)].x - exact);
-        ref2 += exact * exact;
-        sxp += x.x * p[std::size_t(c)];
-        sx += x.x;
-        sp += p[std::size_t(c)];
-        sxx += x.x * x.x;
-        ++count;
-    }
-    const double slope = (count * sxp - sx * sp) / (count * sxx - sx * sx);
+    const DevelopedFlow flow = middleThird(solver, 0, L, exact);
     const double exactSlope = -12 * nu * Ubar / (H * H);
-    return {std::sqrt(err2 / ref2), std::fabs(slope - exactSlope) / std::fabs(exactSlope)};
+    return {flow.velocityError, std::fabs(flow.pressureSlope - exactSlope) / std::fabs(exactSlope)};
 }
 
 }  // namespace
@@ -108,15 +126,8 @@ ImmersedChannelResult immersedChannel(int ny) {
     const LevelSet geometry = LevelSet::fromTool(box, h / 2);
     FvMesh mesh = buildFvMesh(fluidRegion(buildOctreeMesh(geometry, s)));
     REQUIRE(applyImmersedWallDistances(mesh, "wall", geometry) > 0);
-    FlowSettings fs;
-    fs.viscosity = nu;
-    fs.maxIterations = 3000;
-    fs.tolerance = 1e-9;
-    BoundaryCondition in;
-    in.type = BoundaryType::VelocityInlet;
-    in.velocity = [&](const Vec3& p) { return Vec3{p.y < H ? 6 * Ubar * p.y * (H - p.y) / (H * H) : 0.0, 0, 0}; };
-    fs.boundary["inlet"] = in;
-    fs.boundary["outlet"] = test::bc(BoundaryType::PressureOutlet);
+    auto exact = [&](const Vec3& p) { return 6 * Ubar * p.y * (H - p.y) / (H * H); };
+    FlowSettings fs = ductFlow(nu, 1e-9, [&](const Vec3& p) { return Vec3{p.y < H ? exact(p) : 0.0, 0, 0}; });
     fs.boundary["bottom"] = test::bc(BoundaryType::Wall);
     fs.boundary["front"] = test::bc(BoundaryType::Symmetry);
     fs.boundary["back"] = test::bc(BoundaryType::Symmetry);
@@ -125,20 +136,12 @@ ImmersedChannelResult immersedChannel(int ny) {
     INFO("ny " << ny << ": " << solver.message() << " after " << solver.iteration() << " iterations");
     REQUIRE(st == SolverStatus::Converged);
     const FvMesh& m = solver.mesh();
-    const auto& U = solver.velocity();
-    double err2 = 0, ref2 = 0;
-    for (std::int32_t c = 0; c < m.cellCount; ++c) {
-        const Vec3& x = m.centre[std::size_t(c)];
-        if (x.x < L / 3 || x.x > 2 * L / 3) continue;
-        const double exact = 6 * Ubar * x.y * (H - x.y) / (H * H);
-        err2 += (U[std::size_t(c)].x - exact) * (U[std::size_t(c)].x - exact);
-        ref2 += exact * exact;
-    }
+    const DevelopedFlow flow = middleThird(solver, 0, L, exact);
     // The mean shear on the immersed wall (its whole length, the slab's depth) against 6 nu U / H.
     const double depth = m.volume[0] / (h * h), length = nx * h;
     const double shear = solver.force("wall").x / (length * depth);
     const double cellsBelow = H / h;
-    return {std::sqrt(err2 / ref2), std::fabs(shear / (6 * nu * Ubar / H) - 1), cellsBelow - std::floor(cellsBelow)};
+    return {flow.velocityError, std::fabs(shear / (6 * nu * Ubar / H) - 1), cellsBelow - std::floor(cellsBelow)};
 }
 
 }  // namespace
@@ -217,47 +220,21 @@ PipeResult immersedPipe(int n) {
     geometry.apply(pipe);
     FvMesh mesh = buildFvMesh(fluidRegion(buildOctreeMesh(geometry, s)));
     REQUIRE(applyImmersedWallDistances(mesh, "wall", geometry) > 0);
-    FlowSettings fs;
-    fs.viscosity = nu;
-    fs.maxIterations = 3000;
-    fs.tolerance = 1e-8;
     const Vec3 axis = pipe.center;
     auto exact = [&](const Vec3& p) {
         const double r2 = (p.x - axis.x) * (p.x - axis.x) + (p.y - axis.y) * (p.y - axis.y);
         return r2 < R * R ? 2 * Ubar * (1 - r2 / (R * R)) : 0.0;
     };
-    BoundaryCondition in;
-    in.type = BoundaryType::VelocityInlet;
-    in.velocity = [&](const Vec3& p) { return Vec3{0, 0, exact(p)}; };
-    fs.boundary["inlet"] = in;
-    fs.boundary["outlet"] = test::bc(BoundaryType::PressureOutlet);
-    FlowSolver solver(std::move(mesh), fs);
+    FlowSolver solver(std::move(mesh), ductFlow(nu, 1e-8, [&](const Vec3& p) { return Vec3{0, 0, exact(p)}; }));
     const SolverStatus st = solver.solve();
     INFO("n " << n << ": " << solver.message() << " after " << solver.iteration() << " iterations");
     REQUIRE(st == SolverStatus::Converged);
-    const FvMesh& m = solver.mesh();
-    const auto& U = solver.velocity();
-    const std::vector<double> p = solver.pressure();
     // The middle third of the pipe: velocity against the profile, and a line fit of p(z).
-    double err2 = 0, ref2 = 0, szp = 0, sz = 0, sp = 0, szz = 0;
-    int count = 0;
-    for (std::int32_t c = 0; c < m.cellCount; ++c) {
-        const Vec3& x = m.centre[std::size_t(c)];
-        if (x.z < L / 3 || x.z > 2 * L / 3) continue;
-        const double e = exact(x);
-        err2 += (U[std::size_t(c)].z - e) * (U[std::size_t(c)].z - e);
-        ref2 += e * e;
-        szp += x.z * p[std::size_t(c)];
-        sz += x.z;
-        sp += p[std::size_t(c)];
-        szz += x.z * x.z;
-        ++count;
-    }
-    const double slope = (count * szp - sz * sp) / (count * szz - sz * sz);
+    const DevelopedFlow flow = middleThird(solver, 2, L, exact);
     const double exactSlope = -8 * nu * Ubar / (R * R);
     // The wall force over the whole length against the shear of the profile (no entrance length).
     const double shear = solver.force("wall").z / (2 * M_PI * R * nz * h);
-    return {std::sqrt(err2 / ref2), std::fabs(slope / exactSlope - 1), std::fabs(shear / (4 * nu * Ubar / R) - 1)};
+    return {flow.velocityError, std::fabs(flow.pressureSlope / exactSlope - 1), std::fabs(shear / (4 * nu * Ubar / R) - 1)};
 }
 
 }  // namespace
@@ -272,7 +249,7 @@ TEST_CASE("Hagen–Poiseuille flow in an immersed round pipe: second order on th
     INFO("observed velocity order over the three grids " << order);
     CHECK(order > 1.8);
     CHECK(fine.velocityError < 0.005);
-    // 0.15 % and 0.14 % with the fluid volume and the quadratic wall term; 0.30 % and 0.72 %
+    // 0.15 % and 0.19 % with the fluid volume and the quadratic wall term; 0.30 % and 0.72 %
     // with the linear ghost-cell wall alone.
     CHECK(fine.gradientError < 0.0025);
     CHECK(fine.shearError < 0.005);
