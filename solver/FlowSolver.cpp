@@ -129,14 +129,8 @@ FlowSolver::FlowSolver(FvMesh mesh, FlowSettings settings) : mesh_(std::move(mes
         }
     }
     const std::size_t n = std::size_t(mesh_.cellCount);
-    // The fluid volume of a cell at an immersed wall: the castellated cell plus (or minus) the
-    // prism between each wall face and the true surface along the face normal.
-    fluidVolume_ = mesh_.volume;
-    for (std::size_t b = 0; b < nb; ++b) {
-        if (boundaryType_[b] != BoundaryType::Wall) continue;
-        const auto& bf = mesh_.boundary[b];
-        fluidVolume_[std::size_t(bf.owner)] += dot(bf.wallPoint - bf.centre, bf.area);
-    }
+    // The fluid part of the cells an immersed wall cuts or reaches beyond (applyImmersedWallDistances).
+    fluidVolume_ = mesh_.fluidVolume.size() == n ? mesh_.fluidVolume : mesh_.volume;
     for (std::size_t c = 0; c < n; ++c) fluidVolume_[c] = std::max(fluidVolume_[c], 0.1 * mesh_.volume[c]);
     U_.assign(n, settings_.initialVelocity);
     p_.assign(n, 0.0);

@@ -127,7 +127,7 @@ private:
     std::vector<double> faceDiffusion_, faceSource_[3];  ///< per internal face, assembly work arrays
     std::vector<double> faceD_, rhs_, pc_;               ///< pressure correction work arrays
     std::vector<Vec3> gradP_;
-    std::vector<double> fluidVolume_;  ///< per cell: the volume cut back (or extended) to the immersed surface
+    std::vector<double> fluidVolume_;  ///< per cell: the fluid part of its volume (FvMesh::fluidVolume), at least a tenth
     std::vector<Vec3> wallGradP_;  ///< gradP_ of the last completed iteration: its tangential part sets the wall values
     SparseMatrix P_;               ///< pressure correction pattern
     std::vector<std::int64_t> entryPN_, entryNP_;  ///< per internal face: where (P,N) and (N,P) sit in A_ and P_

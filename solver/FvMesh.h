@@ -41,6 +41,9 @@ struct FvMesh {
 
     std::int32_t cellCount = 0;
     std::vector<double> volume;
+    /// The part of each cell's volume that is fluid where an immersed wall cuts it or reaches
+    /// beyond its castellated faces (set by applyImmersedWallDistances); empty: all of it.
+    std::vector<double> fluidVolume;
     std::vector<Vec3> centre;
     std::vector<InternalFace> internal;
     std::vector<BoundaryFace> boundary;

@@ -19,8 +19,9 @@ namespace flowsculpt::solver {
 /// cell, the distance from the cell centre to the surface along it, and the part of the face
 /// area that projects onto the surface (|n_face · n_surface|), so shear acts tangentially to
 /// the real wall over its real area (|n_face · n_surface| with the surface's normal where the
-/// face's normal line meets it); and on all faces of those cells, cut-cell apertures: the
-/// fluid area on each face's plane (see applyFaceApertures in the .cpp).
+/// face's normal line meets it), divided by 1 - kappa d / 2 for the wall's curvature kappa; on
+/// all faces of those cells, cut-cell apertures: the fluid area on each face's plane; and the
+/// cells' fluid volumes in mesh.fluidVolume (see applyFaceApertures and fluidVolumes in the .cpp).
 /// @param periodicShifts translations to the geometry's periodic images (the wall is the
 ///        nearest of the geometry and its images, as the mesher has it)
 /// @return the number of faces changed

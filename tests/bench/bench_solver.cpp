@@ -310,8 +310,8 @@ void cylinder(const std::vector<int>& levels, int channelOffset) {
         std::printf("  levels %d (channel %d): %d cells, %s after %d iterations, %.1f s\n", level, level - channelOffset, f.cells,
                     solver::statusName(f.status), f.iterations, since(start));
         std::printf("    cD %.5f (%+.2f %%, %s; pressure %.5f, viscous %.5f; channel momentum balance %.5f), cL %.6f (%+.2f %%, %s), "
-                    "dp %.5f (%+.2f %%, %s)\n", f.cD, 100 * (f.cD / ref["cD"].reference - 1), mark("cD", f.cD), f.cDPressure, f.cDViscous, f.cDBalance, f.cL,
-                    100 * (f.cL / ref["cL"].reference - 1), mark("cL", f.cL), f.dp, 100 * (f.dp / ref["dp"].reference - 1), mark("dp", f.dp));
+                    "(pressure %.6f, viscous %.6f), dp %.5f (%+.2f %%, %s)\n", f.cD, 100 * (f.cD / ref["cD"].reference - 1), mark("cD", f.cD), f.cDPressure, f.cDViscous, f.cDBalance, f.cL,
+                    100 * (f.cL / ref["cL"].reference - 1), mark("cL", f.cL), f.cLPressure, f.cLViscous, f.dp, 100 * (f.dp / ref["dp"].reference - 1), mark("dp", f.dp));
         // The same flow with the cylinder moved downstream by fractions of a finest cell: how
         // much of each figure is where the cells happen to cut the surface.
         const int shifts = std::getenv("CYLINDER_SHIFTS") ? std::atoi(std::getenv("CYLINDER_SHIFTS")) : 0;
@@ -320,7 +320,8 @@ void cylinder(const std::vector<int>& levels, int channelOffset) {
         for (int k = 1; k < shifts; ++k) {
             const double dx = 0.05 / (1 << level) * k / shifts;
             const test::CylinderForces g = test::schaeferTurek(level, level - channelOffset, Vec3{dx, 0, 0});
-            std::printf("    moved %.6f: cD %.5f, cL %.6f, dp %.5f (%s)\n", dx, g.cD, g.cL, g.dp, solver::statusName(g.status));
+            std::printf("    moved %.6f: cD %.5f, cL %.6f (pressure %.6f, viscous %.6f), dp %.5f (%s)\n", dx, g.cD, g.cL, g.cLPressure,
+                        g.cLViscous, g.dp, solver::statusName(g.status));
             const double v[3] = {g.cD, g.cL, g.dp};
             for (int i = 0; i < 3; ++i) lo[i] = std::min(lo[i], v[i]), hi[i] = std::max(hi[i], v[i]);
         }

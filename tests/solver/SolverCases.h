@@ -148,6 +148,7 @@ inline double ghiaRms(const std::string& validationDir, double Re, const std::fu
 struct CylinderForces {
     double cD = 0, cL = 0, dp = 0;
     double cDPressure = 0, cDViscous = 0;  ///< the drag's two parts
+    double cLPressure = 0, cLViscous = 0;  ///< the lift's two parts
     double cDBalance = 0;                  ///< the drag from the channel's momentum balance
     std::int32_t cells = 0;
     int iterations = 0;
@@ -240,6 +241,8 @@ inline CylinderForces schaeferTurek(int levels, int channel, const Vec3& offset 
             F = pf.pressureForce + pf.viscousForce;
             out.cDPressure = pf.pressureForce.x / q;
             out.cDViscous = pf.viscousForce.x / q;
+            out.cLPressure = pf.pressureForce.y / q;
+            out.cLViscous = pf.viscousForce.y / q;
         }
         if (pf.name == "inlet" || pf.name == "outlet") pressure += pf.pressureForce.x;
         if (pf.name == "bottom" || pf.name == "top") walls += pf.pressureForce.x + pf.viscousForce.x;
