@@ -206,7 +206,7 @@ struct WallFace {
 /// a staircase's inner corners twice: a round pipe's fluid came out 3.8 % too large at 3.3
 /// cells per radius, and its pressure gradient as much too small.
 void fluidVolumes(FvMesh& mesh, const std::vector<WallFace>& wallFaces, const std::vector<char>& isWallCell,
-                  const std::vector<Vec3>& surfaceNormal, const std::vector<SurfacePatch>& surface, const std::vector<Vec3>& extents,
+                  const std::vector<Vec3>& surfaceNormal, const std::vector<std::int32_t>& surfaceOf, const std::vector<Vec3>& extents,
                   const LevelSet& geometry, const std::vector<Vec3>& periodicShifts) {
     struct Box {
         std::int32_t cell;
@@ -242,8 +242,9 @@ void fluidVolumes(FvMesh& mesh, const std::vector<WallFace>& wallFaces, const st
         for (std::size_t q = range.begin(); q < range.end(); ++q) {
             const Box& box = boxes[q];
             const std::size_t P = std::size_t(box.cell);
-            const std::array<double, 9>& H = surface[P].hessian;
-            const Vec3 g = surfaceNormal[P] + times(H, box.centre - surface[P].foot);
+            const SurfacePatch& patch = wallFaces[std::size_t(surfaceOf[P])].surface;
+            const std::array<double, 9>& H = patch.hessian;
+            const Vec3 g = surfaceNormal[P] + times(H, box.centre - patch.foot);
             // How far the model can move from its centre value inside the box.
             double reach = 0;
             for (int a = 0; a < 3; ++a) {
@@ -289,7 +290,7 @@ void applyFaceApertures(FvMesh& mesh, int immersedPatch, const std::vector<WallF
     std::vector<char> isWallCell(nc, 0);
     std::vector<unsigned char> wallSides(nc, 0);  // bit 2a: a full wall face on the +a side, 2a + 1: on the -a side
     std::vector<Vec3> surfaceNormal(nc, Vec3{0, 0, 0});
-    std::vector<SurfacePatch> surface(nc);
+    std::vector<std::int32_t> surfaceOf(nc, -1);  // a wall face of the cell, for its surface patch
     // Extents of the wall cells and their neighbours (the cells of the faces looked at).
     std::vector<Vec3> extents(nc, Vec3{0, 0, 0});
     std::vector<char> needExtents(nc, 0);
@@ -312,7 +313,7 @@ void applyFaceApertures(FvMesh& mesh, int immersedPatch, const std::vector<WallF
         const std::size_t P = std::size_t(w.cell);
         isWallCell[P] = 1;
         surfaceNormal[P] = w.surfaceNormal;
-        surface[P] = w.surface;
+        surfaceOf[P] = std::int32_t(&w - wallFaces.data());
         const Vec3& e = extents[P];
         for (int a = 0; a < 3; ++a)
             if (std::fabs(w.normal[a]) > 0.99 && w.area > 0.99 * e[(a + 1) % 3] * e[(a + 2) % 3])
@@ -403,8 +404,9 @@ void applyFaceApertures(FvMesh& mesh, int immersedPatch, const std::vector<WallF
                 // alone is h^2 / 8R off on a curved wall: a round pipe's section came out
                 // 0.75 % too large at 3.3 cells per radius, 0.2 % with the correction.
                 const std::size_t P = std::size_t(piece.cell);
-                const std::array<double, 9>& H = surface[P].hessian;
-                const Vec3 g = surfaceNormal[P] + times(H, piece.centre - surface[P].foot);
+                const SurfacePatch& patch = wallFaces[std::size_t(surfaceOf[P])].surface;
+                const std::array<double, 9>& H = patch.hessian;
+                const Vec3 g = surfaceNormal[P] + times(H, piece.centre - patch.foot);
                 const double gb = dot(g, piece.db), gc = dot(g, piece.dc);
                 const double c00 = pc - 0.5 * (gb + gc), c10 = c00 + gb, c01 = c00 + gc, c11 = c00 + gb + gc;
                 part = 0.5 * (positiveFraction(c00, c10, c11) + positiveFraction(c00, c11, c01));
@@ -449,7 +451,7 @@ void applyFaceApertures(FvMesh& mesh, int immersedPatch, const std::vector<WallF
         }
     }
     });
-    fluidVolumes(mesh, wallFaces, isWallCell, surfaceNormal, surface, extents, geometry, periodicShifts);
+    fluidVolumes(mesh, wallFaces, isWallCell, surfaceNormal, surfaceOf, extents, geometry, periodicShifts);
 }
 
 }  // namespace
