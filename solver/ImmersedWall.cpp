@@ -41,8 +41,9 @@ Vec3 unitAxis(int a) { return a == 0 ? Vec3{1, 0, 0} : (a == 1 ? Vec3{0, 1, 0} :
 class ClaimCounter {
 public:
     using Key = std::array<std::int64_t, 3>;
-    std::int64_t add(const Key& key) {
-        keys_.push_back(key);
+    /// A claim on the lattice point nearest `at` (lattice spacing `step`).
+    std::int64_t add(const Vec3& at, double step) {
+        keys_.push_back({std::llround(at.x / step), std::llround(at.y / step), std::llround(at.z / step)});
         return std::int64_t(keys_.size()) - 1;
     }
     std::vector<int> counts() const {
@@ -205,17 +206,17 @@ struct WallFace {
 /// centre. Castellated cell plus prisms along the face normals, the estimate before, counted
 /// a staircase's inner corners twice: a round pipe's fluid came out 3.8 % too large at 3.3
 /// cells per radius, and its pressure gradient as much too small.
-void fluidVolumes(FvMesh& mesh, const std::vector<WallFace>& wallFaces, const std::vector<char>& isWallCell,
-                  const std::vector<Vec3>& surfaceNormal, const std::vector<std::int32_t>& surfaceOf, const std::vector<Vec3>& extents,
-                  const LevelSet& geometry, const std::vector<Vec3>& periodicShifts) {
+/// @param surfaceOf per cell: one of its wall faces (-1: not a wall cell)
+void fluidVolumes(FvMesh& mesh, const std::vector<WallFace>& wallFaces, const std::vector<std::int32_t>& surfaceOf,
+                  const std::vector<Vec3>& extents, const LevelSet& geometry, const std::vector<Vec3>& periodicShifts) {
     struct Box {
         std::int32_t cell;
         Vec3 centre, extents;
         std::int64_t claim;  // -1: the cell's own box, else its claim in claimCounter
     };
     std::vector<Box> boxes;
-    for (std::size_t c = 0; c < isWallCell.size(); ++c)
-        if (isWallCell[c]) boxes.push_back({std::int32_t(c), mesh.centre[c], extents[c], -1});
+    for (std::size_t c = 0; c < surfaceOf.size(); ++c)
+        if (surfaceOf[c] >= 0) boxes.push_back({std::int32_t(c), mesh.centre[c], extents[c], -1});
     ClaimCounter claimCounter;
     for (const WallFace& w : wallFaces) {
         const std::size_t P = std::size_t(w.cell);
@@ -227,8 +228,7 @@ void fluidVolumes(FvMesh& mesh, const std::vector<WallFace>& wallFaces, const st
         if (w.area < 0.99 * e[(a + 1) % 3] * e[(a + 2) % 3]) e = e * 0.5;
         const Vec3 centre = w.centre + unitAxis(a) * (0.5 * e[a] * (w.normal[a] > 0 ? 1.0 : -1.0));
         const double lattice = 0.1 * std::min({e.x, e.y, e.z});
-        const std::array<std::int64_t, 3> key{std::llround(centre.x / lattice), std::llround(centre.y / lattice), std::llround(centre.z / lattice)};
-        boxes.push_back({w.cell, centre, e, claimCounter.add(key)});
+        boxes.push_back({w.cell, centre, e, claimCounter.add(centre, lattice)});
     }
     const std::vector<int> claims = claimCounter.counts();
     std::vector<Vec3> centres(boxes.size());
@@ -236,15 +236,15 @@ void fluidVolumes(FvMesh& mesh, const std::vector<WallFace>& wallFaces, const st
     std::vector<float> phi;
     solidDistances(geometry, centres, periodicShifts, phi);
     if (mesh.fluidVolume.size() != std::size_t(mesh.cellCount)) mesh.fluidVolume = mesh.volume;
-    std::vector<double> volume(isWallCell.size(), 0.0);
+    std::vector<double> volume(surfaceOf.size(), 0.0);
     std::vector<double> share(boxes.size());
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, boxes.size(), 1024), [&](const tbb::blocked_range<std::size_t>& range) {
         for (std::size_t q = range.begin(); q < range.end(); ++q) {
             const Box& box = boxes[q];
             const std::size_t P = std::size_t(box.cell);
-            const SurfacePatch& patch = wallFaces[std::size_t(surfaceOf[P])].surface;
-            const std::array<double, 9>& H = patch.hessian;
-            const Vec3 g = surfaceNormal[P] + times(H, box.centre - patch.foot);
+            const WallFace& wall = wallFaces[std::size_t(surfaceOf[P])];
+            const std::array<double, 9>& H = wall.surface.hessian;
+            const Vec3 g = wall.surfaceNormal + times(H, box.centre - wall.surface.foot);
             // How far the model can move from its centre value inside the box.
             double reach = 0;
             for (int a = 0; a < 3; ++a) {
@@ -265,8 +265,8 @@ void fluidVolumes(FvMesh& mesh, const std::vector<WallFace>& wallFaces, const st
         }
     });
     for (std::size_t q = 0; q < boxes.size(); ++q) volume[std::size_t(boxes[q].cell)] += share[q];
-    for (std::size_t c = 0; c < isWallCell.size(); ++c)
-        if (isWallCell[c]) mesh.fluidVolume[c] = volume[c];
+    for (std::size_t c = 0; c < surfaceOf.size(); ++c)
+        if (surfaceOf[c] >= 0) mesh.fluidVolume[c] = volume[c];
 }
 
 /// Cut-cell apertures for the faces of the immersed wall cells: each face's area (with its
@@ -289,8 +289,7 @@ void applyFaceApertures(FvMesh& mesh, int immersedPatch, const std::vector<WallF
     const std::size_t nc = std::size_t(mesh.cellCount);
     std::vector<char> isWallCell(nc, 0);
     std::vector<unsigned char> wallSides(nc, 0);  // bit 2a: a full wall face on the +a side, 2a + 1: on the -a side
-    std::vector<Vec3> surfaceNormal(nc, Vec3{0, 0, 0});
-    std::vector<std::int32_t> surfaceOf(nc, -1);  // a wall face of the cell, for its surface patch
+    std::vector<std::int32_t> surfaceOf(nc, -1);  // a wall face of the cell: its surface normal and patch
     // Extents of the wall cells and their neighbours (the cells of the faces looked at).
     std::vector<Vec3> extents(nc, Vec3{0, 0, 0});
     std::vector<char> needExtents(nc, 0);
@@ -312,7 +311,6 @@ void applyFaceApertures(FvMesh& mesh, int immersedPatch, const std::vector<WallF
     for (const WallFace& w : wallFaces) {
         const std::size_t P = std::size_t(w.cell);
         isWallCell[P] = 1;
-        surfaceNormal[P] = w.surfaceNormal;
         surfaceOf[P] = std::int32_t(&w - wallFaces.data());
         const Vec3& e = extents[P];
         for (int a = 0; a < 3; ++a)
@@ -352,8 +350,7 @@ void applyFaceApertures(FvMesh& mesh, int immersedPatch, const std::vector<WallF
             const int axis = bit / 2;
             if (axis == a || !(sides & (1u << bit))) continue;
             const Vec3 at = centre + (axis == b ? db : dc) * (bit % 2 == 0 ? 1.0 : -1.0);
-            const std::array<std::int64_t, 3> key{std::llround(at.x / lattice), std::llround(at.y / lattice), std::llround(at.z / lattice)};
-            addPiece(ref, at, db, dc, stripCounter.add(key));
+            addPiece(ref, at, db, dc, stripCounter.add(at, lattice));
         }
     };
     for (std::size_t f = 0; f < mesh.internal.size(); ++f) {
@@ -404,9 +401,9 @@ void applyFaceApertures(FvMesh& mesh, int immersedPatch, const std::vector<WallF
                 // alone is h^2 / 8R off on a curved wall: a round pipe's section came out
                 // 0.75 % too large at 3.3 cells per radius, 0.2 % with the correction.
                 const std::size_t P = std::size_t(piece.cell);
-                const SurfacePatch& patch = wallFaces[std::size_t(surfaceOf[P])].surface;
-                const std::array<double, 9>& H = patch.hessian;
-                const Vec3 g = surfaceNormal[P] + times(H, piece.centre - patch.foot);
+                const WallFace& wall = wallFaces[std::size_t(surfaceOf[P])];
+                const std::array<double, 9>& H = wall.surface.hessian;
+                const Vec3 g = wall.surfaceNormal + times(H, piece.centre - wall.surface.foot);
                 const double gb = dot(g, piece.db), gc = dot(g, piece.dc);
                 const double c00 = pc - 0.5 * (gb + gc), c10 = c00 + gb, c01 = c00 + gc, c11 = c00 + gb + gc;
                 part = 0.5 * (positiveFraction(c00, c10, c11) + positiveFraction(c00, c11, c01));
@@ -451,7 +448,7 @@ void applyFaceApertures(FvMesh& mesh, int immersedPatch, const std::vector<WallF
         }
     }
     });
-    fluidVolumes(mesh, wallFaces, isWallCell, surfaceNormal, surfaceOf, extents, geometry, periodicShifts);
+    fluidVolumes(mesh, wallFaces, surfaceOf, extents, geometry, periodicShifts);
 }
 
 }  // namespace
