@@ -406,25 +406,67 @@ void LevelSet::signedDistances(const std::vector<Vec3>& points, std::vector<floa
     });
 }
 
-// Serial measure (grain size 0): the sum runs in tree order, so identical voxels give a
-// bit-identical volume (undo and project reload are checked that way).
 void LevelSet::normals(const std::vector<Vec3>& points, std::vector<Vec3>& out) const {
     out.resize(points.size());
     if (!impl_->grid) return;
-    const double h = impl_->voxel;
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, points.size(), 2048), [&](const auto& r) {
-        const FloatGrid::ConstAccessor acc = impl_->grid->getConstAccessor();
-        openvdb::tools::GridSampler<FloatGrid::ConstAccessor, openvdb::tools::BoxSampler> sampler(acc, impl_->grid->transform());
-        auto f = [&](const Vec3& p) { return double(sampler.wsSample(toVdb(p))); };
+    std::vector<float> f;
+    latticeSamples(points, {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}}, f);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, points.size(), 4096), [&](const auto& r) {
         for (std::size_t i = r.begin(); i != r.end(); ++i) {
-            const Vec3& p = points[i];
-            const Vec3 g{f(p + Vec3{h, 0, 0}) - f(p - Vec3{h, 0, 0}), f(p + Vec3{0, h, 0}) - f(p - Vec3{0, h, 0}),
-                         f(p + Vec3{0, 0, h}) - f(p - Vec3{0, 0, h})};
-            out[i] = normalized(g);
+            const float* g = f.data() + 6 * i;
+            out[i] = normalized(Vec3{double(g[0]) - g[1], double(g[2]) - g[3], double(g[4]) - g[5]});
         }
     });
 }
 
+void LevelSet::latticeSamples(const std::vector<Vec3>& points, const std::vector<std::array<int, 3>>& offsets,
+                              std::vector<float>& out) const {
+    const std::size_t stencil = offsets.size();
+    out.resize(points.size() * stencil);
+    if (!impl_->grid) { std::fill(out.begin(), out.end(), 1e30f); return; }
+    const openvdb::math::Transform& xform = impl_->grid->transform();
+    const openvdb::math::MapBase::ConstPtr map = xform.baseMap();
+    if (!map->isType<openvdb::math::UniformScaleMap>() && !map->isType<openvdb::math::UniformScaleTranslateMap>()) {
+        // A rotated or sheared grid (read from a file): its axes are not the world's.
+        std::vector<Vec3> at(out.size());
+        for (std::size_t i = 0; i < points.size(); ++i)
+            for (std::size_t j = 0; j < stencil; ++j)
+                at[i * stencil + j] = points[i] + Vec3{double(offsets[j][0]), double(offsets[j][1]), double(offsets[j][2])} * impl_->voxel;
+        signedDistances(at, out);
+        return;
+    }
+    // The nodes the samples' trilinear stencils touch, relative to the point's own cell.
+    std::vector<Coord> nodes;
+    std::vector<std::array<std::uint32_t, 8>> cornerNode(stencil);
+    for (std::size_t j = 0; j < stencil; ++j)
+        for (int corner = 0; corner < 8; ++corner) {
+            const Coord c(offsets[j][0] + (corner & 1), offsets[j][1] + ((corner >> 1) & 1), offsets[j][2] + ((corner >> 2) & 1));
+            const auto found = std::find(nodes.begin(), nodes.end(), c);
+            cornerNode[j][std::size_t(corner)] = std::uint32_t(found - nodes.begin());
+            if (found == nodes.end()) nodes.push_back(c);
+        }
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, points.size(), 512), [&](const auto& r) {
+        const FloatGrid::ConstAccessor acc = impl_->grid->getConstAccessor();
+        std::vector<double> value(nodes.size());
+        for (std::size_t i = r.begin(); i != r.end(); ++i) {
+            const openvdb::Vec3d x = xform.worldToIndex(toVdb(points[i]));
+            const Coord base = Coord::floor(x);
+            const openvdb::Vec3d t = x - base.asVec3d();
+            for (std::size_t n = 0; n < nodes.size(); ++n) value[n] = acc.getValue(base + nodes[n]);
+            double weight[8];
+            for (int corner = 0; corner < 8; ++corner)
+                weight[corner] = ((corner & 1) ? t.x() : 1 - t.x()) * ((corner & 2) ? t.y() : 1 - t.y()) * ((corner & 4) ? t.z() : 1 - t.z());
+            for (std::size_t j = 0; j < stencil; ++j) {
+                double sum = 0;
+                for (int corner = 0; corner < 8; ++corner) sum += weight[corner] * value[cornerNode[j][std::size_t(corner)]];
+                out[i * stencil + j] = float(sum);
+            }
+        }
+    });
+}
+
+// Serial measure (grain size 0): the sum runs in tree order, so identical voxels give a
+// bit-identical volume (undo and project reload are checked that way).
 double LevelSet::volume() const {
     if (!impl_->grid) return 0.0;
     openvdb::tools::LevelSetMeasure<FloatGrid> measure(*impl_->grid);

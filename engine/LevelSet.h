@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <array>
 #include <vector>
 
 namespace flowsculpt {
@@ -59,6 +60,13 @@ public:
     void signedDistances(const std::vector<Vec3>& points, std::vector<float>& out) const;
     /// Batch unit normals (normalised central-difference gradients), threaded.
     void normals(const std::vector<Vec3>& points, std::vector<Vec3>& out) const;
+    /// Trilinear signed distances at points + voxelSize() * offset for every point and offset
+    /// (out[i * offsets.size() + j]), threaded: each point's nodes are read once, however many
+    /// of its samples share them (a 19-point second-difference stencil reads 56 nodes, not 152).
+    /// The same values as signedDistances() at those points, to rounding.
+    /// @param offsets whole voxel steps along the grid's axes
+    void latticeSamples(const std::vector<Vec3>& points, const std::vector<std::array<int, 3>>& offsets,
+                        std::vector<float>& out) const;
     bool inside(const Vec3& p) const { return signedDistance(p) < 0; }
 
     double volume() const;

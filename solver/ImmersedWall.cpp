@@ -106,7 +106,7 @@ double positiveBoxFraction(double value, const Vec3& slope, const Vec3& extents)
         int sign = 1;
         for (int i = 0; i < d; ++i)
             if (corner & (1 << i)) at -= kept[i], sign = -sign;
-        if (at > 0) sum += sign * std::pow(at, d);
+        if (at > 0) sum += sign * (d == 1 ? at : (d == 2 ? at * at : at * at * at));
     }
     double denominator = 1;
     for (int i = 0; i < d; ++i) denominator *= kept[i] * (i + 1);
@@ -149,27 +149,35 @@ std::vector<SurfacePatch> surfacePatches(const LevelSet& geometry, const std::ve
                                          const std::vector<Vec3>& normals, const std::vector<char>& immersed) {
     const double v = geometry.voxelSize(), saturated = 0.999 * geometry.halfWidth();
     // The centre, +-v along each axis, and +-v along two axes at once (the mixed terms).
-    std::vector<Vec3> offsets{Vec3{0, 0, 0}};
+    std::vector<std::array<int, 3>> offsets{{0, 0, 0}};
     for (int a = 0; a < 3; ++a) {
-        offsets.push_back(unitAxis(a) * v);
-        offsets.push_back(unitAxis(a) * -v);
+        std::array<int, 3> o{0, 0, 0};
+        o[std::size_t(a)] = 1;
+        offsets.push_back(o);
+        o[std::size_t(a)] = -1;
+        offsets.push_back(o);
     }
     for (int a = 0; a < 3; ++a)
         for (int b = a + 1; b < 3; ++b)
-            for (double sa : {1.0, -1.0})
-                for (double sb : {1.0, -1.0}) offsets.push_back((unitAxis(a) * sa + unitAxis(b) * sb) * v);
+            for (int sa : {1, -1})
+                for (int sb : {1, -1}) {
+                    std::array<int, 3> o{0, 0, 0};
+                    o[std::size_t(a)] = sa;
+                    o[std::size_t(b)] = sb;
+                    offsets.push_back(o);
+                }
     const std::size_t stencil = offsets.size();  // 19
     std::vector<SurfacePatch> out(centres.size());
-    std::vector<Vec3> points;
+    std::vector<Vec3> feet;
     std::vector<std::size_t> owner;
     for (std::size_t k = 0; k < centres.size(); ++k) {
         if (!immersed[k]) continue;
         out[k].foot = centres[k] - double(phi[k]) * normalized(normals[k]);
-        for (const Vec3& o : offsets) points.push_back(out[k].foot + o);
+        feet.push_back(out[k].foot);
         owner.push_back(k);
     }
     std::vector<float> d;
-    geometry.signedDistances(points, d);
+    geometry.latticeSamples(feet, offsets, d);
     for (std::size_t j = 0; j < owner.size(); ++j) {
         const float* f = d.data() + stencil * j;
         if (std::any_of(f, f + stencil, [&](float x) { return !(std::fabs(x) < saturated); })) continue;
@@ -197,6 +205,7 @@ struct WallFace {
     Vec3 surfaceNormal;  // the surface's at the cell centre, into the fluid
     SurfacePatch surface;  // at the cell's nearest surface point (in the mesh's frame)
     Vec3 centre;           // the face's
+    double cellDistance;   // the solid's signed distance at the cell centre
 };
 
 /// The fluid volume of each immersed wall cell: the fluid in its own box, plus its share of
@@ -231,10 +240,15 @@ void fluidVolumes(FvMesh& mesh, const std::vector<WallFace>& wallFaces, const st
         boxes.push_back({w.cell, centre, e, claimCounter.add(centre, lattice)});
     }
     const std::vector<int> claims = claimCounter.counts();
-    std::vector<Vec3> centres(boxes.size());
-    for (std::size_t q = 0; q < boxes.size(); ++q) centres[q] = boxes[q].centre;
-    std::vector<float> phi;
-    solidDistances(geometry, centres, periodicShifts, phi);
+    // The own boxes' centre distances are known; only the removed boxes are looked up.
+    const std::size_t ownBoxes = boxes.size() - wallFaces.size();
+    std::vector<Vec3> centres(wallFaces.size());
+    for (std::size_t q = ownBoxes; q < boxes.size(); ++q) centres[q - ownBoxes] = boxes[q].centre;
+    std::vector<float> removedPhi;
+    solidDistances(geometry, centres, periodicShifts, removedPhi);
+    std::vector<double> phi(boxes.size());
+    for (std::size_t q = 0; q < boxes.size(); ++q)
+        phi[q] = q < ownBoxes ? wallFaces[std::size_t(surfaceOf[std::size_t(boxes[q].cell)])].cellDistance : removedPhi[q - ownBoxes];
     if (mesh.fluidVolume.size() != std::size_t(mesh.cellCount)) mesh.fluidVolume = mesh.volume;
     std::vector<double> volume(surfaceOf.size(), 0.0);
     std::vector<double> share(boxes.size());
@@ -258,7 +272,7 @@ void fluidVolumes(FvMesh& mesh, const std::vector<WallFace>& wallFaces, const st
                     const Vec3 r{box.extents.x * ((i & 1) ? 0.25 : -0.25), box.extents.y * ((i & 2) ? 0.25 : -0.25),
                                  box.extents.z * ((i & 4) ? 0.25 : -0.25)};
                     const Vec3 Hr = times(H, r);
-                    fraction += positiveBoxFraction(double(phi[q]) + dot(g, r) + 0.5 * dot(r, Hr), g + Hr, box.extents * 0.5) / 8;
+                    fraction += positiveBoxFraction(phi[q] + dot(g, r) + 0.5 * dot(r, Hr), g + Hr, box.extents * 0.5) / 8;
                 }
             }
             share[q] = fraction * box.extents.x * box.extents.y * box.extents.z / (box.claim < 0 ? 1 : claims[std::size_t(box.claim)]);
@@ -327,6 +341,7 @@ void applyFaceApertures(FvMesh& mesh, int immersedPatch, const std::vector<WallF
         std::int32_t cell;   // the wall cell whose surface model applies
     };
     std::vector<Piece> pieces;
+    pieces.reserve(4 * wallFaces.size());  // about 3.3 per wall face on the demo
     // Strips keyed by their centre on a lattice of a tenth of the face: a removed cell's face
     // that several wall cells reach is shared between them, not counted twice.
     ClaimCounter stripCounter;
@@ -353,12 +368,19 @@ void applyFaceApertures(FvMesh& mesh, int immersedPatch, const std::vector<WallF
             addPiece(ref, at, db, dc, stripCounter.add(at, lattice));
         }
     };
-    for (std::size_t f = 0; f < mesh.internal.size(); ++f) {
-        const auto& face = mesh.internal[f];
-        const std::size_t P = std::size_t(face.owner), N = std::size_t(face.neighbour);
-        if (!isWallCell[P] && !isWallCell[N]) continue;
-        modelCell = isWallCell[P] ? face.owner : face.neighbour;
-        addFace(std::int64_t(f), face.area, face.centre, extents[P], extents[N], wallSides[P] & wallSides[N]);
+    // The internal faces of the wall cells, each once (from its owner where both are wall cells).
+    for (const WallFace& w : wallFaces) {
+        const std::size_t cell = std::size_t(w.cell);
+        if (surfaceOf[cell] != &w - wallFaces.data()) continue;  // the cell's other wall faces
+        for (std::int64_t k = mesh.cellFaceStart[cell]; k < mesh.cellFaceStart[cell + 1]; ++k) {
+            const std::int64_t f = mesh.cellFaces[std::size_t(k)];
+            if (f < 0) continue;
+            const auto& face = mesh.internal[std::size_t(f)];
+            const std::size_t P = std::size_t(face.owner), N = std::size_t(face.neighbour);
+            if (P != cell && isWallCell[P]) continue;
+            modelCell = isWallCell[P] ? face.owner : face.neighbour;
+            addFace(f, face.area, face.centre, extents[P], extents[N], wallSides[P] & wallSides[N]);
+        }
     }
     // The domain's own faces at a wall cell (an inlet the surface crosses) too, so that what
     // enters a cell's fluid column is what its internal faces pass on.
@@ -551,7 +573,7 @@ std::size_t applyImmersedWallDistances(FvMesh& mesh, const std::string& patch, c
         b.wallPoint = b.centre + n * beyond[k];
         SurfacePatch surface = surfaces[k];
         surface.foot -= nearest[k];  // back to the cell's own frame
-        wallFaces.push_back({b.owner, n, length(b.area), ns, surface, b.centre});
+        wallFaces.push_back({b.owner, n, length(b.area), ns, surface, b.centre, double(phi[k])});
         ++changed;
     }
     applyFaceApertures(mesh, p, wallFaces, geometry, periodicShifts);

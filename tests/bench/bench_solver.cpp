@@ -14,7 +14,9 @@
 //                                  against the reference and the 1996 bounds
 //                                  (CHANNEL_OFFSET=k: the channel at L - k, default 2;
 //                                  CYLINDER_SHIFTS=n: also with the cylinder moved by k/n of a
-//                                  finest cell, k < n, and the spread over the n positions).
+//                                  finest cell, k < n, and the spread over the n positions;
+//                                  CYLINDER_BUFFER=b cells of each level around it, default 24;
+//                                  CYLINDER_TOLERANCE=t on the residuals, default 1e-8).
 //   bench_solver                   all three.
 #include "engine/MeshIO.h"
 #include "engine/OctreeMesher.h"
@@ -306,9 +308,14 @@ void cylinder(const std::vector<int>& levels, int channelOffset) {
     };
     for (int level : levels) {
         const auto start = Clock::now();
-        const test::CylinderForces f = test::schaeferTurek(level, level - channelOffset);
-        std::printf("  levels %d (channel %d): %d cells, %s after %d iterations, %.1f s\n", level, level - channelOffset, f.cells,
-                    solver::statusName(f.status), f.iterations, since(start));
+        test::CylinderRun run;
+        run.levels = level;
+        run.channel = level - channelOffset;
+        if (const char* buffer = std::getenv("CYLINDER_BUFFER")) run.buffer = std::atoi(buffer);
+        if (const char* tolerance = std::getenv("CYLINDER_TOLERANCE")) run.tolerance = std::atof(tolerance);
+        const test::CylinderForces f = test::schaeferTurek(run);
+        std::printf("  levels %d (channel %d, buffer %d, tolerance %.0e): %d cells, %s after %d iterations, %.1f s\n", level,
+                    run.channel, run.buffer, run.tolerance, f.cells, solver::statusName(f.status), f.iterations, since(start));
         std::printf("    cD %.5f (%+.2f %%, %s; pressure %.5f, viscous %.5f; channel momentum balance %.5f), cL %.6f (%+.2f %%, %s), "
                     "(pressure %.6f, viscous %.6f), dp %.5f (%+.2f %%, %s)\n", f.cD, 100 * (f.cD / ref["cD"].reference - 1), mark("cD", f.cD), f.cDPressure, f.cDViscous, f.cDBalance, f.cL,
                     100 * (f.cL / ref["cL"].reference - 1), mark("cL", f.cL), f.cLPressure, f.cLViscous, f.dp, 100 * (f.dp / ref["dp"].reference - 1), mark("dp", f.dp));
@@ -319,7 +326,8 @@ void cylinder(const std::vector<int>& levels, int channelOffset) {
         double lo[3] = {f.cD, f.cL, f.dp}, hi[3] = {f.cD, f.cL, f.dp};
         for (int k = 1; k < shifts; ++k) {
             const double dx = 0.05 / (1 << level) * k / shifts;
-            const test::CylinderForces g = test::schaeferTurek(level, level - channelOffset, Vec3{dx, 0, 0});
+            run.offset = Vec3{dx, 0, 0};
+            const test::CylinderForces g = test::schaeferTurek(run);
             std::printf("    moved %.6f: cD %.5f, cL %.6f (pressure %.6f, viscous %.6f), dp %.5f (%s)\n", dx, g.cD, g.cL, g.cLPressure,
                         g.cLViscous, g.dp, solver::statusName(g.status));
             const double v[3] = {g.cD, g.cL, g.dp};

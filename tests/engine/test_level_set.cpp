@@ -90,6 +90,45 @@ TEST_CASE("sphere level set: volume within 1% at 64 voxels per diameter", "[leve
     CHECK(ls.activeVoxelCount() > 0);
 }
 
+TEST_CASE("lattice samples and batch normals agree with sampling point by point", "[levelset]") {
+    const double r = 0.3, h = 1.0 / 64;
+    const LevelSet ls = LevelSet::fromTool(sphereTool({-0.05, 0.02, -0.11}, r), h);
+    // Points about the surface on both sides of the origin (negative index coordinates too),
+    // one deep inside and one far outside (saturated samples).
+    std::vector<Vec3> points;
+    for (int i = 0; i < 40; ++i) {
+        const double t = 0.7 * i, s = 1.3 * i;
+        const Vec3 dir{std::cos(t) * std::sin(s), std::sin(t) * std::sin(s), std::cos(s)};
+        points.push_back(Vec3{-0.05, 0.02, -0.11} + dir * (r + h * (0.37 * (i % 5) - 0.8)));
+    }
+    points.push_back({-0.05, 0.02, -0.11});
+    points.push_back({2.0, 2.0, 2.0});
+    const std::vector<std::array<int, 3>> offsets{{0, 0, 0}, {1, 0, 0}, {-1, 0, 0}, {0, 2, 0}, {1, -1, 0}, {0, 1, -1}, {-2, 1, 1}};
+    std::vector<float> lattice;
+    ls.latticeSamples(points, offsets, lattice);
+    REQUIRE(lattice.size() == points.size() * offsets.size());
+    double worst = 0;
+    for (std::size_t i = 0; i < points.size(); ++i)
+        for (std::size_t j = 0; j < offsets.size(); ++j) {
+            const Vec3 at = points[i] + Vec3{double(offsets[j][0]), double(offsets[j][1]), double(offsets[j][2])} * h;
+            worst = std::max(worst, std::fabs(lattice[i * offsets.size() + j] - ls.signedDistance(at)));
+        }
+    CHECK(worst < 1e-5 * h);
+    CHECK_THAT(lattice[(points.size() - 2) * offsets.size()], test::Near(-ls.halfWidth(), 1e-6, 0));
+    CHECK_THAT(lattice[(points.size() - 1) * offsets.size()], test::Near(ls.halfWidth(), 1e-6, 0));
+    std::vector<Vec3> normals;
+    ls.normals(points, normals);
+    REQUIRE(normals.size() == points.size());
+    for (std::size_t i = 0; i + 2 < points.size(); ++i) {
+        const Vec3 g = normalized(ls.gradient(points[i]));
+        CHECK(length(normals[i] - g) < 1e-5);
+        CHECK(dot(normals[i], normalized(points[i] - Vec3{-0.05, 0.02, -0.11})) > 0.99);
+    }
+    std::vector<float> none;
+    LevelSet().latticeSamples(points, offsets, none);
+    CHECK(none.size() == lattice.size());
+}
+
 TEST_CASE("sphere from a triangle surface: winding-number sign, volume converges", "[levelset]") {
     const TriMesh sphere = icosphere(5, 0.5);
     double previousError = 1e9;

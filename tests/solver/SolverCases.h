@@ -155,12 +155,26 @@ struct CylinderForces {
     solver::SolverStatus status = solver::SolverStatus::Running;
 };
 
+/// A grid and run of the Schäfer–Turek case.
+struct CylinderRun {
+    int levels = 5;   ///< refinement at the cylinder
+    int channel = 3;  ///< refinement everywhere
+    int buffer = 24;  ///< cells of each level kept around the cylinder before the next coarser one
+    /// Moves the cylinder (and the Δp points) off its place by a fraction of a cell, to see how
+    /// much the results depend on where the cells happen to cut the surface.
+    Vec3 offset{0, 0, 0};
+    /// On the normalised residuals. The lift converges last: at 1e-6 the level-5 lift was
+    /// still 2.7 % from its converged value (1e-8 and 1e-10 agree to 1e-4 of it), while the
+    /// drag and Δp had their six digits.
+    double tolerance = 1e-8;
+};
+
 /// Schäfer & Turek (1996) 2D-1 (Re = 20) as a planar slab: channel 2.2 x 0.41, cylinder of
 /// D = 0.1 at (0.2, 0.2) as an immersed level-set wall, refined to `levels` at the cylinder, to
 /// `levels - 1` in a box around it and its near wake, and to `channel` everywhere.
-/// @param offset moves the cylinder (and the Δp points) off its place by a fraction of a cell,
-///        to see how much the results depend on where the cells happen to cut the surface
-inline CylinderForces schaeferTurek(int levels, int channel, const Vec3& offset = {}) {
+inline CylinderForces schaeferTurek(const CylinderRun& run) {
+    const int levels = run.levels, channel = run.channel;
+    const Vec3& offset = run.offset;
     using namespace solver;
     const double H = 0.41, dz = 0.05, D = 0.1, Um = 0.3, Ubar = 0.2;
     Tool cyl;
@@ -180,7 +194,7 @@ inline CylinderForces schaeferTurek(int levels, int channel, const Vec3& offset 
     // 24 cells of each level around the cylinder: with 3 the level changes sat inside the
     // boundary layer and the drag stayed 0.24-0.28 % low at levels 4 and 5 (at level 5:
     // 6 cells 0.26 % low, 12: 0.16 %, 24: 0.08 %, 48: 0.05 %).
-    s.buffer = 24;
+    s.buffer = run.buffer;
     s.planarAxis = 2;
     s.patchNames = {"inlet", "outlet", "bottom", "top", "front", "back"};
     s.patchTypes = {"patch", "patch", "wall", "wall", "symmetry", "symmetry"};
@@ -191,7 +205,7 @@ inline CylinderForces schaeferTurek(int levels, int channel, const Vec3& offset 
     FlowSettings fs;
     fs.viscosity = 1e-3;
     fs.maxIterations = 4000;
-    fs.tolerance = 1e-6;
+    fs.tolerance = run.tolerance;
     fs.relaxVelocity = 0.9;
     BoundaryCondition in;
     in.type = BoundaryType::VelocityInlet;
