@@ -319,6 +319,8 @@ void cylinder(const std::vector<int>& levels, int channelOffset) {
         std::printf("    cD %.5f (%+.2f %%, %s; pressure %.5f, viscous %.5f; channel momentum balance %.5f), cL %.6f (%+.2f %%, %s), "
                     "(pressure %.6f, viscous %.6f), dp %.5f (%+.2f %%, %s)\n", f.cD, 100 * (f.cD / ref["cD"].reference - 1), mark("cD", f.cD), f.cDPressure, f.cDViscous, f.cDBalance, f.cL,
                     100 * (f.cL / ref["cL"].reference - 1), mark("cL", f.cL), f.cLPressure, f.cLViscous, f.dp, 100 * (f.dp / ref["dp"].reference - 1), mark("dp", f.dp));
+        std::printf("    through a box around the cylinder: cD %.5f (%+.2f %%), cL %.6f (%+.2f %%)\n", f.cDBox,
+                    100 * (f.cDBox / ref["cD"].reference - 1), f.cLBox, 100 * (f.cLBox / ref["cL"].reference - 1));
         // The same flow with the cylinder moved downstream by fractions of a finest cell: how
         // much of each figure is where the cells happen to cut the surface.
         const int shifts = std::getenv("CYLINDER_SHIFTS") ? std::atoi(std::getenv("CYLINDER_SHIFTS")) : 0;

@@ -150,6 +150,7 @@ struct CylinderForces {
     double cDPressure = 0, cDViscous = 0;  ///< the drag's two parts
     double cLPressure = 0, cLViscous = 0;  ///< the lift's two parts
     double cDBalance = 0;                  ///< the drag from the channel's momentum balance
+    double cDBox = 0, cLBox = 0;           ///< from the fluxes through a box around the cylinder
     std::int32_t cells = 0;
     int iterations = 0;
     solver::SolverStatus status = solver::SolverStatus::Running;
@@ -269,6 +270,29 @@ inline CylinderForces schaeferTurek(const CylinderRun& run) {
             momentum += u.x * dot(u, bf.area);
         }
     out.cDBalance = (-pressure - walls - momentum) / q;
+    {
+        // The force from the flow through a box around the cylinder and its near wake
+        // (momentum, pressure and the viscous flux's orthogonal part through the box's faces,
+        // linearly interpolated): it does not look at the cut cells, so where it agrees with
+        // the wall force an error is the flow's, not the force evaluation's.
+        const double x0 = centre.x - 0.08, x1 = centre.x + 0.2, y0 = centre.y - 0.08, y1 = centre.y + 0.08;
+        auto inside = [&](const Vec3& c) { return c.x > x0 && c.x < x1 && c.y > y0 && c.y < y1; };
+        const auto& U = solver.velocity();
+        Vec3 box{0, 0, 0};
+        for (const auto& f : m.internal) {
+            const bool io = inside(m.centre[std::size_t(f.owner)]), in2 = inside(m.centre[std::size_t(f.neighbour)]);
+            if (io == in2) continue;
+            const double sign = io ? 1.0 : -1.0;  // outward
+            const Vec3 A = f.area * sign;
+            const Vec3 uo = U[std::size_t(f.owner)], un = U[std::size_t(f.neighbour)];
+            const Vec3 uf = uo * f.weight + un * (1 - f.weight);
+            const double pf = f.weight * p[std::size_t(f.owner)] + (1 - f.weight) * p[std::size_t(f.neighbour)];
+            const Vec3 du = io ? (un - uo) : (uo - un);  // outside minus inside
+            box += uf * dot(uf, A) + pf * A - 1e-3 * f.coefficient * du;
+        }
+        out.cDBox = -box.x / q;
+        out.cLBox = -box.y / q;
+    }
     out.cD = F.x / q;
     out.cL = F.y / q;
     out.dp = wallPressure(centre.x - D / 2, centre.y) - wallPressure(centre.x + D / 2, centre.y);

@@ -347,6 +347,12 @@ TEST_CASE("Schäfer–Turek 2D-1 (Re = 20): drag, lift and pressure drop on the 
     // differ by the least-squares gradient's small non-conservation at level changes).
     INFO("cD from the channel's momentum balance " << f.cDBalance);
     CHECK_THAT(f.cD, test::NearRel(f.cDBalance, 0.003));
+    // And with the flow through a box around the cylinder, which does not look at the cut
+    // cells (level 5: cD 5.5777 and cL 0.00999 against the walls' 5.5751 and 0.01034): the
+    // lift's error is the flow's, not the wall force's.
+    INFO("through a box around the cylinder: cD " << f.cDBox << ", cL " << f.cLBox);
+    CHECK_THAT(f.cD, test::NearRel(f.cDBox, 0.002));
+    CHECK_THAT(f.cL, test::NearRel(f.cLBox, 0.06));
 }
 
 TEST_CASE("cylinder drag on three successive refinements", "[solver][cylinder][order]") {
