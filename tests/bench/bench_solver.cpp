@@ -298,10 +298,10 @@ void cylinder(const std::vector<int>& levels, int channelOffset) {
     struct Quantity { double lower = 0, upper = 0, reference = 0; };
     std::map<std::string, Quantity> ref;
     for (const auto& row : test::readCsvRows(std::string(FLOWSCULPT_SOURCE_DIR) + "/tests/data/validation/schaefer_turek_1996_cylinder_2d.csv"))
-        if (row[0] == "2D-1" && row.size() > 4 && !row[4].empty()) ref[row[1]] = {std::stod(row[2]), std::stod(row[3]), std::stod(row[4])};
-    std::printf("Schäfer–Turek 2D-1 (Re = 20), %d threads; reference cD %.4f [%.2f, %.2f], cL %.5f [%.4f, %.4f], dp %.5f [%.4f, %.4f]\n",
+        if (row[0] == "2D-1" && row.size() > 4) ref[row[1]] = {std::stod(row[2]), std::stod(row[3]), row[4].empty() ? 0.0 : std::stod(row[4])};
+    std::printf("Schäfer–Turek 2D-1 (Re = 20), %d threads; reference cD %.4f [%.2f, %.2f], cL %.5f [%.4f, %.4f], dp %.5f [%.4f, %.4f], La [%.4f, %.4f]\n",
                 tbb::info::default_concurrency(), ref["cD"].reference, ref["cD"].lower, ref["cD"].upper, ref["cL"].reference,
-                ref["cL"].lower, ref["cL"].upper, ref["dp"].reference, ref["dp"].lower, ref["dp"].upper);
+                ref["cL"].lower, ref["cL"].upper, ref["dp"].reference, ref["dp"].lower, ref["dp"].upper, ref["La"].lower, ref["La"].upper);
     auto mark = [&](const char* name, double v) {
         const Quantity& q = ref[name];
         return v >= q.lower && v <= q.upper ? "in" : "out";
@@ -319,8 +319,9 @@ void cylinder(const std::vector<int>& levels, int channelOffset) {
         std::printf("    cD %.5f (%+.2f %%, %s; pressure %.5f, viscous %.5f; channel momentum balance %.5f), cL %.6f (%+.2f %%, %s), "
                     "(pressure %.6f, viscous %.6f), dp %.5f (%+.2f %%, %s)\n", f.cD, 100 * (f.cD / ref["cD"].reference - 1), mark("cD", f.cD), f.cDPressure, f.cDViscous, f.cDBalance, f.cL,
                     100 * (f.cL / ref["cL"].reference - 1), mark("cL", f.cL), f.cLPressure, f.cLViscous, f.dp, 100 * (f.dp / ref["dp"].reference - 1), mark("dp", f.dp));
-        std::printf("    through a box around the cylinder: cD %.5f (%+.2f %%), cL %.6f (%+.2f %%)\n", f.cDBox,
-                    100 * (f.cDBox / ref["cD"].reference - 1), f.cLBox, 100 * (f.cLBox / ref["cL"].reference - 1));
+        std::printf("    through a box around the cylinder: cD %.5f (%+.2f %%), cL %.6f (%+.2f %%); recirculation length %.5f (%s)\n",
+                    f.cDBox, 100 * (f.cDBox / ref["cD"].reference - 1), f.cLBox, 100 * (f.cLBox / ref["cL"].reference - 1),
+                    f.recirculation, f.recirculation >= ref["La"].lower && f.recirculation <= ref["La"].upper ? "in" : "out");
         // The same flow with the cylinder moved downstream by fractions of a finest cell: how
         // much of each figure is where the cells happen to cut the surface.
         const int shifts = std::getenv("CYLINDER_SHIFTS") ? std::atoi(std::getenv("CYLINDER_SHIFTS")) : 0;

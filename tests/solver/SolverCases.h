@@ -151,6 +151,7 @@ struct CylinderForces {
     double cLPressure = 0, cLViscous = 0;  ///< the lift's two parts
     double cDBalance = 0;                  ///< the drag from the channel's momentum balance
     double cDBox = 0, cLBox = 0;           ///< from the fluxes through a box around the cylinder
+    double recirculation = 0;              ///< La: from the rear point to where the wake's backflow ends
     std::int32_t cells = 0;
     int iterations = 0;
     solver::SolverStatus status = solver::SolverStatus::Running;
@@ -292,6 +293,25 @@ inline CylinderForces schaeferTurek(const CylinderRun& run) {
         }
         out.cDBox = -box.x / q;
         out.cLBox = -box.y / q;
+    }
+    {
+        // The recirculation length: where the streamwise velocity turns positive again on the
+        // line y = centre.y behind the cylinder (the cells that line crosses, their centre
+        // values interpolated linearly in x), less the rear point.
+        std::vector<std::pair<double, double>> line;  // (x, u)
+        for (std::int32_t c = 0; c < m.cellCount; ++c) {
+            const Vec3& x = m.centre[std::size_t(c)];
+            if (x.x <= centre.x + D / 2 || x.x > centre.x + 4 * D) continue;
+            // The cells are 0.05 x H/8 halved `level` times: their height from their area.
+            const double h = std::sqrt(m.volume[std::size_t(c)] / dz * (H / 8) / 0.05);
+            if (x.y - 0.5 * h <= centre.y && centre.y < x.y + 0.5 * h) line.push_back({x.x, solver.velocity()[std::size_t(c)].x});
+        }
+        std::sort(line.begin(), line.end());
+        for (std::size_t k = 1; k < line.size(); ++k)
+            if (line[k - 1].second < 0 && line[k].second >= 0) {
+                const double t = line[k - 1].second / (line[k - 1].second - line[k].second);
+                out.recirculation = line[k - 1].first + t * (line[k].first - line[k - 1].first) - (centre.x + D / 2);
+            }
     }
     out.cD = F.x / q;
     out.cL = F.y / q;

@@ -323,9 +323,11 @@ TEST_CASE("lid-driven cavity, Re = 100 and 400, against Ghia et al. (1982) on 12
 }
 
 TEST_CASE("Schäfer–Turek 2D-1 (Re = 20): drag, lift and pressure drop on the CI grid", "[solver][cylinder]") {
-    double cD = 0, cL = 0, dp = 0;
+    double cD = 0, cL = 0, dp = 0, recirculation = 0;
     for (const auto& row : test::readCsvRows(kValidation + "schaefer_turek_1996_cylinder_2d.csv")) {
         if (row[0] != "2D-1") continue;
+        // No refined value for the recirculation length: the middle of the 1996 bounds.
+        if (row[1] == "La") recirculation = 0.5 * (std::stod(row[2]) + std::stod(row[3]));
         if (row[1] == "cD") cD = std::stod(row[4]);
         if (row[1] == "cL") cL = std::stod(row[4]);
         if (row[1] == "dp") dp = std::stod(row[4]);
@@ -342,6 +344,9 @@ TEST_CASE("Schäfer–Turek 2D-1 (Re = 20): drag, lift and pressure drop on the 
     // sub-cell positions of the cylinder it spreads from -2.6 % to +6.0 %. Checked at what it
     // does, 3 %, until the cut cells' lift noise is fixed (issue 5 stays open for it).
     CHECK_THAT(f.cL, test::NearRel(cL, 0.03));
+    INFO("recirculation length " << f.recirculation << " (bounds' middle " << recirculation << ")");
+    REQUIRE(recirculation > 0);
+    CHECK_THAT(f.recirculation, test::NearRel(recirculation, 0.02));
     // The wall force is what the momentum equations of the wall cells leave to the walls, so
     // it must match what the channel's momentum balance leaves for the cylinder (the two
     // differ by the least-squares gradient's small non-conservation at level changes).
