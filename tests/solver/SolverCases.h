@@ -206,7 +206,7 @@ inline CylinderForces schaeferTurek(const CylinderRun& run) {
     if (applyImmersedWallDistances(mesh, "wall", geometry) == 0) throw std::runtime_error("schaeferTurek: no immersed wall faces");
     FlowSettings fs;
     fs.viscosity = 1e-3;
-    fs.maxIterations = 4000;
+    fs.maxIterations = 12000;  // level 6 takes 2,400 at 1e-8
     fs.tolerance = run.tolerance;
     fs.relaxVelocity = 0.9;
     BoundaryCondition in;
