@@ -129,6 +129,33 @@ TEST_CASE("lattice samples and batch normals agree with sampling point by point"
     CHECK(none.size() == lattice.size());
 }
 
+TEST_CASE("lattice samples on a rotated grid step along the world's axes", "[levelset][io]") {
+    // The grid's index axes are turned against the world's: the samples fall back to point
+    // sampling at p + voxel * offset in world coordinates.
+    const LevelSet ls = LevelSet::readVdb(std::string(FLOWSCULPT_SOURCE_DIR) + "/tests/data/levelset/rotated_sphere.vdb");
+    const Vec3 centre{0.1, -0.2, 0.3};
+    const double r = 0.5, h = ls.voxelSize();
+    REQUIRE_THAT(h, test::Near(0.1, 1e-7, 0));  // written as a float
+    std::vector<Vec3> points;
+    for (int i = 0; i < 12; ++i) {
+        const double t = 0.9 * i, s = 0.4 + 0.2 * i;
+        points.push_back(centre + Vec3{std::cos(t) * std::sin(s), std::sin(t) * std::sin(s), std::cos(s)} * (r + 0.3 * h));
+    }
+    for (const Vec3& p : points) CHECK_THAT(ls.signedDistance(p), test::Near(0.3 * h, 0.1 * h, 0));  // the file is the sphere
+    const std::vector<std::array<int, 3>> offsets{{0, 0, 0}, {1, 0, 0}, {0, -1, 0}, {1, 1, 0}, {0, 0, 2}};
+    std::vector<float> lattice;
+    ls.latticeSamples(points, offsets, lattice);
+    REQUIRE(lattice.size() == points.size() * offsets.size());
+    for (std::size_t i = 0; i < points.size(); ++i)
+        for (std::size_t j = 0; j < offsets.size(); ++j) {
+            const Vec3 at = points[i] + Vec3{double(offsets[j][0]), double(offsets[j][1]), double(offsets[j][2])} * h;
+            CHECK_THAT(lattice[i * offsets.size() + j], test::Near(ls.signedDistance(at), 1e-6 * h, 0));
+        }
+    std::vector<Vec3> normals;
+    ls.normals(points, normals);
+    for (std::size_t i = 0; i < points.size(); ++i) CHECK(dot(normals[i], normalized(points[i] - centre)) > 0.99);
+}
+
 TEST_CASE("sphere from a triangle surface: winding-number sign, volume converges", "[levelset]") {
     const TriMesh sphere = icosphere(5, 0.5);
     double previousError = 1e9;
