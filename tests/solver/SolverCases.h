@@ -289,7 +289,7 @@ inline CylinderForces schaeferTurek(const CylinderRun& run) {
             const Vec3 uf = uo * f.weight + un * (1 - f.weight);
             const double pf = f.weight * p[std::size_t(f.owner)] + (1 - f.weight) * p[std::size_t(f.neighbour)];
             const Vec3 du = io ? (un - uo) : (uo - un);  // outside minus inside
-            box += uf * dot(uf, A) + pf * A - 1e-3 * f.coefficient * du;
+            box += uf * dot(uf, A) + pf * A - fs.viscosity * f.coefficient * du;
         }
         out.cDBox = -box.x / q;
         out.cLBox = -box.y / q;
