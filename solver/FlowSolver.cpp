@@ -579,8 +579,7 @@ SolverStatus FlowSolver::solve(const std::function<bool(int, const Residuals&)>&
     return status_;
 }
 
-std::vector<PatchFlow> FlowSolver::patchFlows() const {
-    std::vector<PatchFlow> out;
+std::vector<WallFaceForce> FlowSolver::wallFaceForces() const {
     const double rho = settings_.density, nu = settings_.viscosity;
     // The pressure force on a wall is what the momentum equation has the wall exert on each
     // wall cell (wallPressureForce), shared among the cell's wall faces by area. Summing the
@@ -594,13 +593,34 @@ std::vector<PatchFlow> FlowSolver::patchFlows() const {
     std::vector<Vec3> cellWallForce(std::size_t(mesh_.cellCount), Vec3{0, 0, 0});
     for (std::size_t c = 0; c < wallArea.size(); ++c)
         if (wallArea[c] > 0) cellWallForce[c] = wallPressureForce(c);
+    std::vector<WallFaceForce> out;
+    for (std::size_t b = 0; b < mesh_.boundary.size(); ++b) {
+        if (boundaryType_[b] != BoundaryType::Wall) continue;
+        const auto& bf = mesh_.boundary[b];
+        const std::size_t P = std::size_t(bf.owner);
+        WallFaceForce w;
+        w.face = std::int32_t(b);
+        w.pressure = rho * (length(bf.area) / wallArea[P]) * cellWallForce[P];
+        // Shear: the tangential slip over the wall distance, less the profile's curvature.
+        const Vec3 du = tangential(U_[P] - boundaryValue_[b], bf.wallNormal);
+        w.viscous = rho * (nu * bf.shearArea / std::max(bf.distance, 1e-30) * du - wallShearCurvature(bf, gradP_[P]));
+        out.push_back(w);
+    }
+    return out;
+}
+
+std::vector<PatchFlow> FlowSolver::patchFlows() const {
+    std::vector<PatchFlow> out;
+    const double rho = settings_.density;
+    std::vector<std::int32_t> wallIndex(mesh_.boundary.size(), -1);
+    const std::vector<WallFaceForce> walls = wallFaceForces();
+    for (std::size_t k = 0; k < walls.size(); ++k) wallIndex[std::size_t(walls[k].face)] = std::int32_t(k);
     for (const auto& patch : mesh_.patches) {
         PatchFlow pf;
         pf.name = patch.name;
         double pA = 0;
         for (std::int32_t b : patch.faces) {
             const auto& bf = mesh_.boundary[std::size_t(b)];
-            const std::size_t P = std::size_t(bf.owner);
             const double area = length(bf.area);
             pf.massFlow += rho * bflux_[std::size_t(b)];
             // Face pressure: prescribed at outlets, else extrapolated from the cell (at walls to
@@ -608,11 +628,10 @@ std::vector<PatchFlow> FlowSolver::patchFlows() const {
             const double pb = boundaryPressureValue(std::size_t(b));
             pA += pb * area;
             pf.area += area;
-            if (boundaryType_[std::size_t(b)] == BoundaryType::Wall) {
-                pf.pressureForce += rho * (area / wallArea[P]) * cellWallForce[P];
-                // Shear: the tangential slip over the wall distance, less the profile's curvature.
-                const Vec3 du = tangential(U_[P] - boundaryValue_[std::size_t(b)], bf.wallNormal);
-                pf.viscousForce += rho * (nu * bf.shearArea / std::max(bf.distance, 1e-30) * du - wallShearCurvature(bf, gradP_[P]));
+            if (wallIndex[std::size_t(b)] >= 0) {
+                const WallFaceForce& w = walls[std::size_t(wallIndex[std::size_t(b)])];
+                pf.pressureForce += w.pressure;
+                pf.viscousForce += w.viscous;
             } else {
                 pf.pressureForce += rho * pb * bf.area;
             }

@@ -54,6 +54,12 @@ struct PatchFlow {
     double area = 0;
 };
 
+/// The force the fluid exerts on one wall face (N): pressure and viscous parts.
+struct WallFaceForce {
+    std::int32_t face = -1;  ///< index into FvMesh::boundary
+    Vec3 pressure, viscous;
+};
+
 enum class SolverStatus { Running, Converged, MaxIterations, Diverged };
 /// "running", "converged", "max_iterations" or "diverged" (the report's words).
 const char* statusName(SolverStatus s);
@@ -97,6 +103,8 @@ public:
     const SolverProfile& profile() const { return profile_; }
 
     std::vector<PatchFlow> patchFlows() const;
+    /// The force on every wall face, in boundary-face order (patchFlows sums them per patch).
+    std::vector<WallFaceForce> wallFaceForces() const;
     /// Forces on all patches of wall type whose name is `patch` (pressure + viscous), N.
     Vec3 force(const std::string& patch) const;
 

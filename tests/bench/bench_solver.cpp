@@ -16,7 +16,8 @@
 //                                  CYLINDER_SHIFTS=n: also with the cylinder moved by k/n of a
 //                                  finest cell, k < n, and the spread over the n positions;
 //                                  CYLINDER_BUFFER=b cells of each level around it, default 24;
-//                                  CYLINDER_TOLERANCE=t on the residuals, default 1e-8).
+//                                  CYLINDER_TOLERANCE=t on the residuals, default 1e-8;
+//                                  CYLINDER_PROFILE=1: the lift by sector of the surface).
 //   bench_solver                   all three.
 #include "engine/MeshIO.h"
 #include "engine/OctreeMesher.h"
@@ -322,6 +323,24 @@ void cylinder(const std::vector<int>& levels, int channelOffset) {
         std::printf("    through a box around the cylinder: cD %.5f (%+.2f %%), cL %.6f (%+.2f %%); recirculation length %.5f (%s)\n",
                     f.cDBox, 100 * (f.cDBox / ref["cD"].reference - 1), f.cLBox, 100 * (f.cLBox / ref["cL"].reference - 1),
                     f.recirculation, f.recirculation >= ref["La"].lower && f.recirculation <= ref["La"].upper ? "in" : "out");
+        // CYLINDER_PROFILE: where around the surface the lift comes from (30-degree sectors),
+        // and how much of it the wall cells whose centre lies within a quarter cell of the
+        // surface carry.
+        auto profile = [](const test::CylinderForces& g) {
+            if (!std::getenv("CYLINDER_PROFILE")) return;
+            double sector[12][2] = {}, near[2] = {};
+            int nearFaces = 0;
+            for (const auto& w : g.wall) {
+                const int k = std::clamp(int((w.angle + 180) / 30), 0, 11);
+                sector[k][0] += w.pressure.y;
+                sector[k][1] += w.viscous.y;
+                if (w.distance < 0.25) near[0] += w.pressure.y, near[1] += w.viscous.y, ++nearFaces;
+            }
+            std::printf("      lift by sector (from -180 degrees, pressure/viscous):");
+            for (int k = 0; k < 12; ++k) std::printf(" %+.5f/%+.5f", sector[k][0], sector[k][1]);
+            std::printf("\n      cells within h/4 of the surface: %d of %zu faces, lift %+.6f/%+.6f\n", nearFaces, g.wall.size(), near[0], near[1]);
+        };
+        profile(f);
         // The same flow with the cylinder moved downstream by fractions of a finest cell: how
         // much of each figure is where the cells happen to cut the surface.
         const int shifts = std::getenv("CYLINDER_SHIFTS") ? std::atoi(std::getenv("CYLINDER_SHIFTS")) : 0;
@@ -331,8 +350,9 @@ void cylinder(const std::vector<int>& levels, int channelOffset) {
             const double dx = 0.05 / (1 << level) * k / shifts;
             run.offset = Vec3{dx, 0, 0};
             const test::CylinderForces g = test::schaeferTurek(run);
-            std::printf("    moved %.6f: cD %.5f, cL %.6f (pressure %.6f, viscous %.6f), dp %.5f (%s)\n", dx, g.cD, g.cL, g.cLPressure,
-                        g.cLViscous, g.dp, solver::statusName(g.status));
+            std::printf("    moved %.6f: cD %.5f, cL %.6f (pressure %.6f, viscous %.6f), dp %.5f (%s); box cD %.5f, cL %.6f\n", dx, g.cD,
+                        g.cL, g.cLPressure, g.cLViscous, g.dp, solver::statusName(g.status), g.cDBox, g.cLBox);
+            profile(g);
             const double v[3] = {g.cD, g.cL, g.dp};
             for (int i = 0; i < 3; ++i) lo[i] = std::min(lo[i], v[i]), hi[i] = std::max(hi[i], v[i]);
         }

@@ -152,6 +152,14 @@ struct CylinderForces {
     double cDBalance = 0;                  ///< the drag from the channel's momentum balance
     double cDBox = 0, cLBox = 0;           ///< from the fluxes through a box around the cylinder
     double recirculation = 0;              ///< La: from the rear point to where the wake's backflow ends
+    /// Per immersed wall face: where it is, how far its cell centre lies from the surface, and
+    /// its force (pressure and viscous) in units of the reference force (as cD, cL).
+    struct WallSample {
+        double angle = 0;    ///< of the face's wall point about the cylinder axis, degrees from +x
+        double distance = 0; ///< cell centre to surface, in finest cells
+        Vec3 pressure, viscous;
+    };
+    std::vector<WallSample> wall;
     std::int32_t cells = 0;
     int iterations = 0;
     solver::SolverStatus status = solver::SolverStatus::Running;
@@ -312,6 +320,19 @@ inline CylinderForces schaeferTurek(const CylinderRun& run) {
                 const double t = line[k - 1].second / (line[k - 1].second - line[k].second);
                 out.recirculation = line[k - 1].first + t * (line[k].first - line[k - 1].first) - (centre.x + D / 2);
             }
+    }
+    {
+        const int immersed = m.findPatch("wall");
+        for (const WallFaceForce& w : solver.wallFaceForces()) {
+            const auto& bf = m.boundary[std::size_t(w.face)];
+            if (bf.patch != immersed) continue;
+            CylinderForces::WallSample sample;
+            sample.angle = std::atan2(bf.wallPoint.y - centre.y, bf.wallPoint.x - centre.x) * 180 / 3.14159265358979323846;
+            sample.distance = bf.distance / finest;
+            sample.pressure = w.pressure / q;
+            sample.viscous = w.viscous / q;
+            out.wall.push_back(sample);
+        }
     }
     out.cD = F.x / q;
     out.cL = F.y / q;
