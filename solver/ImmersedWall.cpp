@@ -301,9 +301,9 @@ void fluidVolumes(FvMesh& mesh, const std::vector<WallFace>& wallFaces, const st
 void applyFaceApertures(FvMesh& mesh, int immersedPatch, const std::vector<WallFace>& wallFaces, const LevelSet& geometry,
                         const std::vector<Vec3>& periodicShifts) {
     const std::size_t nc = std::size_t(mesh.cellCount);
-    std::vector<char> isWallCell(nc, 0);
     std::vector<unsigned char> wallSides(nc, 0);  // bit 2a: a full wall face on the +a side, 2a + 1: on the -a side
-    std::vector<std::int32_t> surfaceOf(nc, -1);  // a wall face of the cell: its surface normal and patch
+    std::vector<std::int32_t> surfaceOf(nc, -1);  // a wall face of the cell (its surface patch); -1: not a wall cell
+    auto isWallCell = [&](std::size_t c) { return surfaceOf[c] >= 0; };
     // Extents of the wall cells and their neighbours (the cells of the faces looked at).
     std::vector<Vec3> extents(nc, Vec3{0, 0, 0});
     std::vector<char> needExtents(nc, 0);
@@ -324,7 +324,6 @@ void applyFaceApertures(FvMesh& mesh, int immersedPatch, const std::vector<WallF
     });
     for (const WallFace& w : wallFaces) {
         const std::size_t P = std::size_t(w.cell);
-        isWallCell[P] = 1;
         surfaceOf[P] = std::int32_t(&w - wallFaces.data());
         const Vec3& e = extents[P];
         for (int a = 0; a < 3; ++a)
@@ -377,8 +376,8 @@ void applyFaceApertures(FvMesh& mesh, int immersedPatch, const std::vector<WallF
             if (f < 0) continue;
             const auto& face = mesh.internal[std::size_t(f)];
             const std::size_t P = std::size_t(face.owner), N = std::size_t(face.neighbour);
-            if (P != cell && isWallCell[P]) continue;
-            modelCell = isWallCell[P] ? face.owner : face.neighbour;
+            if (P != cell && isWallCell(P)) continue;
+            modelCell = isWallCell(P) ? face.owner : face.neighbour;
             addFace(f, face.area, face.centre, extents[P], extents[N], wallSides[P] & wallSides[N]);
         }
     }
@@ -387,7 +386,7 @@ void applyFaceApertures(FvMesh& mesh, int immersedPatch, const std::vector<WallF
     for (std::size_t k = 0; k < mesh.boundary.size(); ++k) {
         const auto& bf = mesh.boundary[k];
         const std::size_t P = std::size_t(bf.owner);
-        if (bf.patch == immersedPatch || !isWallCell[P]) continue;
+        if (bf.patch == immersedPatch || !isWallCell(P)) continue;
         const Vec3& e = extents[P];
         modelCell = bf.owner;
         addFace(~std::int64_t(k), bf.area, bf.centre, e, e, wallSides[P]);

@@ -197,7 +197,7 @@ struct PipeResult {
 struct ImmersedPipeMesh {
     FvMesh mesh;
     Vec3 axis;
-    double length, h;
+    double radius, length, h;
 };
 
 ImmersedPipeMesh immersedPipeMesh(int n) {
@@ -226,17 +226,16 @@ ImmersedPipeMesh immersedPipeMesh(int n) {
     geometry.apply(pipe);
     FvMesh mesh = buildFvMesh(fluidRegion(buildOctreeMesh(geometry, s)));
     REQUIRE(applyImmersedWallDistances(mesh, "wall", geometry) > 0);
-    return {std::move(mesh), pipe.center, nz * h, h};
+    return {std::move(mesh), pipe.center, pipe.radius, nz * h, h};
 }
 
 /// Hagen–Poiseuille flow in the immersed round pipe: u = 2 U (1 - r²/R²),
 /// dp/dz = -8 nu U / R², wall shear 4 nu U / R.
 PipeResult immersedPipe(int n) {
-    const double R = 0.5, L = 2.0, Ubar = 1.0, nu = 0.1;  // Re = 10
+    const double L = 2.0, Ubar = 1.0, nu = 0.1;  // Re = 10
     ImmersedPipeMesh pipeMesh = immersedPipeMesh(n);
     FvMesh& mesh = pipeMesh.mesh;
-    const double h = pipeMesh.h;
-    const int nz = int(std::lround(pipeMesh.length / h));
+    const double R = pipeMesh.radius;
     const Vec3 axis = pipeMesh.axis;
     auto exact = [&](const Vec3& p) {
         const double r2 = (p.x - axis.x) * (p.x - axis.x) + (p.y - axis.y) * (p.y - axis.y);
@@ -250,7 +249,7 @@ PipeResult immersedPipe(int n) {
     const DevelopedFlow flow = middleThird(solver, 2, L, exact);
     const double exactSlope = -8 * nu * Ubar / (R * R);
     // The wall force over the whole length against the shear of the profile (no entrance length).
-    const double shear = solver.force("wall").z / (2 * M_PI * R * nz * h);
+    const double shear = solver.force("wall").z / (2 * M_PI * R * pipeMesh.length);
     return {flow.velocityError, std::fabs(flow.pressureSlope / exactSlope - 1), std::fabs(shear / (4 * nu * Ubar / R) - 1)};
 }
 
@@ -267,7 +266,7 @@ TEST_CASE("immersed wall geometry: a round pipe's fluid volume and cross-section
         const ImmersedPipeMesh pipe = immersedPipeMesh(n);
         const FvMesh& m = pipe.mesh;
         REQUIRE(m.fluidVolume.size() == std::size_t(m.cellCount));
-        const double exactArea = M_PI * 0.25;
+        const double exactArea = M_PI * pipe.radius * pipe.radius;
         double volume = 0, section = 0;
         for (double v : m.fluidVolume) volume += v;
         const double middle = std::round(0.5 * pipe.length / pipe.h) * pipe.h;
