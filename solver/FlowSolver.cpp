@@ -238,25 +238,26 @@ Vec3 FlowSolver::wallPressureForce(std::size_t c) const {
     return gradP_[c] * fluidVolume_[c] - others;
 }
 
-double FlowSolver::normalisedResidual(const SparseMatrix& A, const std::vector<double>& b, const std::vector<double>& x) const {
+double FlowSolver::normalisedResidual(std::size_t component, double mean, const std::vector<double>& product) const {
     // OpenFOAM's normalisation: Σ|b - Ax| / (Σ|Ax - A x̄| + Σ|b - A x̄| + tiny), x̄ = mean(x);
     // A x̄ is x̄ times the row sums. Sums in fixed order (deterministic).
-    const std::size_t n = x.size();
+    const std::size_t n = std::size_t(mesh_.cellCount);
+    const std::vector<double>& diagonal = diag_[component];
+    const std::vector<double>& b = source_[component];
     // Work vectors kept per calling thread; the lambdas below must see the caller's through
     // references (a thread_local named inside a TBB task would be the worker's own).
-    static thread_local std::vector<double> workAx, workResidual, workScale;
-    std::vector<double>&Ax = workAx, &residual = workResidual, &scale = workScale;
-    A.multiply(x, Ax);
+    static thread_local std::vector<double> workResidual, workScale;
+    std::vector<double>&residual = workResidual, &scale = workScale;
     residual.resize(n);
     scale.resize(n);
-    const double mean = solver::sum(x) / double(std::max<std::size_t>(n, 1));
     forCells(std::int32_t(n), [&](std::int32_t i) {
         const std::size_t c = std::size_t(i);
-        double rowSum = A.diagonal[c];
-        for (std::int64_t k = A.start[c]; k < A.start[c + 1]; ++k) rowSum += A.value[std::size_t(k)];
+        double rowSum = diagonal[c];
+        for (std::int64_t k = A_.start[c]; k < A_.start[c + 1]; ++k) rowSum += A_.value[std::size_t(k)];
         const double Am = mean * rowSum;
-        residual[c] = b[c] - Ax[c];
-        scale[c] = std::fabs(Ax[c] - Am) + std::fabs(b[c] - Am);
+        const double Ax = product[3 * c + component];
+        residual[c] = b[c] - Ax;
+        scale[c] = std::fabs(Ax - Am) + std::fabs(b[c] - Am);
     });
     return norm1(residual) / (norm1(scale) + 1e-300);
 }
@@ -275,8 +276,7 @@ bool FlowSolver::assembleMomentum() {
     }
     std::vector<Vec3> bu(mesh_.boundary.size());
     for (std::size_t b = 0; b < bu.size(); ++b) bu[b] = boundaryVelocity(std::int32_t(b));
-    for (int c = 0; c < 3; ++c)
-        leastSquaresGradient(mesh_, flat.data(), 3, c, [&](std::int32_t b, int comp) { return component(bu[std::size_t(b)], comp); }, gradU[c]);
+    leastSquaresGradient3(mesh_, flat.data(), [&](std::int32_t b, int comp) { return component(bu[std::size_t(b)], comp); }, gradU);
     // Walls: zero gradient along the wall's own normal, which for an immersed wall is not the
     // castellated face's: the face value follows the tangential part of the gradient of the
     // last completed iteration (lagged; an interrupted iteration leaves it as it was).
@@ -403,21 +403,26 @@ bool FlowSolver::assembleMomentum() {
 bool FlowSolver::solveMomentum() {
     StageClock clock;
     const std::size_t n = std::size_t(mesh_.cellCount);
-    double* residual[3] = {&residuals_.ux, &residuals_.uy, &residuals_.uz};
-    SparseMatrix Ak = A_;
-    for (int c = 0; c < 3; ++c) {
-        Ak.diagonal = diag_[c];
-        std::vector<double> x(n);
-        for (std::size_t i = 0; i < n; ++i) x[i] = component(U_[i], c);
-        *residual[c] = normalisedResidual(Ak, source_[c], x);
-        const SolveStats solved = solveBiCGStab(Ak, source_[c], x, 0.05, 50, interrupt_);
-        profile_.momentumIterations += solved.iterations;
-        if (solved.stopped) {
-            clock.charge(profile_.momentum);
-            return false;  // interrupted: iterate() puts the velocity back
-        }
-        for (std::size_t i = 0; i < n; ++i) (c == 0 ? U_[i].x : c == 1 ? U_[i].y : U_[i].z) = x[i];
+    // The three components in lock step: one pass over the shared matrix per product.
+    std::vector<double>& x = momentumWork_;
+    x.resize(3 * n);
+    for (std::size_t i = 0; i < n; ++i) {
+        x[3 * i] = U_[i].x;
+        x[3 * i + 1] = U_[i].y;
+        x[3 * i + 2] = U_[i].z;
     }
+    const std::array<double, 3> mean = sum3(x);
+    std::vector<double>& Ax = momentumProduct_;
+    const std::array<const std::vector<double>*, 3> diagonal{&diag_[0], &diag_[1], &diag_[2]}, b{&source_[0], &source_[1], &source_[2]};
+    const std::array<SolveStats, 3> solved = solveBiCGStab3(A_, diagonal, b, x, 0.05, 50, interrupt_, &Ax);
+    for (const SolveStats& s : solved) profile_.momentumIterations += s.iterations;
+    if (solved[0].stopped) {
+        clock.charge(profile_.momentum);
+        return false;  // interrupted: iterate() puts the velocity back
+    }
+    double* residual[3] = {&residuals_.ux, &residuals_.uy, &residuals_.uz};
+    for (int c = 0; c < 3; ++c) *residual[c] = normalisedResidual(std::size_t(c), mean[std::size_t(c)] / double(std::max<std::size_t>(n, 1)), Ax);
+    for (std::size_t i = 0; i < n; ++i) U_[i] = Vec3{x[3 * i], x[3 * i + 1], x[3 * i + 2]};
     clock.charge(profile_.momentum);
     return true;
 }

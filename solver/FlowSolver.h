@@ -115,7 +115,9 @@ private:
     Vec3 boundaryVelocity(std::int32_t b) const;
     double boundaryPressureValue(std::size_t b) const;  ///< kinematic, at the face (walls: at the wall point)
     Vec3 wallPressureForce(std::size_t c) const;        ///< kinematic: the pressure force cell c's walls exert, as its momentum equation has it
-    double normalisedResidual(const SparseMatrix& A, const std::vector<double>& b, const std::vector<double>& x) const;
+    /// The momentum component's residual, normalised as OpenFOAM does, from the product A x at
+    /// the start of its solve (`product`, interleaved) and the mean of x.
+    double normalisedResidual(std::size_t component, double mean, const std::vector<double>& product) const;
 
     FvMesh mesh_;
     FlowSettings settings_;
@@ -134,6 +136,7 @@ private:
     std::vector<double> netOutflow_;  ///< per cell, the sum of the outgoing face fluxes (bounded convection)
     std::vector<double> faceDiffusion_, faceSource_[3];  ///< per internal face, assembly work arrays
     std::vector<double> faceD_, rhs_, pc_;               ///< pressure correction work arrays
+    std::vector<double> momentumWork_, momentumProduct_; ///< the momentum solve's interleaved velocity and A x
     std::vector<Vec3> gradP_;
     std::vector<double> fluidVolume_;  ///< per cell: the fluid part of its volume (FvMesh::fluidVolume), at least a tenth
     std::vector<Vec3> wallGradP_;  ///< gradP_ of the last completed iteration: its tangential part sets the wall values

@@ -69,6 +69,11 @@ template <typename BoundaryValue>
 void leastSquaresGradient(const FvMesh& m, const double* field, int stride, int component, BoundaryValue boundaryValue,
                           std::vector<Vec3>& gradient);
 
+/// The gradients of a three-component field (interleaved: field[3 c + i]) in one pass over the
+/// faces, each component with the bits leastSquaresGradient gives it.
+template <typename BoundaryValue>
+void leastSquaresGradient3(const FvMesh& m, const double* field, BoundaryValue boundaryValue, std::vector<Vec3> (&gradient)[3]);
+
 }  // namespace flowsculpt::solver
 
 #include "solver/FvMeshGradient.inl"

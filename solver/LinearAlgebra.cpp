@@ -34,7 +34,59 @@ double deterministicSum(std::int64_t n, F&& term) {
         std::plus<double>(), tbb::simple_partitioner());
 }
 
+/// deterministicSum of three terms at once: the same blocks and tree, so each component
+/// comes out with the bits deterministicSum gives it alone.
+template <typename F>
+std::array<double, 3> deterministicSum3(std::int64_t n, F&& term) {
+    using Triple = std::array<double, 3>;
+    return tbb::parallel_deterministic_reduce(
+        tbb::blocked_range<std::int64_t>(0, n, kGrain), Triple{0.0, 0.0, 0.0},
+        [&](const tbb::blocked_range<std::int64_t>& r, Triple acc) {
+            for (std::int64_t i = r.begin(); i != r.end(); ++i) {
+                const Triple t = term(i);
+                acc[0] += t[0];
+                acc[1] += t[1];
+                acc[2] += t[2];
+            }
+            return acc;
+        },
+        [](const Triple& a, const Triple& b) { return Triple{a[0] + b[0], a[1] + b[1], a[2] + b[2]}; }, tbb::simple_partitioner());
+}
+
+/// y_c = A_c x_c for three interleaved vectors (diagonals per component, off-diagonals shared).
+void multiply3(const SparseMatrix& A, const std::array<const std::vector<double>*, 3>& diagonal, const std::vector<double>& x,
+               std::vector<double>& y) {
+    forRows(A.rows, [&](std::int64_t i) {
+        const std::size_t r = std::size_t(i);
+        double s0 = (*diagonal[0])[r] * x[3 * r], s1 = (*diagonal[1])[r] * x[3 * r + 1], s2 = (*diagonal[2])[r] * x[3 * r + 2];
+        for (std::int64_t k = A.start[r]; k < A.start[r + 1]; ++k) {
+            const double a = A.value[std::size_t(k)];
+            const std::size_t j = 3 * std::size_t(A.column[std::size_t(k)]);
+            s0 += a * x[j];
+            s1 += a * x[j + 1];
+            s2 += a * x[j + 2];
+        }
+        y[3 * r] = s0;
+        y[3 * r + 1] = s1;
+        y[3 * r + 2] = s2;
+    });
+}
+
+std::array<double, 3> dot3(const std::vector<double>& a, const std::vector<double>& b) {
+    return deterministicSum3(std::int64_t(a.size() / 3), [&](std::int64_t i) {
+        const std::size_t k = 3 * std::size_t(i);
+        return std::array<double, 3>{a[k] * b[k], a[k + 1] * b[k + 1], a[k + 2] * b[k + 2]};
+    });
+}
+
 }  // namespace
+
+std::array<double, 3> sum3(const std::vector<double>& v) {
+    return deterministicSum3(std::int64_t(v.size() / 3), [&](std::int64_t i) {
+        const std::size_t k = 3 * std::size_t(i);
+        return std::array<double, 3>{v[k], v[k + 1], v[k + 2]};
+    });
+}
 
 void SparseMatrix::multiply(const std::vector<double>& x, std::vector<double>& y) const {
     y.resize(static_cast<std::size_t>(rows));
@@ -138,6 +190,105 @@ SolveStats solveBiCGStab(const SparseMatrix& A, const std::vector<double>& b, st
     return st;
 }
 
+std::array<SolveStats, 3> solveBiCGStab3(const SparseMatrix& A, const std::array<const std::vector<double>*, 3>& diagonal,
+                                         const std::array<const std::vector<double>*, 3>& b, std::vector<double>& x, double relTol,
+                                         int maxIter, const std::function<bool()>& stop, std::vector<double>* initialProduct) {
+    const std::size_t n = std::size_t(A.rows);
+    std::array<SolveStats, 3> st;
+    x.resize(3 * n, 0.0);
+    // Work vectors as in solveBiCGStab, interleaved (x[3 i + c]) so that a product's gathers
+    // read one cache line for all three components.
+    static thread_local std::vector<double> work[9];
+    std::vector<double>&r = work[0], &rhat = work[1], &p = work[2], &v = work[3], &s = work[4], &t = work[5], &y = work[6], &z = work[7],
+                        &Ax = work[8];
+    for (auto* w : {&r, &rhat, &s, &t, &y, &z, &Ax}) w->resize(3 * n);
+    p.assign(3 * n, 0.0);
+    v.assign(3 * n, 0.0);
+    multiply3(A, diagonal, x, Ax);
+    if (initialProduct) *initialProduct = Ax;
+    forRows(std::int64_t(n), [&](std::int64_t i) {
+        for (std::size_t c = 0; c < 3; ++c) r[3 * std::size_t(i) + c] = (*b[c])[std::size_t(i)] - Ax[3 * std::size_t(i) + c];
+    });
+    std::copy(r.begin(), r.end(), rhat.begin());
+    const std::array<double, 3> rr = dot3(r, r);
+    std::array<double, 3> bb;
+    for (std::size_t c = 0; c < 3; ++c) bb[c] = dot(*b[c], *b[c]);
+    double r0[3], bn[3], res[3], rho[3], alpha[3], omega[3], beta[3];
+    bool active[3];
+    for (std::size_t c = 0; c < 3; ++c) {
+        r0[c] = std::sqrt(rr[c]);
+        bn[c] = std::sqrt(bb[c]);
+        st[c].initialResidual = bn[c] > 0 ? r0[c] / bn[c] : 0;
+        active[c] = r0[c] != 0;
+        rho[c] = alpha[c] = omega[c] = 1;
+        res[c] = r0[c];
+        beta[c] = 0;
+    }
+    const bool anyStart = active[0] || active[1] || active[2];
+    for (int it = 0; it < maxIter && anyStart; ++it) {
+        for (std::size_t c = 0; c < 3; ++c)
+            if (active[c] && !(res[c] > relTol * r0[c])) active[c] = false;
+        if (!active[0] && !active[1] && !active[2]) break;
+        if (stop && stop()) {
+            for (auto& e : st) e.stopped = true;
+            return st;
+        }
+        const std::array<double, 3> rhoNew = dot3(rhat, r);
+        for (std::size_t c = 0; c < 3; ++c) {
+            if (!active[c]) continue;
+            if (rhoNew[c] == 0) { active[c] = false; continue; }
+            beta[c] = (rhoNew[c] / rho[c]) * (alpha[c] / omega[c]);
+            rho[c] = rhoNew[c];
+        }
+        const bool on[3] = {active[0], active[1], active[2]};
+        forRows(std::int64_t(n), [&](std::int64_t i) {
+            for (std::size_t c = 0; c < 3; ++c) {
+                if (!on[c]) continue;
+                const std::size_t k = 3 * std::size_t(i) + c;
+                p[k] = r[k] + beta[c] * (p[k] - omega[c] * v[k]);
+                y[k] = p[k] / (*diagonal[c])[std::size_t(i)];
+            }
+        });
+        multiply3(A, diagonal, y, v);
+        const std::array<double, 3> rv = dot3(rhat, v);
+        for (std::size_t c = 0; c < 3; ++c) {
+            if (!active[c]) continue;
+            if (rv[c] == 0) { active[c] = false; continue; }
+            alpha[c] = rho[c] / rv[c];
+        }
+        const bool on2[3] = {active[0], active[1], active[2]};
+        forRows(std::int64_t(n), [&](std::int64_t i) {
+            for (std::size_t c = 0; c < 3; ++c) {
+                if (!on2[c]) continue;
+                const std::size_t k = 3 * std::size_t(i) + c;
+                s[k] = r[k] - alpha[c] * v[k];
+                z[k] = s[k] / (*diagonal[c])[std::size_t(i)];
+            }
+        });
+        multiply3(A, diagonal, z, t);
+        const std::array<double, 3> tt = dot3(t, t), ts = dot3(t, s);
+        for (std::size_t c = 0; c < 3; ++c)
+            if (active[c]) omega[c] = tt[c] > 0 ? ts[c] / tt[c] : 0;
+        forRows(std::int64_t(n), [&](std::int64_t i) {
+            for (std::size_t c = 0; c < 3; ++c) {
+                if (!on2[c]) continue;
+                const std::size_t k = 3 * std::size_t(i) + c;
+                x[k] += alpha[c] * y[k] + omega[c] * z[k];
+                r[k] = s[k] - omega[c] * t[k];
+            }
+        });
+        const std::array<double, 3> rr2 = dot3(r, r);
+        for (std::size_t c = 0; c < 3; ++c) {
+            if (!active[c]) continue;
+            res[c] = std::sqrt(rr2[c]);
+            st[c].iterations = it + 1;
+            if (omega[c] == 0) active[c] = false;
+        }
+    }
+    for (std::size_t c = 0; c < 3; ++c) st[c].finalResidual = bn[c] > 0 ? res[c] / bn[c] : 0;
+    return st;
+}
+
 // ---------------------------------------------------------------------------------------------
 // Aggregation AMG
 // ---------------------------------------------------------------------------------------------
@@ -151,7 +302,7 @@ struct AmgPreconditioner::Level {
     /// The fine rows of each coarse row, ascending (restriction as a parallel gather).
     std::vector<std::int32_t> memberStart, members;
     /// Work vectors of the cycle on this level (allocated once, on the first cycle).
-    mutable std::vector<double> x, b, Ax, r, e;
+    mutable std::vector<double> x, b, Ax, r, e, residual;
     std::vector<double> invDiagonal;
     // Coarsest level: dense LU (row-major) with pivots.
     std::vector<double> lu;

@@ -4,6 +4,7 @@
 // thread counts), so results do not depend on how many threads run.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -40,6 +41,25 @@ struct SolveStats {
 /// @param stop  asked before every iteration (empty: never); true abandons the solve
 SolveStats solveBiCGStab(const SparseMatrix& A, const std::vector<double>& b, std::vector<double>& x, double relTol, int maxIter,
                          const std::function<bool()>& stop = {});
+
+/// Three systems that share A's off-diagonal entries, each with its own diagonal (the momentum
+/// equation's three components), solved by Jacobi-preconditioned BiCGStab in lock step: every
+/// product reads the matrix once for all three. Each system goes through exactly the steps
+/// (and gives the same bits as) solveBiCGStab on it alone; one that has converged or broken
+/// down is left as it is while the others go on.
+/// @param diagonal  the three diagonals (A.diagonal is not used)
+/// @param b         the three right-hand sides
+/// @param x         the three solutions interleaved (x[3 i + c]): start values in, results out
+/// @param initialProduct  if given, receives A_c x_c at the start values (interleaved), from
+///                  which the caller can form residual norms without a product of its own
+/// @param stop      asked before every iteration (empty: never); true abandons the solve
+std::array<SolveStats, 3> solveBiCGStab3(const SparseMatrix& A, const std::array<const std::vector<double>*, 3>& diagonal,
+                                         const std::array<const std::vector<double>*, 3>& b, std::vector<double>& x, double relTol,
+                                         int maxIter, const std::function<bool()>& stop = {},
+                                         std::vector<double>* initialProduct = nullptr);
+
+/// Per component c < 3, in a fixed order (the same bits as sum() on the component alone).
+std::array<double, 3> sum3(const std::vector<double>& interleaved);
 
 /// Aggregation AMG hierarchy for symmetric M-matrix-like systems (the pressure Laplacian).
 class AmgPreconditioner {

@@ -484,3 +484,98 @@ TEST_CASE("an interrupted iteration leaves the fields as they were and is not co
     CHECK(solver.velocity() == reference.velocity());
     CHECK(solver.pressure() == reference.pressure());
 }
+
+TEST_CASE("the momentum components solved in lock step give what each solve alone gives, bit for bit", "[solver][linear]") {
+    // A convection–diffusion-like matrix on a 3-D lattice (upwinded in x, so not symmetric),
+    // one diagonal per component as the symmetry planes make them, and right-hand sides of
+    // different sizes, one of them zero (that system must not move).
+    const int nx = 23, ny = 17, nz = 9;
+    const std::int32_t n = nx * ny * nz;
+    auto at = [&](int i, int j, int k) { return std::int32_t((k * ny + j) * nx + i); };
+    std::vector<std::pair<std::int32_t, std::int32_t>> pattern;
+    for (int k = 0; k < nz; ++k)
+        for (int j = 0; j < ny; ++j)
+            for (int i = 0; i < nx; ++i) {
+                if (i + 1 < nx) pattern.push_back({at(i, j, k), at(i + 1, j, k)}), pattern.push_back({at(i + 1, j, k), at(i, j, k)});
+                if (j + 1 < ny) pattern.push_back({at(i, j, k), at(i, j + 1, k)}), pattern.push_back({at(i, j + 1, k), at(i, j, k)});
+                if (k + 1 < nz) pattern.push_back({at(i, j, k), at(i, j, k + 1)}), pattern.push_back({at(i, j, k + 1), at(i, j, k)});
+            }
+    SparseMatrix A = SparseMatrix::fromPattern(n, pattern);
+    std::vector<double> diagonal[3], b[3];
+    for (int c = 0; c < 3; ++c) {
+        diagonal[c].assign(std::size_t(n), 0.0);
+        b[c].assign(std::size_t(n), 0.0);
+    }
+    for (std::int32_t r = 0; r < n; ++r) {
+        double offSum = 0;
+        for (std::int64_t k = A.start[std::size_t(r)]; k < A.start[std::size_t(r) + 1]; ++k) {
+            const std::int32_t col = A.column[std::size_t(k)];
+            A.value[std::size_t(k)] = col == r - 1 ? -1.7 : -1.0;  // the upstream neighbour weighs more
+            offSum -= A.value[std::size_t(k)];
+        }
+        for (int c = 0; c < 3; ++c) diagonal[c][std::size_t(r)] = offSum * (1.02 + 0.05 * c) + (c == 1 && r % 7 == 0 ? 0.8 : 0.0);
+        b[0][std::size_t(r)] = std::sin(0.37 * r);
+        b[1][std::size_t(r)] = 1e-3 * std::cos(0.11 * r);
+    }
+    std::vector<double> x0(3 * std::size_t(n));
+    for (std::size_t i = 0; i < x0.size(); ++i) x0[i] = (i % 3 == 2) ? 0.0 : 0.01 * std::sin(0.05 * double(i));
+    std::vector<double> fused = x0, product;
+    const auto stats = solveBiCGStab3(A, {&diagonal[0], &diagonal[1], &diagonal[2]}, {&b[0], &b[1], &b[2]}, fused, 1e-6, 200, {}, &product);
+    for (int c = 0; c < 3; ++c) {
+        SparseMatrix Ac = A;
+        Ac.diagonal = diagonal[c];
+        std::vector<double> alone(static_cast<std::size_t>(n)), start(static_cast<std::size_t>(n));
+        for (std::int32_t r = 0; r < n; ++r) alone[std::size_t(r)] = start[std::size_t(r)] = x0[3 * std::size_t(r) + std::size_t(c)];
+        const SolveStats single = solveBiCGStab(Ac, b[c], alone, 1e-6, 200);
+        std::vector<double> Ax;
+        Ac.multiply(start, Ax);
+        CAPTURE(c);
+        CHECK(stats[std::size_t(c)].iterations == single.iterations);
+        CHECK(stats[std::size_t(c)].finalResidual == single.finalResidual);
+        bool same = true, sameProduct = true;
+        for (std::int32_t r = 0; r < n; ++r) {
+            same = same && fused[3 * std::size_t(r) + std::size_t(c)] == alone[std::size_t(r)];
+            sameProduct = sameProduct && product[3 * std::size_t(r) + std::size_t(c)] == Ax[std::size_t(r)];
+        }
+        CHECK(same);
+        CHECK(sameProduct);
+    }
+    // The systems converge at different rates: the zero right-hand side's takes no step, the
+    // others take several.
+    CHECK(stats[0].iterations > 3);
+    CHECK(stats[0].finalResidual < 1e-6);
+    CHECK(stats[1].iterations > 3);
+    const std::array<double, 3> sums = sum3(fused);
+    for (int c = 0; c < 3; ++c) {
+        std::vector<double> component(static_cast<std::size_t>(n));
+        for (std::int32_t r = 0; r < n; ++r) component[std::size_t(r)] = fused[3 * std::size_t(r) + std::size_t(c)];
+        CHECK(sums[std::size_t(c)] == sum(component));
+    }
+}
+
+TEST_CASE("the three-component least-squares gradient gives each component's gradient, bit for bit", "[solver][gradient]") {
+    MesherSettings s = test::slab(0, 1, 0, 1, 12, 12, {"left", "right", "bottom", "top"});
+    s.levels = 1;
+    s.planarAxis = 2;
+    s.refine.push_back({Aabb{{0.3, 0.3, 0}, {0.6, 0.7, 1}}, 1});  // refinement interfaces: non-orthogonal faces
+    const FvMesh m = buildFvMesh(fluidRegion(buildOctreeMesh(test::emptyGeometry(), s)));
+    std::vector<double> field(3 * std::size_t(m.cellCount));
+    for (std::int32_t c = 0; c < m.cellCount; ++c) {
+        const Vec3& x = m.centre[std::size_t(c)];
+        field[3 * std::size_t(c)] = std::sin(3 * x.x) * x.y;
+        field[3 * std::size_t(c) + 1] = x.x * x.x - 2 * x.y;
+        field[3 * std::size_t(c) + 2] = std::exp(x.x + x.y);
+    }
+    auto boundary = [&](std::int32_t b, int comp) { return 0.1 * comp + m.boundary[std::size_t(b)].centre.x; };
+    std::vector<Vec3> fused[3];
+    leastSquaresGradient3(m, field.data(), boundary, fused);
+    REQUIRE(m.cellCount > 144);
+    for (int comp = 0; comp < 3; ++comp) {
+        std::vector<Vec3> alone;
+        leastSquaresGradient(m, field.data(), 3, comp, boundary, alone);
+        bool same = true;
+        for (std::int32_t c = 0; c < m.cellCount; ++c) same = same && fused[comp][std::size_t(c)] == alone[std::size_t(c)];
+        CAPTURE(comp);
+        CHECK(same);
+    }
+}
