@@ -177,6 +177,9 @@ struct CylinderRun {
     /// still 2.7 % from its converged value (1e-8 and 1e-10 agree to 1e-4 of it), while the
     /// drag and Δp had their six digits.
     double tolerance = 1e-8;
+    /// Moves the refinement box around the cylinder and its wake with the offset too (a
+    /// cylinder on the channel's centreline then sits in a mesh that is its mirror image).
+    bool moveRefinement = false;
 };
 
 /// Schäfer & Turek (1996) 2D-1 (Re = 20) as a planar slab: channel 2.2 x 0.41, cylinder of
@@ -208,7 +211,8 @@ inline CylinderForces schaeferTurek(const CylinderRun& run) {
     s.planarAxis = 2;
     s.patchNames = {"inlet", "outlet", "bottom", "top", "front", "back"};
     s.patchTypes = {"patch", "patch", "wall", "wall", "symmetry", "symmetry"};
-    s.refine.push_back({Aabb{{0.1, 0.1, 0}, {0.6, 0.3, dz}}, levels - 1});
+    const Vec3 boxShift = run.moveRefinement ? offset : Vec3{0, 0, 0};
+    s.refine.push_back({Aabb{Vec3{0.1, 0.1, 0} + boxShift, Vec3{0.6, 0.3, dz} + boxShift}, levels - 1});
     s.refine.push_back({Aabb{{0, 0, 0}, {2.2, H, dz}}, channel});
     FvMesh mesh = buildFvMesh(fluidRegion(buildOctreeMesh(geometry, s)));
     if (applyImmersedWallDistances(mesh, "wall", geometry) == 0) throw std::runtime_error("schaeferTurek: no immersed wall faces");

@@ -359,6 +359,29 @@ TEST_CASE("Schäfer–Turek 2D-1 (Re = 20): drag, lift and pressure drop on the 
     CHECK_THAT(f.cL, test::NearRel(f.cLBox, 0.06));
 }
 
+TEST_CASE("a cylinder on the channel's centreline has no lift: the mesh and the scheme are mirror-symmetric", "[solver][cylinder][symmetry]") {
+    // The lift of the Schäfer–Turek case comes only from the cylinder sitting 0.005 below the
+    // centreline; moved onto it (y = 0.205, a base-cell boundary, with the refinement box),
+    // what lift is left is the discretisation's own asymmetry: the level set's voxels are not
+    // symmetric about the centreline, the mesh and every operator must be. Measured: 1.2 % of
+    // the reference lift at level 4, 0.1 % at level 5.
+    double reference = 0;
+    for (const auto& row : test::readCsvRows(kValidation + "schaefer_turek_1996_cylinder_2d.csv"))
+        if (row[0] == "2D-1" && row[1] == "cL") reference = std::stod(row[4]);
+    REQUIRE(reference > 0);
+    test::CylinderRun run;
+    run.levels = 4;
+    run.channel = 2;
+    run.offset = {0, 0.005, 0};
+    run.moveRefinement = true;
+    const test::CylinderForces f = test::schaeferTurek(run);
+    REQUIRE(f.status == SolverStatus::Converged);
+    INFO("cD " << f.cD << ", cL " << f.cL << " (reference lift off the centreline " << reference << "), box cL " << f.cLBox);
+    CHECK(std::fabs(f.cL) < 0.02 * reference);
+    CHECK(std::fabs(f.cLBox) < 0.02 * reference);
+    CHECK(f.cD > 5.5);  // the flow is there
+}
+
 TEST_CASE("cylinder drag on three successive refinements", "[solver][cylinder][order]") {
     // Levels 3, 4, 5 (24 cells of each level around the cylinder). The drag converges from
     // below: -0.65 %, -0.14 %, -0.08 % (orders 2.2 and 0.8; -0.82 %, -0.18 %, -0.08 % with the
