@@ -64,7 +64,7 @@ public:
     /// (out[i * offsets.size() + j]), threaded: each point's nodes are read once, however many
     /// of its samples share them (a 19-point second-difference stencil reads 56 nodes, not 152).
     /// The same values as signedDistances() at those points, to rounding.
-    /// @param offsets whole voxel steps along the grid's axes
+    /// @param offsets whole voxel steps along x, y and z
     void latticeSamples(const std::vector<Vec3>& points, const std::vector<std::array<int, 3>>& offsets,
                         std::vector<float>& out) const;
     bool inside(const Vec3& p) const { return signedDistance(p) < 0; }

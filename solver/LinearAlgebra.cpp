@@ -130,74 +130,17 @@ double norm1(const std::vector<double>& a) {
     return deterministicSum(std::int64_t(a.size()), [&](std::int64_t i) { return std::fabs(a[std::size_t(i)]); });
 }
 
-SolveStats solveBiCGStab(const SparseMatrix& A, const std::vector<double>& b, std::vector<double>& x, double relTol, int maxIter,
-                         const std::function<bool()>& stop) {
-    const std::size_t n = std::size_t(A.rows);
-    SolveStats st;
-    x.resize(n, 0.0);
-    // Work vectors kept between calls (the solver calls this three times per iteration):
-    // no allocation, no page zeroing; p and v must start at zero.
-    // (References to the caller's thread_local vectors: inside TBB tasks a thread_local
-    // named directly would be the worker thread's own.)
-    static thread_local std::vector<double> work[9];
-    std::vector<double>&r = work[0], &rhat = work[1], &p = work[2], &v = work[3], &s = work[4], &t = work[5], &y = work[6], &z = work[7],
-                        &Ax = work[8];
-    for (auto* w : {&r, &rhat, &s, &t, &y, &z, &Ax}) w->resize(n);
-    p.assign(n, 0.0);
-    v.assign(n, 0.0);
-    A.multiply(x, Ax);
-    forRows(std::int64_t(n), [&](std::int64_t i) { r[std::size_t(i)] = b[std::size_t(i)] - Ax[std::size_t(i)]; });
-    std::copy(r.begin(), r.end(), rhat.begin());
-    const double r0 = std::sqrt(dot(r, r));
-    const double bn = std::sqrt(dot(b, b));
-    st.initialResidual = bn > 0 ? r0 / bn : 0;
-    if (r0 == 0) return st;
-    double rho = 1, alpha = 1, omega = 1;
-    double res = r0;
-    for (int it = 0; it < maxIter && res > relTol * r0; ++it) {
-        if (stop && stop()) {
-            st.stopped = true;
-            return st;
-        }
-        const double rhoNew = dot(rhat, r);
-        if (rhoNew == 0) break;
-        const double beta = (rhoNew / rho) * (alpha / omega);
-        rho = rhoNew;
-        forRows(std::int64_t(n), [&](std::int64_t i) {
-            p[std::size_t(i)] = r[std::size_t(i)] + beta * (p[std::size_t(i)] - omega * v[std::size_t(i)]);
-            y[std::size_t(i)] = p[std::size_t(i)] / A.diagonal[std::size_t(i)];
-        });
-        A.multiply(y, v);
-        const double rv = dot(rhat, v);
-        if (rv == 0) break;
-        alpha = rho / rv;
-        forRows(std::int64_t(n), [&](std::int64_t i) {
-            s[std::size_t(i)] = r[std::size_t(i)] - alpha * v[std::size_t(i)];
-            z[std::size_t(i)] = s[std::size_t(i)] / A.diagonal[std::size_t(i)];
-        });
-        A.multiply(z, t);
-        const double tt = dot(t, t);
-        omega = tt > 0 ? dot(t, s) / tt : 0;
-        forRows(std::int64_t(n), [&](std::int64_t i) {
-            x[std::size_t(i)] += alpha * y[std::size_t(i)] + omega * z[std::size_t(i)];
-            r[std::size_t(i)] = s[std::size_t(i)] - omega * t[std::size_t(i)];
-        });
-        res = std::sqrt(dot(r, r));
-        st.iterations = it + 1;
-        if (omega == 0) break;
-    }
-    st.finalResidual = bn > 0 ? res / bn : 0;
-    return st;
-}
-
 std::array<SolveStats, 3> solveBiCGStab3(const SparseMatrix& A, const std::array<const std::vector<double>*, 3>& diagonal,
                                          const std::array<const std::vector<double>*, 3>& b, std::vector<double>& x, double relTol,
                                          int maxIter, const std::function<bool()>& stop, std::vector<double>* initialProduct) {
     const std::size_t n = std::size_t(A.rows);
     std::array<SolveStats, 3> st;
     x.resize(3 * n, 0.0);
-    // Work vectors as in solveBiCGStab, interleaved (x[3 i + c]) so that a product's gathers
-    // read one cache line for all three components.
+    // Work vectors kept between calls (the solver calls this once per iteration): no
+    // allocation, no page zeroing; p and v must start at zero. (References to the caller's
+    // thread_local vectors: inside TBB tasks a thread_local named directly would be the
+    // worker thread's own.) Interleaved (x[3 i + c]), so that a product's gathers read one
+    // cache line for all three components.
     static thread_local std::vector<double> work[9];
     std::vector<double>&r = work[0], &rhat = work[1], &p = work[2], &v = work[3], &s = work[4], &t = work[5], &y = work[6], &z = work[7],
                         &Ax = work[8];
@@ -302,7 +245,7 @@ struct AmgPreconditioner::Level {
     /// The fine rows of each coarse row, ascending (restriction as a parallel gather).
     std::vector<std::int32_t> memberStart, members;
     /// Work vectors of the cycle on this level (allocated once, on the first cycle).
-    mutable std::vector<double> x, b, Ax, r, e, residual;
+    mutable std::vector<double> x, b, Ax, r, e;
     std::vector<double> invDiagonal;
     // Coarsest level: dense LU (row-major) with pivots.
     std::vector<double> lu;
@@ -564,7 +507,7 @@ SolveStats solveCg(const SparseMatrix& A, const AmgPreconditioner& M, const std:
     const std::size_t n = std::size_t(A.rows);
     SolveStats st;
     x.resize(n, 0.0);
-    static thread_local std::vector<double> work[5];  // see solveBiCGStab
+    static thread_local std::vector<double> work[5];  // see solveBiCGStab3
     std::vector<double>&b = work[0], &r = work[1], &z = work[2], &p = work[3], &Ap = work[4];
     b.assign(bIn.begin(), bIn.end());
     for (auto* w : {&r, &z, &p, &Ap}) w->resize(n);

@@ -37,16 +37,12 @@ struct SolveStats {
     bool stopped = false;                           ///< `stop` said so before convergence (x is partial)
 };
 
-/// Jacobi-preconditioned BiCGStab. Stops when |r| <= relTol * |r0| or after maxIter.
-/// @param stop  asked before every iteration (empty: never); true abandons the solve
-SolveStats solveBiCGStab(const SparseMatrix& A, const std::vector<double>& b, std::vector<double>& x, double relTol, int maxIter,
-                         const std::function<bool()>& stop = {});
-
 /// Three systems that share A's off-diagonal entries, each with its own diagonal (the momentum
 /// equation's three components), solved by Jacobi-preconditioned BiCGStab in lock step: every
 /// product reads the matrix once for all three. Each system goes through exactly the steps
-/// (and gives the same bits as) solveBiCGStab on it alone; one that has converged or broken
-/// down is left as it is while the others go on.
+/// (and gives the same bits as) textbook BiCGStab on it alone: it stops when
+/// |r| <= relTol |r0|, after maxIter iterations, or at a breakdown, and is then left as it is
+/// while the others go on.
 /// @param diagonal  the three diagonals (A.diagonal is not used)
 /// @param b         the three right-hand sides
 /// @param x         the three solutions interleaved (x[3 i + c]): start values in, results out

@@ -508,6 +508,54 @@ TEST_CASE("an interrupted iteration leaves the fields as they were and is not co
     CHECK(solver.pressure() == reference.pressure());
 }
 
+namespace {
+
+/// Textbook Jacobi-preconditioned BiCGStab on one system (van der Vorst 1992), with the
+/// library's fixed-order dot products: what each of solveBiCGStab3's systems must reproduce.
+SolveStats referenceBiCGStab(const SparseMatrix& A, const std::vector<double>& b, std::vector<double>& x, double relTol, int maxIter) {
+    const std::size_t n = std::size_t(A.rows);
+    SolveStats st;
+    std::vector<double> r(n), p(n, 0.0), v(n, 0.0), s(n), t(n), y(n), z(n), Ax;
+    A.multiply(x, Ax);
+    for (std::size_t i = 0; i < n; ++i) r[i] = b[i] - Ax[i];
+    const std::vector<double> rhat = r;
+    const double r0 = std::sqrt(dot(r, r)), bn = std::sqrt(dot(b, b));
+    if (r0 == 0) return st;
+    double rho = 1, alpha = 1, omega = 1, res = r0;
+    for (int it = 0; it < maxIter && res > relTol * r0; ++it) {
+        const double rhoNew = dot(rhat, r);
+        if (rhoNew == 0) break;
+        const double beta = (rhoNew / rho) * (alpha / omega);
+        rho = rhoNew;
+        for (std::size_t i = 0; i < n; ++i) {
+            p[i] = r[i] + beta * (p[i] - omega * v[i]);
+            y[i] = p[i] / A.diagonal[i];
+        }
+        A.multiply(y, v);
+        const double rv = dot(rhat, v);
+        if (rv == 0) break;
+        alpha = rho / rv;
+        for (std::size_t i = 0; i < n; ++i) {
+            s[i] = r[i] - alpha * v[i];
+            z[i] = s[i] / A.diagonal[i];
+        }
+        A.multiply(z, t);
+        const double tt = dot(t, t);
+        omega = tt > 0 ? dot(t, s) / tt : 0;
+        for (std::size_t i = 0; i < n; ++i) {
+            x[i] += alpha * y[i] + omega * z[i];
+            r[i] = s[i] - omega * t[i];
+        }
+        res = std::sqrt(dot(r, r));
+        st.iterations = it + 1;
+        if (omega == 0) break;
+    }
+    st.finalResidual = bn > 0 ? res / bn : 0;
+    return st;
+}
+
+}  // namespace
+
 TEST_CASE("the momentum components solved in lock step give what each solve alone gives, bit for bit", "[solver][linear]") {
     // A convection–diffusion-like matrix on a 3-D lattice (upwinded in x, so not symmetric),
     // one diagonal per component as the symmetry planes make them, and right-hand sides of
@@ -549,7 +597,7 @@ TEST_CASE("the momentum components solved in lock step give what each solve alon
         Ac.diagonal = diagonal[c];
         std::vector<double> alone(static_cast<std::size_t>(n)), start(static_cast<std::size_t>(n));
         for (std::int32_t r = 0; r < n; ++r) alone[std::size_t(r)] = start[std::size_t(r)] = x0[3 * std::size_t(r) + std::size_t(c)];
-        const SolveStats single = solveBiCGStab(Ac, b[c], alone, 1e-6, 200);
+        const SolveStats single = referenceBiCGStab(Ac, b[c], alone, 1e-6, 200);
         std::vector<double> Ax;
         Ac.multiply(start, Ax);
         CAPTURE(c);
@@ -568,6 +616,7 @@ TEST_CASE("the momentum components solved in lock step give what each solve alon
     CHECK(stats[0].iterations > 3);
     CHECK(stats[0].finalResidual < 1e-6);
     CHECK(stats[1].iterations > 3);
+    CHECK(stats[2].iterations == 0);
     const std::array<double, 3> sums = sum3(fused);
     for (int c = 0; c < 3; ++c) {
         std::vector<double> component(static_cast<std::size_t>(n));
