@@ -416,15 +416,36 @@ std::string mib(double bytes) { return std::to_string(std::int64_t(bytes / 10485
 
 std::uint64_t estimateMeshMemory(const LevelSet& geometry, const MesherSettings& s) {
     // Base cells, plus per refinement level: the cells the surface cuts (about 1.5 per cell
-    // area for a plane in general orientation) grown by the buffer, times eight children.
+    // area for a plane in general orientation) grown by the buffer, times the children each
+    // adds (7 in an octree, 3 in a planar quadtree).
     double cells = double(s.cells[0]) * s.cells[1] * s.cells[2];
-    const double area = geometry.empty() ? 0.0 : geometry.area();
+    // Only the surface inside the domain is meshed: a slab's cylinder that reaches beyond both
+    // faces counted whole once refused a 250k-cell mesh with an estimate of 28 GiB. The part
+    // inside is estimated from the overlap of the bounding boxes along each axis.
+    double area = geometry.empty() ? 0.0 : geometry.area();
+    if (area > 0) {
+        const Aabb g = geometry.bounds();
+        for (int a = 0; a < 3; ++a) {
+            const double extent = g.max[a] - g.min[a];
+            if (!(extent > 0)) continue;
+            const double overlap = std::min(g.max[a], s.domain.max[a]) - std::max(g.min[a], s.domain.min[a]);
+            area *= std::clamp(overlap / extent, 0.0, 1.0);
+        }
+    }
     const Vec3 size0{(s.domain.max.x - s.domain.min.x) / s.cells[0], (s.domain.max.y - s.domain.min.y) / s.cells[1],
                      (s.domain.max.z - s.domain.min.z) / s.cells[2]};
+    const int planar = s.planarAxis;
     for (int l = 0; l < s.levels; ++l) {
         const double f = double(1 << l);
-        const double cellArea = (size0.x * size0.y + size0.y * size0.z + size0.z * size0.x) / 3.0 / (f * f);
-        cells += 7.0 * 1.5 * (2 * s.buffer + 1) * area / cellArea;
+        if (planar < 0) {
+            const double cellArea = (size0.x * size0.y + size0.y * size0.z + size0.z * size0.x) / 3.0 / (f * f);
+            cells += 7.0 * 1.5 * (2 * s.buffer + 1) * area / cellArea;
+        } else {
+            // One cell thick: the surface's trace on the plane, in cell sizes of the plane.
+            const int i = (planar + 1) % 3, j = (planar + 2) % 3;
+            const double h = 0.5 * (size0[i] + size0[j]) / f;
+            cells += 3.0 * 1.5 * (2 * s.buffer + 1) * area / (s.domain.max[planar] - s.domain.min[planar]) / h;
+        }
     }
     for (const RefinementBox& r : s.refine) {
         Aabb b = r.box;
@@ -433,7 +454,7 @@ std::uint64_t estimateMeshMemory(const LevelSet& geometry, const MesherSettings&
         if (b.empty()) continue;
         const Vec3 e = b.extent();
         const double f = double(1 << std::min(r.level, 20));
-        cells += e.x * e.y * e.z / (size0.x * size0.y * size0.z) * f * f * f;
+        cells += e.x * e.y * e.z / (size0.x * size0.y * size0.z) * f * f * (planar < 0 ? f : 1.0);
     }
     return std::uint64_t(cells * kBytesPerCell);
 }

@@ -240,3 +240,28 @@ TEST_CASE("memory budget: a request beyond it is refused with the estimate", "[m
     bad.domain.max.x = -1;
     CHECK_THROWS_AS(buildOctreeMesh(ls, bad), ConfigError);
 }
+
+TEST_CASE("memory estimate of a planar slab counts the surface inside the domain", "[mesher][budget]") {
+    // A cylinder through a one-cell-thick slab and well beyond it (as the Schäfer–Turek case
+    // has it): counted whole and as an octree, the estimate came out thousands of times the
+    // mesh and refused level 7 of that case.
+    Tool cyl;
+    cyl.shape = ToolShape::Cylinder;
+    cyl.center = {0.5, 0.25, 0.025};
+    cyl.radius = 0.05;
+    cyl.length = 0.15;
+    cyl.angles = {90, 0, 0};
+    MesherSettings s;
+    s.domain = Aabb{{0, 0, 0}, {1, 0.5, 0.05}};
+    s.cells = {20, 10, 1};
+    s.levels = 4;
+    s.buffer = 8;
+    s.planarAxis = 2;
+    const LevelSet ls = LevelSet::fromTool(cyl, 0.05 / 32);
+    const double estimate = double(estimateMeshMemory(ls, s));
+    const OctreeMesh m = buildOctreeMesh(ls, s);
+    const double built = double(m.memoryEstimateBytes);  // the cells made, at the same bytes per cell
+    INFO("estimate " << estimate << " bytes, built " << built << " bytes (" << m.mesh.cellCount << " cells)");
+    CHECK(estimate > 0.5 * built);
+    CHECK(estimate < 4.0 * built);
+}
