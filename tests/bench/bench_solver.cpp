@@ -15,6 +15,9 @@
 //                                  (CHANNEL_OFFSET=k: the channel at L - k, default 2;
 //                                  CYLINDER_SHIFTS=n: also with the cylinder moved by k/n of a
 //                                  finest cell, k < n, and the spread over the n positions;
+//                                  CYLINDER_SHIFT_Y=1: across the stream instead, k = 1..n:
+//                                  the lift changes with y, and the whole cell's move (k = n,
+//                                  the same cut pattern) gives that change without the noise);
 //                                  CYLINDER_BUFFER=b cells of each level around it, default 24;
 //                                  CYLINDER_TOLERANCE=t on the residuals, default 1e-8;
 //                                  CYLINDER_PROFILE=1: the lift by sector of the surface).
@@ -346,9 +349,10 @@ void cylinder(const std::vector<int>& levels, int channelOffset) {
         const int shifts = std::getenv("CYLINDER_SHIFTS") ? std::atoi(std::getenv("CYLINDER_SHIFTS")) : 0;
         if (shifts < 2) continue;
         double lo[3] = {f.cD, f.cL, f.dp}, hi[3] = {f.cD, f.cL, f.dp};
-        for (int k = 1; k < shifts; ++k) {
-            const double dx = 0.05 / (1 << level) * k / shifts;
-            run.offset = Vec3{dx, 0, 0};
+        const bool across = std::getenv("CYLINDER_SHIFT_Y") != nullptr;
+        for (int k = 1; k < shifts + (across ? 1 : 0); ++k) {
+            const double dx = (across ? 0.41 / 8 : 0.05) / (1 << level) * k / shifts;
+            run.offset = across ? Vec3{0, dx, 0} : Vec3{dx, 0, 0};
             const test::CylinderForces g = test::schaeferTurek(run);
             std::printf("    moved %.6f: cD %.5f, cL %.6f (pressure %.6f, viscous %.6f), dp %.5f (%s); box cD %.5f, cL %.6f\n", dx, g.cD,
                         g.cL, g.cLPressure, g.cLViscous, g.dp, solver::statusName(g.status), g.cDBox, g.cLBox);
