@@ -20,7 +20,8 @@
 //                                  the same cut pattern) gives that change without the noise);
 //                                  CYLINDER_BUFFER=b cells of each level around it, default 24;
 //                                  CYLINDER_TOLERANCE=t on the residuals, default 1e-8;
-//                                  CYLINDER_PROFILE=1: the lift by sector of the surface).
+//                                  CYLINDER_PROFILE=1: the lift by sector of the surface,
+//                                  and how well the wall cells' faces close).
 //   bench_solver                   all three.
 #include "engine/MeshIO.h"
 #include "engine/OctreeMesher.h"
@@ -342,6 +343,9 @@ void cylinder(const std::vector<int>& levels, int channelOffset) {
             std::printf("      lift by sector (from -180 degrees, pressure/viscous):");
             for (int k = 0; k < 12; ++k) std::printf(" %+.5f/%+.5f", sector[k][0], sector[k][1]);
             std::printf("\n      cells within h/4 of the surface: %d of %zu faces, lift %+.6f/%+.6f\n", nearFaces, g.wall.size(), near[0], near[1]);
+            std::printf("      the wall cells' faces close (sum of their area vectors against the wall's): %d cells, %.1f deg rms "
+                        "(max %.1f) from the surface normal, magnitude %.3f of the wall area (spread %.3f)\n",
+                        g.closure.cells, g.closure.angleRms, g.closure.angleMax, g.closure.ratioMean, g.closure.ratioSpread);
         };
         profile(f);
         // The same flow with the cylinder moved downstream by fractions of a finest cell: how

@@ -145,6 +145,52 @@ inline double ghiaRms(const std::string& validationDir, double Re, const std::fu
     return std::sqrt(sum / count);
 }
 
+/// How well each immersed wall cell's faces close around its fluid: by the divergence theorem
+/// the area vectors of a cut cell's fluid faces sum to minus its wall's, so their sum should
+/// point along the surface normal with the wall's area. The removed boxes' shares and the
+/// apertures' strips (ImmersedWall) do not keep this per cell.
+struct WallClosure {
+    int cells = 0;
+    double angleRms = 0, angleMax = 0;  ///< degrees between the closure and the surface normal
+    double ratioMean = 0, ratioSpread = 0;  ///< |closure| over the cell's wall (shear) area: mean, rms spread
+};
+
+inline WallClosure wallCellClosure(const solver::FvMesh& mesh, const std::string& patch) {
+    const int wall = mesh.findPatch(patch);
+    const std::size_t n = std::size_t(mesh.cellCount);
+    std::vector<Vec3> closure(n, Vec3{0, 0, 0}), normal(n, Vec3{0, 0, 0});
+    std::vector<double> area(n, 0.0);
+    for (const auto& f : mesh.internal) {
+        closure[std::size_t(f.owner)] += f.area;
+        closure[std::size_t(f.neighbour)] -= f.area;
+    }
+    for (const auto& b : mesh.boundary) {
+        if (b.patch != wall) {
+            closure[std::size_t(b.owner)] += b.area;
+            continue;
+        }
+        area[std::size_t(b.owner)] += b.shearArea;
+        normal[std::size_t(b.owner)] = b.wallNormal;
+    }
+    WallClosure out;
+    double angle2 = 0, ratio = 0, ratio2 = 0;
+    for (std::size_t c = 0; c < n; ++c) {
+        if (!(area[c] > 0)) continue;
+        const double cosine = std::clamp(dot(normalized(closure[c]), normal[c]), -1.0, 1.0);
+        const double angle = std::acos(cosine) * 180 / 3.14159265358979323846, r = length(closure[c]) / area[c];
+        angle2 += angle * angle;
+        out.angleMax = std::max(out.angleMax, angle);
+        ratio += r;
+        ratio2 += r * r;
+        ++out.cells;
+    }
+    if (out.cells == 0) return out;
+    out.angleRms = std::sqrt(angle2 / out.cells);
+    out.ratioMean = ratio / out.cells;
+    out.ratioSpread = std::sqrt(std::max(0.0, ratio2 / out.cells - out.ratioMean * out.ratioMean));
+    return out;
+}
+
 struct CylinderForces {
     double cD = 0, cL = 0, dp = 0;
     double cDPressure = 0, cDViscous = 0;  ///< the drag's two parts
@@ -160,6 +206,7 @@ struct CylinderForces {
         Vec3 pressure, viscous;
     };
     std::vector<WallSample> wall;
+    WallClosure closure;  ///< of the wall cells' faces
     std::int32_t cells = 0;
     int iterations = 0;
     solver::SolverStatus status = solver::SolverStatus::Running;
@@ -233,6 +280,7 @@ inline CylinderForces schaeferTurek(const CylinderRun& run) {
     out.status = solver.solve();
     out.iterations = solver.iteration();
     out.cells = solver.mesh().cellCount;
+    out.closure = wallCellClosure(solver.mesh(), "wall");
     const double q = 0.5 * Ubar * Ubar * D * dz;
     // Δp between the front and rear points, each by a linear least-squares fit of the fluid
     // cells within three finest cells of it (the points lie on the wall).
