@@ -299,90 +299,21 @@ void simpleFoamComparison(int n) {
     if (!std::getenv("KEEP")) fs::remove_all(work);
 }
 
-/// A fixed cylinder (radius R) in the flow u_theta = A (r - R^2 / r) that a far wall turning
-/// about it drives (Taylor–Couette with the inner wall at rest, the box's sides carrying the
-/// exact velocity): an exact solution of the Navier–Stokes equations at any Reynolds number,
-/// with the torque 4 pi mu A R^2 per unit length and no pressure force. The flow runs along
-/// the immersed wall in the mesh's plane, which a pipe's axial flow cannot test: how well the
-/// cut cells let fluid pass along an oblique wall. Printed per level and over streamwise
-/// shifts of a fraction of a cell (COUETTE_SHIFTS=n): the torque's error, the velocity's RMS
-/// error against the exact field within r < 0.4, and the wall cells' closure.
+/// The fixed cylinder in exact Couette flow (test::fixedCylinderCouette) at these levels, over
+/// streamwise shifts of a fraction of a cell (COUETTE_SHIFTS=n).
 void couette(const std::vector<int>& levels) {
-    const double R = 0.1, A = 1.0, nu = 0.01, dz = 0.0625;
-    const Vec3 axis{0.5, 0.5, dz / 2};
-    std::printf("Fixed cylinder in Couette flow u_theta = A (r - R^2/r) (R %.2f, A %.1f, nu %.3f, Re = A R^2 / nu = %.0f), %d threads\n", R,
-                A, nu, A * R * R / nu, tbb::info::default_concurrency());
+    std::printf("Fixed cylinder in Couette flow u_theta = A (r - R^2/r) (R 0.1, A 1, nu 0.01, Re = A R^2 / nu = 1), %d threads\n",
+                tbb::info::default_concurrency());
     const int shifts = std::getenv("COUETTE_SHIFTS") ? std::max(1, std::atoi(std::getenv("COUETTE_SHIFTS"))) : 1;
-    for (int level : levels) {
+    for (int level : levels)
         for (int k = 0; k < shifts; ++k) {
             const auto start = Clock::now();
-            const double h = 1.0 / 16 / (1 << level);
-            const Vec3 centre = axis + Vec3{h * k / shifts, 0, 0};
-            auto exactAt = [&](const Vec3& x) {
-                const double rx = x.x - centre.x, ry = x.y - centre.y, r = std::max(std::hypot(rx, ry), 1e-30);
-                const double speed = A * (r - R * R / r);
-                return Vec3{-speed * ry / r, speed * rx / r, 0};
-            };
-            Tool cyl;
-            cyl.shape = ToolShape::Cylinder;
-            cyl.center = centre;
-            cyl.radius = R;
-            cyl.length = 3 * dz;
-            cyl.angles = {90, 0, 0};
-            const LevelSet geometry = LevelSet::fromTool(cyl, h / 2);
-            MesherSettings ms;
-            ms.domain = Aabb{{0, 0, 0}, {1, 1, dz}};
-            ms.cells = {16, 16, 1};
-            ms.levels = level;
-            ms.buffer = 24;
-            ms.planarAxis = 2;
-            // Uniform at the finest level: only the cut cells differ from a plain grid.
-            ms.refine.push_back({ms.domain, level});
-            ms.patchNames = {"left", "right", "bottom", "top", "front", "back"};
-            ms.patchTypes = {"patch", "patch", "patch", "patch", "symmetry", "symmetry"};
-            solver::FvMesh mesh = solver::buildFvMesh(fluidRegion(buildOctreeMesh(geometry, ms)));
-            solver::applyImmersedWallDistances(mesh, "wall", geometry);
-            const test::WallClosure closure = test::wallCellClosure(mesh, "wall");
-            solver::FlowSettings fs;
-            fs.viscosity = nu;
-            fs.maxIterations = 20000;
-            fs.tolerance = 1e-8;
-            solver::BoundaryCondition sides;
-            sides.type = solver::BoundaryType::VelocityInlet;
-            sides.velocity = exactAt;
-            for (const char* side : {"left", "right", "bottom", "top"}) fs.boundary[side] = sides;
-            fs.boundary["front"] = test::bc(solver::BoundaryType::Symmetry);
-            fs.boundary["back"] = test::bc(solver::BoundaryType::Symmetry);
-            solver::FlowSolver solver(std::move(mesh), fs);
-            const solver::SolverStatus status = solver.solve();
-            const solver::FvMesh& m = solver.mesh();
-            double torque = 0, pressureTorque = 0;
-            for (const solver::WallFaceForce& w : solver.wallFaceForces()) {
-                const auto& bf = m.boundary[std::size_t(w.face)];
-                if (m.patches[std::size_t(bf.patch)].name != "wall") continue;
-                const Vec3 r = bf.wallPoint - centre;
-                torque += r.x * (w.pressure.y + w.viscous.y) - r.y * (w.pressure.x + w.viscous.x);
-                pressureTorque += r.x * w.pressure.y - r.y * w.pressure.x;
-            }
-            const double exactTorque = 4 * 3.14159265358979323846 * nu * A * R * R * dz;
-            double e2 = 0, u2 = 0, volume = 0;
-            for (std::int32_t c = 0; c < m.cellCount; ++c) {
-                const Vec3 x = m.centre[std::size_t(c)];
-                const double r = std::hypot(x.x - centre.x, x.y - centre.y);
-                if (r > 0.4) continue;  // the box's corners are far from the wall
-                const double V = m.volume[std::size_t(c)];
-                const Vec3 d = solver.velocity()[std::size_t(c)] - exactAt(x);
-                e2 += dot(d, d) * V;
-                u2 += dot(exactAt(x), exactAt(x)) * V;
-                volume += V;
-            }
-            std::printf("  level %d, moved %.5f: %d cells, %s after %d iterations, %.1f s; torque %+.3f %% (pressure's share %+.3f %%), "
-                        "velocity RMS error %.3e (%.3f %% of the RMS speed); closure %.1f deg rms, size %.3f\n",
-                        level, centre.x - axis.x, m.cellCount, solver::statusName(status), solver.iteration(), since(start),
-                        100 * (torque / exactTorque - 1), 100 * pressureTorque / exactTorque, std::sqrt(e2 / volume),
-                        100 * std::sqrt(e2 / u2), closure.angleRms, closure.ratioMean);
+            const test::CouetteResult r = test::fixedCylinderCouette(level, double(k) / shifts);
+            std::printf("  level %d, moved %.2f cell: %d cells, %s after %d iterations, %.1f s; torque %+.3f %% (pressure's share %+.3f %%), "
+                        "velocity RMS error %.3f %% of the RMS speed; closure %.1f deg rms, size %.3f\n",
+                        level, double(k) / shifts, r.cells, solver::statusName(r.status), r.iterations, since(start), 100 * r.torqueError,
+                        100 * r.pressureShare, 100 * r.velocityError, r.closure.angleRms, r.closure.ratioMean);
         }
-    }
 }
 
 /// Schäfer–Turek 2D-1 at the given refinement levels (the channel two levels coarser unless

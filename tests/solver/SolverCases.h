@@ -212,6 +212,92 @@ struct CylinderForces {
     solver::SolverStatus status = solver::SolverStatus::Running;
 };
 
+/// A fixed cylinder in exact Couette flow: what the cut cells get wrong where the flow runs
+/// along an immersed wall in the mesh's plane (a pipe's axial flow never does).
+struct CouetteResult {
+    std::int32_t cells = 0;
+    int iterations = 0;
+    solver::SolverStatus status = solver::SolverStatus::Running;
+    double torqueError = 0;    ///< relative to the exact torque
+    double pressureShare = 0;  ///< the pressure's torque over the exact torque (exactly 0)
+    double velocityError = 0;  ///< RMS of the velocity's error over the RMS speed, within r < 0.4
+    WallClosure closure;
+};
+
+/// A cylinder of R = 0.1 held at rest at (0.5, 0.5) (moved by `shift` finest cells along x) in
+/// u_theta = A (r - R^2 / r), the flow that a far wall turning about it drives (Taylor–Couette
+/// with the inner wall at rest): an exact Navier–Stokes solution at any Reynolds number (here
+/// A R^2 / nu = 1) with the torque 4 pi mu A R^2 per unit length and no pressure torque. A
+/// unit box slab, uniform at `level` (16 * 2^level cells a side), whose sides carry the exact
+/// velocity.
+inline CouetteResult fixedCylinderCouette(int level, double shift) {
+    using namespace solver;
+    const double R = 0.1, A = 1.0, nu = 0.01, dz = 0.0625;
+    const double h = 1.0 / 16 / (1 << level);
+    const Vec3 centre{0.5 + shift * h, 0.5, dz / 2};
+    auto exact = [=](const Vec3& x) {
+        const double rx = x.x - centre.x, ry = x.y - centre.y, r = std::max(std::hypot(rx, ry), 1e-30);
+        const double speed = A * (r - R * R / r);
+        return Vec3{-speed * ry / r, speed * rx / r, 0};
+    };
+    Tool cyl;
+    cyl.shape = ToolShape::Cylinder;
+    cyl.center = centre;
+    cyl.radius = R;
+    cyl.length = 3 * dz;
+    cyl.angles = {90, 0, 0};
+    const LevelSet geometry = LevelSet::fromTool(cyl, h / 2);
+    MesherSettings ms;
+    ms.domain = Aabb{{0, 0, 0}, {1, 1, dz}};
+    ms.cells = {16, 16, 1};
+    ms.levels = level;
+    ms.planarAxis = 2;
+    ms.refine.push_back({ms.domain, level});  // uniform: only the cut cells differ from a plain grid
+    ms.patchNames = {"left", "right", "bottom", "top", "front", "back"};
+    ms.patchTypes = {"patch", "patch", "patch", "patch", "symmetry", "symmetry"};
+    FvMesh mesh = buildFvMesh(fluidRegion(buildOctreeMesh(geometry, ms)));
+    if (applyImmersedWallDistances(mesh, "wall", geometry) == 0) throw std::runtime_error("fixedCylinderCouette: no immersed wall faces");
+    CouetteResult out;
+    out.closure = wallCellClosure(mesh, "wall");
+    FlowSettings fs;
+    fs.viscosity = nu;
+    fs.maxIterations = 20000;
+    fs.tolerance = 1e-8;
+    BoundaryCondition sides;
+    sides.type = BoundaryType::VelocityInlet;
+    sides.velocity = exact;
+    for (const char* side : {"left", "right", "bottom", "top"}) fs.boundary[side] = sides;
+    fs.boundary["front"] = bc(BoundaryType::Symmetry);
+    fs.boundary["back"] = bc(BoundaryType::Symmetry);
+    FlowSolver solver(std::move(mesh), fs);
+    out.status = solver.solve();
+    out.iterations = solver.iteration();
+    const FvMesh& m = solver.mesh();
+    out.cells = m.cellCount;
+    const int wall = m.findPatch("wall");
+    double torque = 0, pressureTorque = 0;
+    for (const WallFaceForce& w : solver.wallFaceForces()) {
+        const auto& bf = m.boundary[std::size_t(w.face)];
+        if (bf.patch != wall) continue;
+        const Vec3 r = bf.wallPoint - centre;
+        torque += r.x * (w.pressure.y + w.viscous.y) - r.y * (w.pressure.x + w.viscous.x);
+        pressureTorque += r.x * w.pressure.y - r.y * w.pressure.x;
+    }
+    const double exactTorque = 4 * 3.14159265358979323846 * nu * A * R * R * dz;
+    out.torqueError = torque / exactTorque - 1;
+    out.pressureShare = pressureTorque / exactTorque;
+    double e2 = 0, u2 = 0;
+    for (std::int32_t c = 0; c < m.cellCount; ++c) {
+        const Vec3 x = m.centre[std::size_t(c)];
+        if (std::hypot(x.x - centre.x, x.y - centre.y) > 0.4) continue;  // the box's corners
+        const Vec3 d = solver.velocity()[std::size_t(c)] - exact(x), u = exact(x);
+        e2 += dot(d, d) * m.volume[std::size_t(c)];
+        u2 += dot(u, u) * m.volume[std::size_t(c)];
+    }
+    out.velocityError = std::sqrt(e2 / u2);
+    return out;
+}
+
 /// A grid and run of the Schäfer–Turek case.
 struct CylinderRun {
     int levels = 5;   ///< refinement at the cylinder

@@ -382,6 +382,24 @@ TEST_CASE("a cylinder on the channel's centreline has no lift: the mesh and the 
     CHECK(f.cD > 5.5);  // the flow is there
 }
 
+TEST_CASE("a fixed cylinder in exact Couette flow: torque and velocity along an immersed wall in the plane", "[solver][immersed][couette]") {
+    // u_theta = A (r - R^2 / r) around a cylinder at rest is exact at any Reynolds number, with
+    // torque 4 pi mu A R^2 and no pressure torque; the flow runs along the immersed wall in
+    // the mesh's plane, which the pipe's axial flow never tests. Level 2 (6.4 cells per radius)
+    // measured: torque +0.64 %, velocity RMS error 0.125 %, but the pressure carries +7.0 % of
+    // the torque that should all be shear (the wall cells' faces do not close around their
+    // fluid: 20 degrees rms). The bounds guard what the scheme does now; the split is the
+    // defect that issue 5's remaining lift error is traced to, so its bound (10 %) is loose
+    // until the cut cells close.
+    const test::CouetteResult r = test::fixedCylinderCouette(2, 0.0);
+    REQUIRE(r.status == SolverStatus::Converged);
+    INFO("torque " << 100 * r.torqueError << " %, pressure share " << 100 * r.pressureShare << " %, velocity RMS error "
+                   << 100 * r.velocityError << " %, closure " << r.closure.angleRms << " deg rms");
+    CHECK(std::fabs(r.torqueError) < 0.01);
+    CHECK(r.velocityError < 0.002);
+    CHECK(std::fabs(r.pressureShare) < 0.1);
+}
+
 TEST_CASE("cylinder drag on three successive refinements", "[solver][cylinder][order]") {
     // Levels 3, 4, 5 (24 cells of each level around the cylinder). The drag converges from
     // below: -0.65 %, -0.14 %, -0.08 % (orders 2.2 and 0.8; -0.82 %, -0.18 %, -0.08 % with the
