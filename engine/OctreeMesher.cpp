@@ -420,8 +420,9 @@ std::uint64_t estimateMeshMemory(const LevelSet& geometry, const MesherSettings&
     // adds (7 in an octree, 3 in a planar quadtree).
     double cells = double(s.cells[0]) * s.cells[1] * s.cells[2];
     // Only the surface inside the domain is meshed: a slab's cylinder that reaches beyond both
-    // faces counted whole once refused a 250k-cell mesh with an estimate of 28 GiB. The part
-    // inside is estimated from the overlap of the bounding boxes along each axis.
+    // faces, counted whole, refused level 7 of the Schäfer–Turek slab (279,021 cells) with an
+    // estimate of 27.8 GiB. The part inside is estimated from the overlap of the bounding boxes
+    // along each axis.
     double area = geometry.empty() ? 0.0 : geometry.area();
     if (area > 0) {
         const Aabb g = geometry.bounds();

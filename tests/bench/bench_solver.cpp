@@ -375,10 +375,10 @@ void cylinder(const std::vector<int>& levels, int channelOffset) {
         double lo[3] = {f.cD, f.cL, f.dp}, hi[3] = {f.cD, f.cL, f.dp};
         const bool across = std::getenv("CYLINDER_SHIFT_Y") != nullptr;
         for (int k = 1; k < shifts + (across ? 1 : 0); ++k) {
-            const double dx = (across ? 0.41 / 8 : 0.05) / (1 << level) * k / shifts;
-            run.offset = across ? Vec3{0, dx, 0} : Vec3{dx, 0, 0};
+            const double step = (across ? 0.41 / 8 : 0.05) / (1 << level) * k / shifts;
+            run.offset = across ? Vec3{0, step, 0} : Vec3{step, 0, 0};
             const test::CylinderForces g = test::schaeferTurek(run);
-            std::printf("    moved %.6f: cD %.5f, cL %.6f (pressure %.6f, viscous %.6f), dp %.5f (%s); box cD %.5f, cL %.6f\n", dx, g.cD,
+            std::printf("    moved %.6f: cD %.5f, cL %.6f (pressure %.6f, viscous %.6f), dp %.5f (%s); box cD %.5f, cL %.6f\n", step, g.cD,
                         g.cL, g.cLPressure, g.cLViscous, g.dp, solver::statusName(g.status), g.cDBox, g.cLBox);
             profile(g);
             const double v[3] = {g.cD, g.cL, g.dp};

@@ -208,16 +208,21 @@ TEST_CASE("a fluid pocket inside the solid is reported and left out", "[mesher][
     CHECK_THROWS_WITH(buildOctreeMesh(shell, s), Catch::Contains("seed") && Catch::Contains("inside the solid"));
 }
 
-TEST_CASE("geometry crossing the domain box is cut by it", "[mesher]") {
-    // A cylinder spanning the channel in z, sticking out of both z faces.
+/// A cylinder along z (the tool's axis turned by 90 degrees about x).
+Tool zCylinder(const Vec3& center, double radius, double length) {
     Tool cyl;
     cyl.shape = ToolShape::Cylinder;
-    cyl.center = {0.5, 0.5, 0.5};
-    cyl.radius = 0.2;
-    cyl.length = 1.6;
+    cyl.center = center;
+    cyl.radius = radius;
+    cyl.length = length;
     cyl.angles = {90, 0, 0};
+    return cyl;
+}
+
+TEST_CASE("geometry crossing the domain box is cut by it", "[mesher]") {
+    // A cylinder spanning the channel in z, sticking out of both z faces.
     const double h = 1.0 / 64;
-    const OctreeMesh m = buildOctreeMesh(LevelSet::fromTool(cyl, h), unitBox(8, 2));
+    const OctreeMesh m = buildOctreeMesh(LevelSet::fromTool(zCylinder({0.5, 0.5, 0.5}, 0.2, 1.6), h), unitBox(8, 2));
     requireValidMesh(m);
     CHECK_THAT(fluidVolume(m), test::NearRel(1.0 - kPi * 0.04, 0.01));
     // Solid cells touch both z faces; the fluid on both sides of the cylinder is one region.
@@ -243,14 +248,9 @@ TEST_CASE("memory budget: a request beyond it is refused with the estimate", "[m
 
 TEST_CASE("memory estimate of a planar slab counts the surface inside the domain", "[mesher][budget]") {
     // A cylinder through a one-cell-thick slab and well beyond it (as the Schäfer–Turek case
-    // has it): counted whole and as an octree, the estimate came out thousands of times the
-    // mesh and refused level 7 of that case.
-    Tool cyl;
-    cyl.shape = ToolShape::Cylinder;
-    cyl.center = {0.5, 0.25, 0.025};
-    cyl.radius = 0.05;
-    cyl.length = 0.15;
-    cyl.angles = {90, 0, 0};
+    // has it): counted whole and as an octree, the estimate came out 56 times this mesh
+    // (121 MB against 2.2 MB), and refused level 7 of that case.
+    const Tool cyl = zCylinder({0.5, 0.25, 0.025}, 0.05, 0.15);
     MesherSettings s;
     s.domain = Aabb{{0, 0, 0}, {1, 0.5, 0.05}};
     s.cells = {20, 10, 1};

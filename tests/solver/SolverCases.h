@@ -145,6 +145,20 @@ inline double ghiaRms(const std::string& validationDir, double Re, const std::fu
     return std::sqrt(sum / count);
 }
 
+constexpr double kPi = 3.14159265358979323846;
+
+/// A cylinder across a slab of thickness dz (along z), reaching beyond both faces so that its
+/// caps stay outside the domain.
+inline Tool slabCylinder(const Vec3& centre, double radius, double dz) {
+    Tool cyl;
+    cyl.shape = ToolShape::Cylinder;
+    cyl.center = centre;
+    cyl.radius = radius;
+    cyl.length = 3 * dz;
+    cyl.angles = {90, 0, 0};
+    return cyl;
+}
+
 /// How well each immersed wall cell's faces close around its fluid: by the divergence theorem
 /// the area vectors of a cut cell's fluid faces sum to minus its wall's, so their sum should
 /// point along the surface normal with the wall's area. The removed boxes' shares and the
@@ -177,7 +191,7 @@ inline WallClosure wallCellClosure(const solver::FvMesh& mesh, const std::string
     for (std::size_t c = 0; c < n; ++c) {
         if (!(area[c] > 0)) continue;
         const double cosine = std::clamp(dot(normalized(closure[c]), normal[c]), -1.0, 1.0);
-        const double angle = std::acos(cosine) * 180 / 3.14159265358979323846, r = length(closure[c]) / area[c];
+        const double angle = std::acos(cosine) * 180 / kPi, r = length(closure[c]) / area[c];
         angle2 += angle * angle;
         out.angleMax = std::max(out.angleMax, angle);
         ratio += r;
@@ -240,13 +254,7 @@ inline CouetteResult fixedCylinderCouette(int level, double shift) {
         const double speed = A * (r - R * R / r);
         return Vec3{-speed * ry / r, speed * rx / r, 0};
     };
-    Tool cyl;
-    cyl.shape = ToolShape::Cylinder;
-    cyl.center = centre;
-    cyl.radius = R;
-    cyl.length = 3 * dz;
-    cyl.angles = {90, 0, 0};
-    const LevelSet geometry = LevelSet::fromTool(cyl, h / 2);
+    const LevelSet geometry = LevelSet::fromTool(slabCylinder(centre, R, dz), h / 2);
     MesherSettings ms;
     ms.domain = Aabb{{0, 0, 0}, {1, 1, dz}};
     ms.cells = {16, 16, 1};
@@ -283,14 +291,14 @@ inline CouetteResult fixedCylinderCouette(int level, double shift) {
         torque += r.x * (w.pressure.y + w.viscous.y) - r.y * (w.pressure.x + w.viscous.x);
         pressureTorque += r.x * w.pressure.y - r.y * w.pressure.x;
     }
-    const double exactTorque = 4 * 3.14159265358979323846 * nu * A * R * R * dz;
+    const double exactTorque = 4 * kPi * nu * A * R * R * dz;
     out.torqueError = torque / exactTorque - 1;
     out.pressureShare = pressureTorque / exactTorque;
     double e2 = 0, u2 = 0;
     for (std::int32_t c = 0; c < m.cellCount; ++c) {
         const Vec3 x = m.centre[std::size_t(c)];
         if (std::hypot(x.x - centre.x, x.y - centre.y) > 0.4) continue;  // the box's corners
-        const Vec3 d = solver.velocity()[std::size_t(c)] - exact(x), u = exact(x);
+        const Vec3 u = exact(x), d = solver.velocity()[std::size_t(c)] - u;
         e2 += dot(d, d) * m.volume[std::size_t(c)];
         u2 += dot(u, u) * m.volume[std::size_t(c)];
     }
@@ -323,16 +331,10 @@ inline CylinderForces schaeferTurek(const CylinderRun& run) {
     const Vec3& offset = run.offset;
     using namespace solver;
     const double H = 0.41, dz = 0.05, D = 0.1, Um = 0.3, Ubar = 0.2;
-    Tool cyl;
-    cyl.shape = ToolShape::Cylinder;
     const Vec3 centre{0.2 + offset.x, 0.2 + offset.y, dz / 2};
-    cyl.center = centre;
-    cyl.radius = D / 2;
-    cyl.length = 3 * dz;  // through the slab and beyond it (the caps stay outside the domain)
-    cyl.angles = {90, 0, 0};
     const double finest = 0.05 / (1 << levels);
     // The band (three voxels) must reach past the wall cells' centres: voxels of half a cell.
-    const LevelSet geometry = LevelSet::fromTool(cyl, finest / 2);
+    const LevelSet geometry = LevelSet::fromTool(slabCylinder(centre, D / 2, dz), finest / 2);
     MesherSettings s;
     s.domain = Aabb{{0, 0, 0}, {2.2, H, dz}};
     s.cells = {44, 8, 1};
@@ -465,7 +467,7 @@ inline CylinderForces schaeferTurek(const CylinderRun& run) {
             const auto& bf = m.boundary[std::size_t(w.face)];
             if (bf.patch != immersed) continue;
             CylinderForces::WallSample sample;
-            sample.angle = std::atan2(bf.wallPoint.y - centre.y, bf.wallPoint.x - centre.x) * 180 / 3.14159265358979323846;
+            sample.angle = std::atan2(bf.wallPoint.y - centre.y, bf.wallPoint.x - centre.x) * 180 / kPi;
             sample.distance = bf.distance / finest;
             sample.pressure = w.pressure / q;
             sample.viscous = w.viscous / q;
