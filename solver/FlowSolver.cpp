@@ -132,6 +132,16 @@ FlowSolver::FlowSolver(FvMesh mesh, FlowSettings settings) : mesh_(std::move(mes
     // The fluid part of the cells an immersed wall cuts or reaches beyond (applyImmersedWallDistances).
     fluidVolume_ = mesh_.fluidVolume.size() == n ? mesh_.fluidVolume : mesh_.volume;
     for (std::size_t c = 0; c < n; ++c) fluidVolume_[c] = std::max(fluidVolume_[c], 0.1 * mesh_.volume[c]);
+    offCentreFace_.assign(mesh_.internal.size(), 0);
+    faceSkew_.assign(mesh_.internal.size(), Vec3{0, 0, 0});
+    if (mesh_.fluidVolume.size() == n)
+        for (std::size_t f = 0; f < mesh_.internal.size(); ++f) {
+            const auto& face = mesh_.internal[f];
+            const std::size_t P = std::size_t(face.owner), N = std::size_t(face.neighbour);
+            offCentreFace_[f] = mesh_.fluidVolume[P] != mesh_.volume[P] || mesh_.fluidVolume[N] != mesh_.volume[N];
+            if (offCentreFace_[f]) faceSkew_[f] = face.centre - (mesh_.centre[P] + (1 - face.weight) * face.delta);
+        }
+    for (auto& g : gradU_) g.assign(n, Vec3{0, 0, 0});
     U_.assign(n, settings_.initialVelocity);
     p_.assign(n, 0.0);
     flux_.assign(mesh_.internal.size(), 0.0);
@@ -267,7 +277,7 @@ bool FlowSolver::assembleMomentum() {
     const std::size_t n = std::size_t(mesh_.cellCount);
     const double nu = settings_.viscosity;
     // Gradients of U (for deferred correction and non-orthogonal diffusion) and of p.
-    std::vector<Vec3> gradU[3];
+    std::vector<Vec3>(&gradU)[3] = gradU_;
     std::vector<double> flat(n * 3);
     for (std::size_t i = 0; i < n; ++i) {
         flat[3 * i] = U_[i].x;
@@ -427,6 +437,23 @@ bool FlowSolver::solveMomentum() {
     return true;
 }
 
+Vec3 FlowSolver::faceVelocity(std::size_t fi) const {
+    const auto& f = mesh_.internal[fi];
+    const std::size_t P = std::size_t(f.owner), N = std::size_t(f.neighbour);
+    Vec3 u = f.weight * U_[P] + (1 - f.weight) * U_[N];
+    if (offCentreFace_[fi]) {
+        const Vec3& r = faceSkew_[fi];
+        for (int c = 0; c < 3; ++c) {
+            const Vec3 g = f.weight * gradU_[c][P] + (1 - f.weight) * gradU_[c][N];
+            const double du = dot(g, r);
+            if (c == 0) u.x += du;
+            else if (c == 1) u.y += du;
+            else u.z += du;
+        }
+    }
+    return u;
+}
+
 bool FlowSolver::pressureCorrection() {
     StageClock clock;
     const std::size_t n = std::size_t(mesh_.cellCount);
@@ -443,7 +470,7 @@ bool FlowSolver::pressureCorrection() {
         const auto& f = mesh_.internal[fi];
         const std::size_t P = std::size_t(f.owner), N = std::size_t(f.neighbour);
         const double d = f.weight * rAU_[P] + (1 - f.weight) * rAU_[N];
-        const Vec3 uf = f.weight * U_[P] + (1 - f.weight) * U_[N];
+        const Vec3 uf = faceVelocity(fi);
         const Vec3 gpf = f.weight * gradP[P] + (1 - f.weight) * gradP[N];
         const Vec3 ortho = f.delta * f.coefficient;
         // Rhie–Chow, with the under-relaxation made consistent (Majumdar 1988): the smoothing
@@ -519,7 +546,7 @@ bool FlowSolver::pressureCorrection() {
     });
     forFaces(nf, [&](std::size_t fi) {
         const auto& f = mesh_.internal[fi];
-        interpolatedFlux_[fi] = dot(f.weight * U_[std::size_t(f.owner)] + (1 - f.weight) * U_[std::size_t(f.neighbour)], f.area);
+        interpolatedFlux_[fi] = dot(faceVelocity(fi), f.area);
     });
     clock.charge(profile_.pressure);
     return true;
@@ -605,7 +632,7 @@ std::vector<WallFaceForce> FlowSolver::wallFaceForces() const {
         const std::size_t P = std::size_t(bf.owner);
         WallFaceForce w;
         w.face = std::int32_t(b);
-        w.pressure = rho * (length(bf.area) / wallArea[P]) * cellWallForce[P];
+        if (wallArea[P] > 0) w.pressure = rho * (length(bf.area) / wallArea[P]) * cellWallForce[P];
         // Shear: the tangential slip over the wall distance, less the profile's curvature.
         const Vec3 du = tangential(U_[P] - boundaryValue_[b], bf.wallNormal);
         w.viscous = rho * (nu * bf.shearArea / std::max(bf.distance, 1e-30) * du - wallShearCurvature(bf, gradP_[P]));

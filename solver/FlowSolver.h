@@ -138,6 +138,17 @@ private:
     std::vector<double> faceD_, rhs_, pc_;               ///< pressure correction work arrays
     std::vector<double> momentumWork_, momentumProduct_; ///< the momentum solve's interleaved velocity and A x
     std::vector<Vec3> gradP_;
+    std::vector<Vec3> gradU_[3];  ///< of the last momentum assembly (the off-centre faces' fluxes take it)
+    /// Per internal face: from the point between the centres where the linear interpolation
+    /// lands to the face's centre (zero unless offCentreFace_).
+    std::vector<Vec3> faceSkew_;
+    /// Per internal face: a cut cell on either side, whose centre sits at its fluid's centroid,
+    /// so the face is not half-way between the centres and its diffusive flux takes the
+    /// gradient at the face (deferred) instead of the two-point difference alone.
+    std::vector<char> offCentreFace_;
+    /// The velocity at internal face fi's centre: linear between the cells, and on off-centre
+    /// faces moved from where that lands to the face centre along the cells' gradient.
+    Vec3 faceVelocity(std::size_t fi) const;
     std::vector<double> fluidVolume_;  ///< per cell: the fluid part of its volume (FvMesh::fluidVolume), at least a tenth
     std::vector<Vec3> wallGradP_;  ///< gradP_ of the last completed iteration: its tangential part sets the wall values
     SparseMatrix P_;               ///< pressure correction pattern

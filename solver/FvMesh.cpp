@@ -18,9 +18,7 @@ int FvMesh::findPatch(const std::string& name) const {
     return -1;
 }
 
-namespace {
-
-FvMesh::InternalFace makeInternal(const FvMesh& m, std::int32_t o, std::int32_t n, const Vec3& area, const Vec3& centre, const Vec3& shift) {
+FvMesh::InternalFace makeInternalFace(const FvMesh& m, std::int32_t o, std::int32_t n, const Vec3& area, const Vec3& centre, const Vec3& shift) {
     FvMesh::InternalFace f;
     f.owner = o;
     f.neighbour = n;
@@ -38,73 +36,7 @@ FvMesh::InternalFace makeInternal(const FvMesh& m, std::int32_t o, std::int32_t 
     return f;
 }
 
-}  // namespace
-
-FvMesh buildFvMesh(const VolumeMesh& mesh) {
-    FvMesh m;
-    m.cellCount = mesh.cellCount;
-    std::vector<Vec3> faceArea, faceCentre;  // faceGeometry of every face, computed once
-    cellGeometry(mesh, m.volume, m.centre, faceArea, faceCentre);
-    for (std::int32_t c = 0; c < mesh.cellCount; ++c)
-        if (!(m.volume[std::size_t(c)] > 0)) throw Error("solver: cell " + std::to_string(c) + " has a non-positive volume");
-    const std::int64_t ni = mesh.internalFaceCount();
-    // Room for the cyclic pairs too: growing the array later would copy all of it into fresh
-    // memory (a hundred megabytes at 250k cells).
-    std::int64_t cyclicFaces = 0;
-    for (const BoundaryPatch& p : mesh.patches)
-        if (p.type == "cyclic") cyclicFaces += p.size;
-    m.internal.reserve(std::size_t(ni + cyclicFaces / 2));
-    m.internal.resize(std::size_t(ni));
-    tbb::parallel_for(tbb::blocked_range<std::int64_t>(0, ni, 4096), [&](const tbb::blocked_range<std::int64_t>& r) {
-        for (std::int64_t f = r.begin(); f < r.end(); ++f)
-            m.internal[std::size_t(f)] = makeInternal(m, mesh.owner[std::size_t(f)], mesh.neighbour[std::size_t(f)], faceArea[std::size_t(f)],
-                                                      faceCentre[std::size_t(f)], Vec3{});
-    });
-    std::map<std::string, int> done;
-    for (std::size_t pi = 0; pi < mesh.patches.size(); ++pi) {
-        const BoundaryPatch& p = mesh.patches[pi];
-        if (p.type == "cyclic") {
-            const int other = mesh.findPatch(p.neighbourPatch);
-            if (other < 0 || mesh.patches[std::size_t(other)].size != p.size)
-                throw Error("solver: cyclic patch " + p.name + " has no partner of the same size (" + p.neighbourPatch + ")");
-            if (done.count(p.neighbourPatch)) continue;  // coupled from the other half
-            done[p.name] = 1;
-            const BoundaryPatch& q = mesh.patches[std::size_t(other)];
-            for (std::int64_t k = 0; k < p.size; ++k) {
-                const Vec3& sa = faceArea[std::size_t(p.start + k)];
-                const Vec3& ca = faceCentre[std::size_t(p.start + k)];
-                const Vec3& cb = faceCentre[std::size_t(q.start + k)];
-                const Vec3 shift = ca - cb;  // moves the partner's cells next to this half
-                std::int32_t o = mesh.owner[std::size_t(p.start + k)], n = mesh.owner[std::size_t(q.start + k)];
-                m.internal.push_back(makeInternal(m, o, n, sa, ca, shift));
-            }
-            continue;
-        }
-        FvMesh::Patch fp;
-        fp.name = p.name;
-        fp.type = p.type;
-        const std::size_t first = m.boundary.size();
-        m.boundary.resize(first + std::size_t(p.size));
-        fp.faces.resize(std::size_t(p.size));
-        const int patchIndex = int(m.patches.size());
-        tbb::parallel_for(tbb::blocked_range<std::int64_t>(0, p.size, 2048), [&](const tbb::blocked_range<std::int64_t>& r) {
-            for (std::int64_t k = r.begin(); k < r.end(); ++k) {
-                const std::int64_t f = p.start + k;
-                FvMesh::BoundaryFace& b = m.boundary[first + std::size_t(k)];
-                b.owner = mesh.owner[std::size_t(f)];
-                b.patch = patchIndex;
-                b.area = faceArea[std::size_t(f)];
-                b.centre = faceCentre[std::size_t(f)];
-                b.distance = std::fabs(dot(b.centre - m.centre[std::size_t(b.owner)], normalized(b.area)));
-                b.wallNormal = -normalized(b.area);
-                b.shearArea = length(b.area);
-                b.wallPoint = b.centre;
-                b.meshFace = f;
-                fp.faces[std::size_t(k)] = std::int32_t(first + std::size_t(k));
-            }
-        });
-        m.patches.push_back(std::move(fp));
-    }
+void connectFaces(FvMesh& m) {
     // Cell -> faces (CSR).
     m.cellFaceStart.assign(std::size_t(m.cellCount) + 1, 0);
     for (const auto& f : m.internal) {
@@ -153,6 +85,74 @@ FvMesh buildFvMesh(const VolumeMesh& mesh) {
     }
     });
     if (singular >= 0) throw Error("solver: cell " + std::to_string(singular.load()) + " has a singular least-squares gradient");
+}
+
+FvMesh buildFvMesh(const VolumeMesh& mesh) {
+    FvMesh m;
+    m.cellCount = mesh.cellCount;
+    std::vector<Vec3> faceArea, faceCentre;  // faceGeometry of every face, computed once
+    cellGeometry(mesh, m.volume, m.centre, faceArea, faceCentre);
+    for (std::int32_t c = 0; c < mesh.cellCount; ++c)
+        if (!(m.volume[std::size_t(c)] > 0)) throw Error("solver: cell " + std::to_string(c) + " has a non-positive volume");
+    const std::int64_t ni = mesh.internalFaceCount();
+    // Room for the cyclic pairs too: growing the array later would copy all of it into fresh
+    // memory (a hundred megabytes at 250k cells).
+    std::int64_t cyclicFaces = 0;
+    for (const BoundaryPatch& p : mesh.patches)
+        if (p.type == "cyclic") cyclicFaces += p.size;
+    m.internal.reserve(std::size_t(ni + cyclicFaces / 2));
+    m.internal.resize(std::size_t(ni));
+    tbb::parallel_for(tbb::blocked_range<std::int64_t>(0, ni, 4096), [&](const tbb::blocked_range<std::int64_t>& r) {
+        for (std::int64_t f = r.begin(); f < r.end(); ++f)
+            m.internal[std::size_t(f)] = makeInternalFace(m, mesh.owner[std::size_t(f)], mesh.neighbour[std::size_t(f)], faceArea[std::size_t(f)],
+                                                      faceCentre[std::size_t(f)], Vec3{});
+    });
+    std::map<std::string, int> done;
+    for (std::size_t pi = 0; pi < mesh.patches.size(); ++pi) {
+        const BoundaryPatch& p = mesh.patches[pi];
+        if (p.type == "cyclic") {
+            const int other = mesh.findPatch(p.neighbourPatch);
+            if (other < 0 || mesh.patches[std::size_t(other)].size != p.size)
+                throw Error("solver: cyclic patch " + p.name + " has no partner of the same size (" + p.neighbourPatch + ")");
+            if (done.count(p.neighbourPatch)) continue;  // coupled from the other half
+            done[p.name] = 1;
+            const BoundaryPatch& q = mesh.patches[std::size_t(other)];
+            for (std::int64_t k = 0; k < p.size; ++k) {
+                const Vec3& sa = faceArea[std::size_t(p.start + k)];
+                const Vec3& ca = faceCentre[std::size_t(p.start + k)];
+                const Vec3& cb = faceCentre[std::size_t(q.start + k)];
+                const Vec3 shift = ca - cb;  // moves the partner's cells next to this half
+                std::int32_t o = mesh.owner[std::size_t(p.start + k)], n = mesh.owner[std::size_t(q.start + k)];
+                m.internal.push_back(makeInternalFace(m, o, n, sa, ca, shift));
+            }
+            continue;
+        }
+        FvMesh::Patch fp;
+        fp.name = p.name;
+        fp.type = p.type;
+        const std::size_t first = m.boundary.size();
+        m.boundary.resize(first + std::size_t(p.size));
+        fp.faces.resize(std::size_t(p.size));
+        const int patchIndex = int(m.patches.size());
+        tbb::parallel_for(tbb::blocked_range<std::int64_t>(0, p.size, 2048), [&](const tbb::blocked_range<std::int64_t>& r) {
+            for (std::int64_t k = r.begin(); k < r.end(); ++k) {
+                const std::int64_t f = p.start + k;
+                FvMesh::BoundaryFace& b = m.boundary[first + std::size_t(k)];
+                b.owner = mesh.owner[std::size_t(f)];
+                b.patch = patchIndex;
+                b.area = faceArea[std::size_t(f)];
+                b.centre = faceCentre[std::size_t(f)];
+                b.distance = std::fabs(dot(b.centre - m.centre[std::size_t(b.owner)], normalized(b.area)));
+                b.wallNormal = -normalized(b.area);
+                b.shearArea = length(b.area);
+                b.wallPoint = b.centre;
+                b.meshFace = f;
+                fp.faces[std::size_t(k)] = std::int32_t(first + std::size_t(k));
+            }
+        });
+        m.patches.push_back(std::move(fp));
+    }
+    connectFaces(m);
     return m;
 }
 

@@ -41,8 +41,8 @@ struct FvMesh {
 
     std::int32_t cellCount = 0;
     std::vector<double> volume;
-    /// The part of each cell's volume that is fluid where an immersed wall cuts it or reaches
-    /// beyond its castellated faces (set by applyImmersedWallDistances); empty: all of it.
+    /// The fluid in each cell's control volume where an immersed wall cuts it, with the
+    /// removed cut cells merged into it (set by applyImmersedWallDistances); empty: all of it.
     std::vector<double> fluidVolume;
     std::vector<Vec3> centre;
     std::vector<InternalFace> internal;
@@ -61,6 +61,17 @@ struct FvMesh {
 /// coupled face by face.
 /// @throws Error when cyclic partners do not match
 FvMesh buildFvMesh(const VolumeMesh& mesh);
+
+/// An internal face between cells o and n with its interpolation weight and its over-relaxed
+/// split into an orthogonal coefficient and a non-orthogonal correction.
+/// @param shift translation that moves n next to o (cyclic couplings; zero otherwise)
+FvMesh::InternalFace makeInternalFace(const FvMesh& m, std::int32_t o, std::int32_t n, const Vec3& area, const Vec3& centre,
+                                      const Vec3& shift);
+
+/// (Re)builds the cell-to-face lists and the least-squares matrices from the face lists, after
+/// faces were added, merged or removed (the immersed walls' cut cells do that).
+/// @throws Error when a cell's least-squares matrix is singular
+void connectFaces(FvMesh& m);
 
 /// Least-squares gradient of a cell field; `boundaryValue(b, component)` gives the value at
 /// every boundary face b (for zero-gradient faces: the cell's own value, which is what a

@@ -8,6 +8,8 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
+#include <map>
 
 namespace flowsculpt::solver {
 
@@ -35,35 +37,6 @@ Vec3 cellExtents(const FvMesh& m, std::size_t c) {
 
 Vec3 unitAxis(int a) { return a == 0 ? Vec3{1, 0, 0} : (a == 1 ? Vec3{0, 1, 0} : Vec3{0, 0, 1}); }
 
-/// Counts how many claims fall on the same lattice key: add() each claim, then counts() gives
-/// each claim the number of claims on its key (a sort, not a tree: tens of thousands of
-/// claims per remesh).
-class ClaimCounter {
-public:
-    using Key = std::array<std::int64_t, 3>;
-    /// A claim on the lattice point nearest `at` (lattice spacing `step`).
-    std::int64_t add(const Vec3& at, double step) {
-        keys_.push_back({std::llround(at.x / step), std::llround(at.y / step), std::llround(at.z / step)});
-        return std::int64_t(keys_.size()) - 1;
-    }
-    std::vector<int> counts() const {
-        std::vector<std::size_t> order(keys_.size());
-        for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
-        std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return keys_[a] < keys_[b]; });
-        std::vector<int> out(keys_.size(), 0);
-        for (std::size_t i = 0; i < order.size();) {
-            std::size_t j = i;
-            while (j < order.size() && keys_[order[j]] == keys_[order[i]]) ++j;
-            for (std::size_t k = i; k < j; ++k) out[order[k]] = int(j - i);
-            i = j;
-        }
-        return out;
-    }
-
-private:
-    std::vector<Key> keys_;
-};
-
 /// The part of a triangle where a linear function with these vertex values is positive.
 double positiveFraction(double a, double b, double c) {
     const int positive = (a > 0) + (b > 0) + (c > 0);
@@ -74,6 +47,24 @@ double positiveFraction(double a, double b, double c) {
     else if ((positive == 1) == (c > 0)) std::swap(a, c);
     const double lone = a * a / ((a - b) * (a - c));
     return positive == 1 ? lone : 1 - lone;
+}
+
+/// The first moment (area-weighted position, in units of the triangle's area) of the part of
+/// triangle r[0..2] where a linear function with vertex values v is positive.
+Vec3 positiveMoment(const Vec3* r, const double* v) {
+    const int positive = (v[0] > 0) + (v[1] > 0) + (v[2] > 0);
+    const Vec3 whole = (r[0] + r[1] + r[2]) / 3.0;
+    if (positive == 3) return whole;
+    if (positive == 0) return Vec3{0, 0, 0};
+    // The lone vertex (the only positive one, or the only non-positive one) and its corner.
+    int lone = 0;
+    for (int i = 0; i < 3; ++i)
+        if ((v[i] > 0) == (positive == 1)) lone = i;
+    const int j = (lone + 1) % 3, k = (lone + 2) % 3;
+    const double tj = v[lone] / (v[lone] - v[j]), tk = v[lone] / (v[lone] - v[k]);
+    const double corner = tj * tk;  // its share of the area
+    const Vec3 cornerCentre = r[lone] + (tj * (r[j] - r[lone]) + tk * (r[k] - r[lone])) / 3.0;
+    return positive == 1 ? corner * cornerCentre : whole - corner * cornerCentre;
 }
 
 /// The part of a box where a linear function is positive: f = value at the centre, slope its
@@ -206,105 +197,409 @@ struct WallFace {
     SurfacePatch surface;  // at the cell's nearest surface point (in the mesh's frame)
     Vec3 centre;           // the face's
     double cellDistance;   // the solid's signed distance at the cell centre
+    std::int32_t boundary; // index in mesh.boundary
 };
 
-/// The fluid volume of each immersed wall cell: the fluid in its own box, plus its share of
-/// the fluid in the removed boxes behind its wall faces (shared between the wall cells that
-/// reach the same one, as the apertures' strips are). Each box is integrated on 2 x 2 x 2
-/// sub-boxes with the cell's quadratic surface model, anchored by the distance at the box's
-/// centre. Castellated cell plus prisms along the face normals, the estimate before, counted
-/// a staircase's inner corners twice: a round pipe's fluid came out 3.8 % too large at 3.3
-/// cells per radius, and its pressure gradient as much too small.
+/// The part of a box (centre, edges) that is fluid, by the wall cell's quadratic surface model
+/// anchored at the distance phi at the box's centre: integrated on 2 x 2 x 2 sub-boxes.
+double boxFluidFraction(const Vec3& centre, const Vec3& extents, double phi, const WallFace& wall) {
+    const std::array<double, 9>& H = wall.surface.hessian;
+    const Vec3 g = wall.surfaceNormal + times(H, centre - wall.surface.foot);
+    // How far the model can move from its centre value inside the box.
+    double reach = 0;
+    for (int a = 0; a < 3; ++a) {
+        reach += 0.5 * std::fabs(g[a]) * extents[a];
+        for (int b = 0; b < 3; ++b) reach += 0.125 * std::fabs(H[std::size_t(3 * a + b)]) * extents[a] * extents[b];
+    }
+    if (std::fabs(phi) >= reach) return phi >= reach ? 1.0 : 0.0;
+    double fraction = 0;
+    for (int i = 0; i < 8; ++i) {
+        const Vec3 r{extents.x * ((i & 1) ? 0.25 : -0.25), extents.y * ((i & 2) ? 0.25 : -0.25), extents.z * ((i & 4) ? 0.25 : -0.25)};
+        const Vec3 Hr = times(H, r);
+        fraction += positiveBoxFraction(phi + dot(g, r) + 0.5 * dot(r, Hr), g + Hr, extents * 0.5) / 8;
+    }
+    return fraction;
+}
+
+/// The part of a rectangle (centre, edge vectors db and dc) that is fluid, with the solid's
+/// distance pc at its centre and across it the wall cell's surface model:
+/// phi(x + r) = pc + g.r + r.H.r / 2, with g the normal carried over from the cell's surface
+/// point. The square, split in two triangles, is cut exactly by the plane pc + g.r, and the
+/// quadratic term moves the cut line by (r.H.r / 2) / |g| (Simpson along it). The plane
+/// through the cell's own normal alone is h^2 / 8R off on a curved wall: a round pipe's section
+/// came out 0.75 % too large at 3.3 cells per radius, 0.2 % with the correction.
+double rectangleFluidFraction(const Vec3& centre, const Vec3& db, const Vec3& dc, double pc, const WallFace& wall, Vec3* centroid = nullptr) {
+    if (centroid) *centroid = centre;
+    if (pc >= 0.5 * length(db + dc)) return 1;  // wholly fluid
+    const std::array<double, 9>& H = wall.surface.hessian;
+    const Vec3 g = wall.surfaceNormal + times(H, centre - wall.surface.foot);
+    const double gb = dot(g, db), gc = dot(g, dc);
+    const double c00 = pc - 0.5 * (gb + gc), c10 = c00 + gb, c01 = c00 + gc, c11 = c00 + gb + gc;
+    double part = 0.5 * (positiveFraction(c00, c10, c11) + positiveFraction(c00, c11, c01));
+    const Vec3 r00 = -0.5 * (db + dc), r10 = r00 + db, r01 = r00 + dc, r11 = r10 + dc;
+    const Vec3 ta[3] = {r00, r10, r11}, tb[3] = {r00, r11, r01};
+    const double va[3] = {c00, c10, c11}, vb[3] = {c00, c11, c01};
+    // The centroid of the plane cut's fluid (the curvature's shift of the line left out).
+    if (centroid && part > 0) *centroid = centre + (0.5 / part) * (positiveMoment(ta, va) + positiveMoment(tb, vb));
+    const double lb = length(db), lc = length(dc);
+    const double slope = std::hypot(gb / lb, gc / lc);
+    if (!(slope > 0 && part > 0 && part < 1)) return part;
+    auto bend = [&](const Vec3& r) { return 0.5 * dot(r, times(H, r)); };
+    double shift = 0;
+    auto crossing = [&](const Vec3* r, const double* v) {
+        Vec3 ends[2];
+        int found = 0;
+        for (int i = 0; i < 3 && found < 2; ++i) {
+            const int j = (i + 1) % 3;
+            if ((v[i] > 0) != (v[j] > 0)) ends[found++] = r[i] + (r[j] - r[i]) * (v[i] / (v[i] - v[j]));
+        }
+        if (found < 2) return;
+        const double len = length(ends[1] - ends[0]);
+        shift += len * (bend(ends[0]) + 4 * bend(0.5 * (ends[0] + ends[1])) + bend(ends[1])) / 6;
+    };
+    crossing(ta, va);
+    crossing(tb, vb);
+    return std::clamp(part + shift / (slope * lb * lc), 0.0, 1.0);
+}
+
+/// The removed cut cells' fluid joined to the wall cells as one control volume each, with its
+/// own faces (Johansen & Colella 1998's cut cells, with the cells whose centre lies in the
+/// solid merged into a neighbour). Behind each immersed wall face lies a removed box; a box with
+/// fluid goes to the wall cell whose face into it has the most open area (its claimant). Then:
+/// - a wall face into a box that another cell claims becomes an internal face between the two
+///   cells, with the fluid area on its plane;
+/// - two neighbouring boxes with different claimants get an internal face on their common
+///   plane (with its fluid area), and a box's side on the domain's boundary adds its fluid area
+///   to the claimant's face of that patch on the same side;
+/// - the claimant's fluid volume takes the box's fluid;
+/// - each wall cell's immersed faces become one wall face at the surface (the foot of the
+///   normal from the cell centre) whose area vector closes the cell: minus the sum of all its
+///   other faces. So a uniform flow along the wall carries no net flux through a wall cell,
+///   which the castellated faces with shared boxes did not give (their closure was 16-19 degrees
+///   off the surface normal).
 /// @param surfaceOf per cell: one of its wall faces (-1: not a wall cell)
-void fluidVolumes(FvMesh& mesh, const std::vector<WallFace>& wallFaces, const std::vector<std::int32_t>& surfaceOf,
-                  const std::vector<Vec3>& extents, const LevelSet& geometry, const std::vector<Vec3>& periodicShifts) {
+void mergeRemovedBoxes(FvMesh& mesh, int immersedPatch, const std::vector<WallFace>& wallFaces,
+                       const std::vector<std::int32_t>& surfaceOf, const std::vector<Vec3>& extents, const LevelSet& geometry,
+                       const std::vector<Vec3>& periodicShifts) {
+    // ---- The removed boxes behind the wall faces --------------------------------------------
     struct Box {
-        std::int32_t cell;
         Vec3 centre, extents;
-        std::int64_t claim;  // -1: the cell's own box, else its claim in claimCounter
+        std::vector<std::size_t> faces;  // wall faces that look into it
+        std::int32_t claimant = -1;
+        double fluid = 0;  // volume
     };
     std::vector<Box> boxes;
-    for (std::size_t c = 0; c < surfaceOf.size(); ++c)
-        if (surfaceOf[c] >= 0) boxes.push_back({std::int32_t(c), mesh.centre[c], extents[c], -1});
-    ClaimCounter claimCounter;
-    for (const WallFace& w : wallFaces) {
-        const std::size_t P = std::size_t(w.cell);
-        Vec3 e = extents[P];
+    std::vector<std::size_t> boxOfFace(wallFaces.size());
+    std::vector<int> faceAxis(wallFaces.size());
+    double smallest = std::numeric_limits<double>::max();
+    std::vector<Vec3> faceExtents(wallFaces.size());
+    for (std::size_t q = 0; q < wallFaces.size(); ++q) {
+        const WallFace& w = wallFaces[q];
+        Vec3 e = extents[std::size_t(w.cell)];
         int a = 0;
         for (int i = 1; i < 3; ++i)
             if (std::fabs(w.normal[i]) > std::fabs(w.normal[a])) a = i;
         // A face smaller than the cell's side looks into a finer removed cell.
         if (w.area < 0.99 * e[(a + 1) % 3] * e[(a + 2) % 3]) e = e * 0.5;
-        const Vec3 centre = w.centre + unitAxis(a) * (0.5 * e[a] * (w.normal[a] > 0 ? 1.0 : -1.0));
-        const double lattice = 0.1 * std::min({e.x, e.y, e.z});
-        boxes.push_back({w.cell, centre, e, claimCounter.add(centre, lattice)});
+        faceExtents[q] = e;
+        faceAxis[q] = a;
+        smallest = std::min({smallest, e.x, e.y, e.z});
     }
-    const std::vector<int> claims = claimCounter.counts();
-    // The own boxes' centre distances are known; only the removed boxes are looked up.
-    const std::size_t ownBoxes = boxes.size() - wallFaces.size();
-    std::vector<Vec3> centres(wallFaces.size());
-    for (std::size_t q = ownBoxes; q < boxes.size(); ++q) centres[q - ownBoxes] = boxes[q].centre;
-    std::vector<float> removedPhi;
-    solidDistances(geometry, centres, periodicShifts, removedPhi);
-    std::vector<double> phi(boxes.size());
-    for (std::size_t q = 0; q < boxes.size(); ++q)
-        phi[q] = q < ownBoxes ? wallFaces[std::size_t(surfaceOf[std::size_t(boxes[q].cell)])].cellDistance : removedPhi[q - ownBoxes];
-    if (mesh.fluidVolume.size() != std::size_t(mesh.cellCount)) mesh.fluidVolume = mesh.volume;
-    std::vector<double> volume(surfaceOf.size(), 0.0);
-    std::vector<double> share(boxes.size());
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, boxes.size(), 1024), [&](const tbb::blocked_range<std::size_t>& range) {
-        for (std::size_t q = range.begin(); q < range.end(); ++q) {
-            const Box& box = boxes[q];
-            const std::size_t P = std::size_t(box.cell);
-            const WallFace& wall = wallFaces[std::size_t(surfaceOf[P])];
-            const std::array<double, 9>& H = wall.surface.hessian;
-            const Vec3 g = wall.surfaceNormal + times(H, box.centre - wall.surface.foot);
-            // How far the model can move from its centre value inside the box.
-            double reach = 0;
-            for (int a = 0; a < 3; ++a) {
-                reach += 0.5 * std::fabs(g[a]) * box.extents[a];
-                for (int b = 0; b < 3; ++b) reach += 0.125 * std::fabs(H[std::size_t(3 * a + b)]) * box.extents[a] * box.extents[b];
-            }
-            double fraction = phi[q] >= reach ? 1.0 : 0.0;
-            if (std::fabs(phi[q]) < reach) {
-                fraction = 0;
-                for (int i = 0; i < 8; ++i) {
-                    const Vec3 r{box.extents.x * ((i & 1) ? 0.25 : -0.25), box.extents.y * ((i & 2) ? 0.25 : -0.25),
-                                 box.extents.z * ((i & 4) ? 0.25 : -0.25)};
-                    const Vec3 Hr = times(H, r);
-                    fraction += positiveBoxFraction(phi[q] + dot(g, r) + 0.5 * dot(r, Hr), g + Hr, box.extents * 0.5) / 8;
-                }
-            }
-            share[q] = fraction * box.extents.x * box.extents.y * box.extents.z / (box.claim < 0 ? 1 : claims[std::size_t(box.claim)]);
+    if (wallFaces.empty()) return;
+    // Box centres on a lattice finer than any box: the same removed box from several faces has
+    // one key; a finer box's centre never falls on a coarser one's.
+    const double step = 0.1 * smallest;
+    using Key = std::array<std::int64_t, 3>;
+    auto keyOf = [&](const Vec3& x) { return Key{std::llround(x.x / step), std::llround(x.y / step), std::llround(x.z / step)}; };
+    std::map<Key, std::size_t> boxAt;
+    for (std::size_t q = 0; q < wallFaces.size(); ++q) {
+        const WallFace& w = wallFaces[q];
+        const int a = faceAxis[q];
+        const Vec3& e = faceExtents[q];
+        const Vec3 centre = w.centre + unitAxis(a) * (0.5 * e[a] * (w.normal[a] > 0 ? 1.0 : -1.0));
+        auto [it, added] = boxAt.emplace(keyOf(centre), boxes.size());
+        if (added) boxes.push_back({centre, e, {}, -1, 0});
+        boxes[it->second].faces.push_back(q);
+        boxOfFace[q] = it->second;
+    }
+    // ---- Who claims each box: the face into it with the most fluid on its plane -------------
+    std::vector<Vec3> queryPoints;
+    for (std::size_t q = 0; q < wallFaces.size(); ++q) queryPoints.push_back(wallFaces[q].centre);
+    for (const Box& b : boxes) queryPoints.push_back(b.centre);
+    std::vector<float> queryPhi;
+    solidDistances(geometry, queryPoints, periodicShifts, queryPhi);
+    auto edges = [](const Vec3& e, int a, Vec3& db, Vec3& dc) {
+        db = unitAxis((a + 1) % 3) * e[(a + 1) % 3];
+        dc = unitAxis((a + 2) % 3) * e[(a + 2) % 3];
+    };
+    std::vector<double> aperture(wallFaces.size());
+    std::vector<Vec3> apertureCentre(wallFaces.size());
+    for (std::size_t q = 0; q < wallFaces.size(); ++q) {
+        Vec3 db, dc;
+        edges(faceExtents[q], faceAxis[q], db, dc);
+        aperture[q] = rectangleFluidFraction(wallFaces[q].centre, db, dc, queryPhi[q], wallFaces[q], &apertureCentre[q]);
+    }
+    for (std::size_t i = 0; i < boxes.size(); ++i) {
+        Box& box = boxes[i];
+        std::size_t best = box.faces.front();
+        for (std::size_t q : box.faces)
+            if (aperture[q] > aperture[best] || (aperture[q] == aperture[best] && wallFaces[q].cell < wallFaces[best].cell)) best = q;
+        if (!(aperture[best] > 0)) continue;
+        const WallFace& model = wallFaces[std::size_t(surfaceOf[std::size_t(wallFaces[best].cell)])];
+        const double fraction = boxFluidFraction(box.centre, box.extents, queryPhi[wallFaces.size() + i], model);
+        if (!(fraction > 0)) continue;
+        box.claimant = wallFaces[best].cell;
+        box.fluid = fraction * box.extents.x * box.extents.y * box.extents.z;
+    }
+    // ---- New faces ---------------------------------------------------------------------------
+    struct NewFace {
+        std::int32_t owner, neighbour;
+        Vec3 area, centre;
+    };
+    std::vector<NewFace> added;
+    for (std::size_t q = 0; q < wallFaces.size(); ++q) {
+        const Box& box = boxes[boxOfFace[q]];
+        const WallFace& w = wallFaces[q];
+        if (box.claimant < 0 || box.claimant == w.cell || !(aperture[q] > 0)) continue;
+        added.push_back({w.cell, box.claimant, w.normal * (w.area * aperture[q]), apertureCentre[q]});
+    }
+    // The castellated faces that were not made immersed (their normal turns away from the
+    // surface's) open the same way into a box that another cell claims.
+    std::vector<char> removed(mesh.boundary.size(), 0);
+    for (const WallFace& w : wallFaces) removed[std::size_t(w.boundary)] = 1;
+    {
+        std::vector<std::int32_t> opened;
+        std::vector<std::size_t> openedBox;
+        std::vector<Vec3> openedCentres;
+        for (std::int32_t b : mesh.patches[std::size_t(immersedPatch)].faces) {
+            if (removed[std::size_t(b)]) continue;
+            const auto& bf = mesh.boundary[std::size_t(b)];
+            // (The extents from before the apertures changed the faces' areas.)
+            Vec3 e = extents[std::size_t(bf.owner)];
+            if (!(length(e) > 0)) e = cellExtents(mesh, std::size_t(bf.owner));
+            const Vec3 n = normalized(bf.area);
+            int a = 0;
+            for (int i = 1; i < 3; ++i)
+                if (std::fabs(n[i]) > std::fabs(n[a])) a = i;
+            if (length(bf.area) < 0.99 * e[(a + 1) % 3] * e[(a + 2) % 3]) e = e * 0.5;
+            auto it = boxAt.find(keyOf(bf.centre + unitAxis(a) * (0.5 * e[a] * (n[a] > 0 ? 1.0 : -1.0))));
+            if (it == boxAt.end() || boxes[it->second].claimant < 0 || boxes[it->second].claimant == bf.owner) continue;
+            opened.push_back(b);
+            openedBox.push_back(it->second);
+            openedCentres.push_back(bf.centre);
         }
-    });
-    for (std::size_t q = 0; q < boxes.size(); ++q) volume[std::size_t(boxes[q].cell)] += share[q];
-    for (std::size_t c = 0; c < surfaceOf.size(); ++c)
-        if (surfaceOf[c] >= 0) mesh.fluidVolume[c] = volume[c];
+        std::vector<float> openedPhi;
+        solidDistances(geometry, openedCentres, periodicShifts, openedPhi);
+        for (std::size_t k = 0; k < opened.size(); ++k) {
+            const auto& bf = mesh.boundary[std::size_t(opened[k])];
+            const Box& box = boxes[openedBox[k]];
+            const WallFace& model = wallFaces[std::size_t(surfaceOf[std::size_t(box.claimant)])];
+            const Vec3 n = normalized(bf.area);
+            int a = 0;
+            for (int i = 1; i < 3; ++i)
+                if (std::fabs(n[i]) > std::fabs(n[a])) a = i;
+            Vec3 db, dc;
+            edges(box.extents, a, db, dc);
+            Vec3 centroid;
+            const double open = rectangleFluidFraction(bf.centre, db, dc, openedPhi[k], model, &centroid);
+            if (!(open > 0)) continue;
+            added.push_back({bf.owner, box.claimant, bf.area * open, centroid});
+            removed[std::size_t(opened[k])] = 1;
+        }
+    }
+    // Between boxes, and on the domain's boundary: the pieces, then one query for all.
+    const Aabb domain = [&] {
+        Aabb d;
+        for (const auto& b : mesh.boundary)
+            if (b.patch != immersedPatch) d.expand(b.centre);
+        return d;
+    }();
+    struct Piece {
+        std::size_t box;
+        int axis;
+        double sign;
+        std::int64_t other;  // neighbouring box, or -1: the domain's boundary
+    };
+    std::vector<Piece> pieces;
+    std::vector<Vec3> pieceCentres;
+    for (std::size_t i = 0; i < boxes.size(); ++i) {
+        const Box& box = boxes[i];
+        if (box.claimant < 0) continue;
+        for (int a = 0; a < 3; ++a)
+            for (double sign : {1.0, -1.0}) {
+                const Vec3 side = box.centre + unitAxis(a) * (0.5 * sign * box.extents[a]);
+                const double tolerance = 0.01 * box.extents[a];
+                if (side[a] > domain.max[a] - tolerance || side[a] < domain.min[a] + tolerance) {
+                    pieces.push_back({i, a, sign, -1});
+                    pieceCentres.push_back(side);
+                    continue;
+                }
+                if (sign < 0) continue;  // each pair of boxes once
+                auto it = boxAt.find(keyOf(box.centre + unitAxis(a) * box.extents[a]));
+                if (it == boxAt.end()) continue;
+                const Box& other = boxes[it->second];
+                if (other.claimant < 0 || other.claimant == box.claimant || length(other.extents - box.extents) > 1e-3 * length(box.extents))
+                    continue;
+                pieces.push_back({i, a, sign, std::int64_t(it->second)});
+                pieceCentres.push_back(side);
+            }
+    }
+    std::vector<float> piecePhi;
+    solidDistances(geometry, pieceCentres, periodicShifts, piecePhi);
+    struct Addition {
+        std::size_t face;
+        Vec3 area, centre;
+    };
+    std::vector<Addition> boundaryAdditions;  // to the boundary faces
+    for (std::size_t k = 0; k < pieces.size(); ++k) {
+        const Piece& piece = pieces[k];
+        const Box& box = boxes[piece.box];
+        const WallFace& model = wallFaces[std::size_t(surfaceOf[std::size_t(box.claimant)])];
+        Vec3 db, dc;
+        edges(box.extents, piece.axis, db, dc);
+        Vec3 centroid;
+        const double open = rectangleFluidFraction(pieceCentres[k], db, dc, piecePhi[k], model, &centroid);
+        if (!(open > 0)) continue;
+        const Vec3 area = unitAxis(piece.axis) * (piece.sign * open * length(db) * length(dc));
+        if (piece.other >= 0) {
+            added.push_back({box.claimant, boxes[std::size_t(piece.other)].claimant, area, centroid});
+            continue;
+        }
+        // The claimant's own face of the domain on that side (the slab's symmetry planes, an
+        // inlet the surface crosses); none there (a cyclic side): the fluid area is left out.
+        const std::size_t C = std::size_t(box.claimant);
+        for (std::int64_t j = mesh.cellFaceStart[C]; j < mesh.cellFaceStart[C + 1]; ++j) {
+            const std::int64_t ref = mesh.cellFaces[std::size_t(j)];
+            if (ref >= 0) continue;
+            const auto& bf = mesh.boundary[std::size_t(~ref)];
+            if (bf.patch == immersedPatch || dot(normalized(bf.area), normalized(area)) < 0.99) continue;
+            boundaryAdditions.push_back({std::size_t(~ref), area, centroid});
+            break;
+        }
+    }
+    for (const Addition& add : boundaryAdditions) {
+        auto& bf = mesh.boundary[add.face];
+        const double grown = (length(bf.area) + length(add.area)) / length(bf.area);
+        bf.centre = (length(bf.area) * bf.centre + length(add.area) * add.centre) / (length(bf.area) + length(add.area));
+        bf.area = bf.area * grown;
+        bf.shearArea *= grown;
+    }
+    // ---- Volumes: each wall cell's own box and the boxes it claims --------------------------
+    if (mesh.fluidVolume.size() != std::size_t(mesh.cellCount)) mesh.fluidVolume = mesh.volume;
+    for (std::size_t c = 0; c < surfaceOf.size(); ++c) {
+        if (surfaceOf[c] < 0) continue;
+        const WallFace& w = wallFaces[std::size_t(surfaceOf[c])];
+        const Vec3& e = extents[c];
+        mesh.fluidVolume[c] = boxFluidFraction(mesh.centre[c], e, w.cellDistance, w) * e.x * e.y * e.z;
+    }
+    for (const Box& box : boxes)
+        if (box.claimant >= 0) mesh.fluidVolume[std::size_t(box.claimant)] += box.fluid;
+    // ---- Internal faces: a new face between two cells that already share one on the same
+    // side joins it (the fluid of two neighbouring boxes continues their cells' face) ----------
+    auto sideOf = [](const Vec3& area) {
+        int a = 0;
+        for (int i = 1; i < 3; ++i)
+            if (std::fabs(area[i]) > std::fabs(area[a])) a = i;
+        return 2 * a + (area[a] > 0 ? 1 : 0);
+    };
+    struct Joined {
+        Vec3 area, moment;  // from the lower cell to the higher; moment: sum of |S| x centre
+        std::int64_t existing = -1;
+    };
+    std::map<std::array<std::int64_t, 3>, Joined> joined;
+    for (NewFace f : added) {
+        if (f.owner > f.neighbour) {
+            std::swap(f.owner, f.neighbour);
+            f.area = -1.0 * f.area;
+        }
+        const std::array<std::int64_t, 3> key{f.owner, f.neighbour, sideOf(f.area)};
+        auto it = joined.find(key);
+        if (it == joined.end()) {
+            Joined j{Vec3{0, 0, 0}, Vec3{0, 0, 0}, -1};
+            const std::size_t P = std::size_t(f.owner);
+            for (std::int64_t k = mesh.cellFaceStart[P]; k < mesh.cellFaceStart[P + 1]; ++k) {
+                const std::int64_t ref = mesh.cellFaces[std::size_t(k)];
+                if (ref < 0) continue;
+                const auto& e = mesh.internal[std::size_t(ref)];
+                const bool own = e.owner == f.owner;
+                if ((own ? e.neighbour : e.owner) != f.neighbour) continue;
+                const Vec3 area = own ? e.area : -1.0 * e.area;
+                if (sideOf(area) != key[2]) continue;
+                j = {area, length(area) * e.centre, ref};
+                break;
+            }
+            it = joined.emplace(key, j).first;
+        }
+        it->second.area += f.area;
+        it->second.moment += length(f.area) * f.centre;
+    }
+    for (const auto& [key, j] : joined) {
+        const Vec3 centre = j.moment / length(j.area);  // a sum of areas on one side: never zero
+        if (j.existing >= 0) {
+            auto& e = mesh.internal[std::size_t(j.existing)];
+            const Vec3 shift = e.delta - (mesh.centre[std::size_t(e.neighbour)] - mesh.centre[std::size_t(e.owner)]);
+            const bool own = e.owner == std::int32_t(key[0]);
+            e = makeInternalFace(mesh, e.owner, e.neighbour, own ? j.area : -1.0 * j.area, centre, shift);
+        } else {
+            mesh.internal.push_back(makeInternalFace(mesh, std::int32_t(key[0]), std::int32_t(key[1]), j.area, centre, Vec3{0, 0, 0}));
+        }
+    }
+    // ---- The wall: one face per wall cell, closing it ----------------------------------------
+    std::vector<Vec3> closure(surfaceOf.size(), Vec3{0, 0, 0});
+    for (const auto& f : mesh.internal) {
+        if (surfaceOf[std::size_t(f.owner)] >= 0) closure[std::size_t(f.owner)] += f.area;
+        if (surfaceOf[std::size_t(f.neighbour)] >= 0) closure[std::size_t(f.neighbour)] -= f.area;
+    }
+    for (std::size_t b = 0; b < mesh.boundary.size(); ++b)
+        if (!removed[b] && surfaceOf[std::size_t(mesh.boundary[b].owner)] >= 0) closure[std::size_t(mesh.boundary[b].owner)] += mesh.boundary[b].area;
+    std::vector<FvMesh::BoundaryFace> boundary;
+    boundary.reserve(mesh.boundary.size());
+    for (std::size_t b = 0; b < mesh.boundary.size(); ++b)
+        if (!removed[b]) boundary.push_back(mesh.boundary[b]);
+    for (std::size_t c = 0; c < surfaceOf.size(); ++c) {
+        if (surfaceOf[c] < 0) continue;
+        const WallFace& w = wallFaces[std::size_t(surfaceOf[c])];
+        const Vec3 n = w.surfaceNormal;
+        int a = 0;
+        for (int i = 1; i < 3; ++i)
+            if (std::fabs(n[i]) > std::fabs(n[a])) a = i;
+        const double half = 0.5 * extents[c][a];
+        FvMesh::BoundaryFace bf = mesh.boundary[std::size_t(w.boundary)];
+        bf.area = -1.0 * closure[c];
+        bf.wallNormal = n;
+        bf.distance = std::clamp(w.cellDistance, 0.02 * half, 2.0 * half);
+        bf.centre = bf.wallPoint = mesh.centre[c] - bf.distance * n;
+        // The profile through the cell is curved by the wall's own curvature too: at a no-slip
+        // wall nu u'' = dp/ds - nu kappa u' (kappa = div n, 1/R outside a cylinder), so the
+        // slope from the centre's velocity is u_P / (d (1 - kappa d / 2)) less the pressure
+        // term; both scale with the shear area. Without it the shear on a cylinder was
+        // d / 2R low, a cell position's worth of noise.
+        const double bend = std::clamp(0.5 * w.surface.curvature() * bf.distance, -0.5, 0.5);
+        bf.shearArea = length(bf.area) / (1 - bend);
+        boundary.push_back(bf);
+    }
+    mesh.boundary = std::move(boundary);
+    for (auto& p : mesh.patches) p.faces.clear();
+    for (std::size_t b = 0; b < mesh.boundary.size(); ++b) mesh.patches[std::size_t(mesh.boundary[b].patch)].faces.push_back(std::int32_t(b));
+    connectFaces(mesh);
 }
 
 /// Cut-cell apertures for the faces of the immersed wall cells: each face's area (with its
-/// diffusion coefficient and non-orthogonal part) becomes that of the fluid on its plane, so
-/// that the faces bound the cell's fluid (its own box's and its share of the removed boxes
-/// behind its wall faces; fluidVolumes, called at the end). Two parts:
-/// - the surface crossing the face blocks part of it (the solid that reaches into the cells
-///   from behind their wall faces): the distance at the piece's centre and, across it, the
-///   wall cell's quadratic surface model (plane cut exactly on two triangles, curvature by
-///   Simpson along the cut);
-/// - where both cells have a full wall face on the same side, their fluid meets on the face's
-///   plane one cell further on, inside the removed cells: the face's flow area extends there
-///   (shared when more faces reach the same removed face).
-/// Also sets mesh.fluidVolume for the wall cells.
+/// diffusion coefficient and non-orthogonal part) becomes that of the fluid on its plane, and
+/// its centre that fluid's centroid (where the flux through it is taken): the distance at the
+/// face's centre and, across it, the wall cell's quadratic surface model (plane cut exactly on
+/// two triangles, curvature by Simpson along the cut). Then the removed cut cells join the wall
+/// cells (mergeRemovedBoxes), which also sets mesh.fluidVolume.
 /// The wall force of a cell is what its momentum equation leaves to the walls; without the
 /// apertures a prism's pressure gradient had no face to act through and went to the wall
 /// (an immersed channel wall took 3-6 % of its shear as a spurious streamwise pressure force).
 void applyFaceApertures(FvMesh& mesh, int immersedPatch, const std::vector<WallFace>& wallFaces, const LevelSet& geometry,
                         const std::vector<Vec3>& periodicShifts) {
     const std::size_t nc = std::size_t(mesh.cellCount);
-    std::vector<unsigned char> wallSides(nc, 0);  // bit 2a: a full wall face on the +a side, 2a + 1: on the -a side
     std::vector<std::int32_t> surfaceOf(nc, -1);  // a wall face of the cell (its surface patch); -1: not a wall cell
     auto isWallCell = [&](std::size_t c) { return surfaceOf[c] >= 0; };
-    // Extents of the wall cells and their neighbours (the cells of the faces looked at).
+    // Extents of the wall cells and their neighbours (the cells of the faces looked at), from
+    // the faces before any aperture changes them.
     std::vector<Vec3> extents(nc, Vec3{0, 0, 0});
     std::vector<char> needExtents(nc, 0);
     for (const WallFace& w : wallFaces) {
@@ -322,33 +617,15 @@ void applyFaceApertures(FvMesh& mesh, int immersedPatch, const std::vector<WallF
         for (std::size_t c = r.begin(); c < r.end(); ++c)
             if (needExtents[c]) extents[c] = cellExtents(mesh, c);
     });
-    for (const WallFace& w : wallFaces) {
-        const std::size_t P = std::size_t(w.cell);
-        surfaceOf[P] = std::int32_t(&w - wallFaces.data());
-        const Vec3& e = extents[P];
-        for (int a = 0; a < 3; ++a)
-            if (std::fabs(w.normal[a]) > 0.99 && w.area > 0.99 * e[(a + 1) % 3] * e[(a + 2) % 3])
-                wallSides[P] |= static_cast<unsigned char>(1u << (2 * a + (w.normal[a] > 0 ? 0 : 1)));
-    }
-    // Each face's plane as pieces: the face itself, and a strip of the same size
-    // beyond each edge where the extension applies (the corners between two strips are left
-    // out: no prism reaches them along a face normal).
+    for (const WallFace& w : wallFaces) surfaceOf[std::size_t(w.cell)] = std::int32_t(&w - wallFaces.data());
     struct Piece {
         std::int64_t face;   // an internal face, or ~index of a boundary face
         Vec3 centre, db, dc; // the rectangle: centre and edge vectors
-        std::int64_t strip;  // -1 for the face itself, else its claim in stripCounter
         std::int32_t cell;   // the wall cell whose surface model applies
     };
     std::vector<Piece> pieces;
-    pieces.reserve(4 * wallFaces.size());  // about 3.3 per wall face on the demo
-    // Strips keyed by their centre on a lattice of a tenth of the face: a removed cell's face
-    // that several wall cells reach is shared between them, not counted twice.
-    ClaimCounter stripCounter;
-    std::int32_t modelCell = 0;  // of the face being added
-    auto addPiece = [&](std::int64_t ref, const Vec3& centre, const Vec3& db, const Vec3& dc, std::int64_t strip) {
-        pieces.push_back({ref, centre, db, dc, strip, modelCell});
-    };
-    auto addFace = [&](std::int64_t ref, const Vec3& area, const Vec3& centre, const Vec3& eo, const Vec3& en, unsigned sides) {
+    pieces.reserve(3 * wallFaces.size());
+    auto addFace = [&](std::int64_t ref, const Vec3& area, const Vec3& centre, const Vec3& eo, const Vec3& en, std::int32_t modelCell) {
         const Vec3 nrm = normalized(area);
         int a = 0;
         for (int i = 1; i < 3; ++i)
@@ -356,16 +633,7 @@ void applyFaceApertures(FvMesh& mesh, int immersedPatch, const std::vector<WallF
         const int b = (a + 1) % 3, c = (a + 2) % 3;
         // An octree face is the whole side of the smaller cell.
         const double lb = std::min(eo[b], en[b]), lc = std::min(eo[c], en[c]);
-        const Vec3 db = unitAxis(b) * lb, dc = unitAxis(c) * lc;
-        addPiece(ref, centre, db, dc, -1);
-        if (!(std::fabs(eo[b] - en[b]) < 1e-3 * lb && std::fabs(eo[c] - en[c]) < 1e-3 * lc)) return;
-        const double lattice = 0.1 * std::min(lb, lc);
-        for (int bit = 0; bit < 6; ++bit) {
-            const int axis = bit / 2;
-            if (axis == a || !(sides & (1u << bit))) continue;
-            const Vec3 at = centre + (axis == b ? db : dc) * (bit % 2 == 0 ? 1.0 : -1.0);
-            addPiece(ref, at, db, dc, stripCounter.add(at, lattice));
-        }
+        pieces.push_back({ref, centre, unitAxis(b) * lb, unitAxis(c) * lc, modelCell});
     };
     // The internal faces of the wall cells, each once (from its owner where both are wall cells).
     for (const WallFace& w : wallFaces) {
@@ -377,8 +645,7 @@ void applyFaceApertures(FvMesh& mesh, int immersedPatch, const std::vector<WallF
             const auto& face = mesh.internal[std::size_t(f)];
             const std::size_t P = std::size_t(face.owner), N = std::size_t(face.neighbour);
             if (P != cell && isWallCell(P)) continue;
-            modelCell = isWallCell(P) ? face.owner : face.neighbour;
-            addFace(f, face.area, face.centre, extents[P], extents[N], wallSides[P] & wallSides[N]);
+            addFace(f, face.area, face.centre, extents[P], extents[N], isWallCell(P) ? face.owner : face.neighbour);
         }
     }
     // The domain's own faces at a wall cell (an inlet the surface crosses) too, so that what
@@ -387,89 +654,39 @@ void applyFaceApertures(FvMesh& mesh, int immersedPatch, const std::vector<WallF
         const auto& bf = mesh.boundary[k];
         const std::size_t P = std::size_t(bf.owner);
         if (bf.patch == immersedPatch || !isWallCell(P)) continue;
-        const Vec3& e = extents[P];
-        modelCell = bf.owner;
-        addFace(~std::int64_t(k), bf.area, bf.centre, e, e, wallSides[P]);
+        addFace(~std::int64_t(k), bf.area, bf.centre, extents[P], extents[P], bf.owner);
     }
     // The distance at each piece's centre, and across the piece the plane through it with the
     // wall cell's surface normal (exact for a flat wall; h^2 / 8R off across a piece on a
     // curved one): one level-set query per piece, not one per sample.
-    const std::vector<int> stripClaims = stripCounter.counts();
     std::vector<Vec3> centres(pieces.size());
     for (std::size_t q = 0; q < pieces.size(); ++q) centres[q] = pieces[q].centre;
     std::vector<float> centrePhi;
     solidDistances(geometry, centres, periodicShifts, centrePhi);
-    // Sum the pieces of each face (they are consecutive), then scale the face.
-    std::vector<std::size_t> faceStart;
-    for (std::size_t q = 0; q < pieces.size(); ++q)
-        if (q == 0 || pieces[q].face != pieces[q - 1].face) faceStart.push_back(q);
-    faceStart.push_back(pieces.size());
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, faceStart.size() - 1, 512), [&](const tbb::blocked_range<std::size_t>& range) {
-    for (std::size_t faceIndex = range.begin(); faceIndex < range.end(); ++faceIndex) {
-        std::size_t q = faceStart[faceIndex];
-        const std::int64_t ref = pieces[q].face;
-        double fluid = 0;
-        for (; q < faceStart[faceIndex + 1]; ++q) {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, pieces.size(), 512), [&](const tbb::blocked_range<std::size_t>& range) {
+        for (std::size_t q = range.begin(); q < range.end(); ++q) {
             const Piece& piece = pieces[q];
-            const double pc = centrePhi[q];
-            double part = 1;
-            if (pc < 0.5 * length(piece.db + piece.dc)) {  // else wholly fluid
-                // The distance about the piece's centre as the wall cell's surface has it:
-                // phi(x + r) = pc + g.r + r.H.r / 2, with g the normal carried over from the
-                // cell's surface point. The square, split in two triangles, is cut exactly by
-                // the plane pc + g.r, and the quadratic term moves the cut line by
-                // (r.H.r / 2) / |g| (Simpson along it). The plane through the cell's own normal
-                // alone is h^2 / 8R off on a curved wall: a round pipe's section came out
-                // 0.75 % too large at 3.3 cells per radius, 0.2 % with the correction.
-                const std::size_t P = std::size_t(piece.cell);
-                const WallFace& wall = wallFaces[std::size_t(surfaceOf[P])];
-                const std::array<double, 9>& H = wall.surface.hessian;
-                const Vec3 g = wall.surfaceNormal + times(H, piece.centre - wall.surface.foot);
-                const double gb = dot(g, piece.db), gc = dot(g, piece.dc);
-                const double c00 = pc - 0.5 * (gb + gc), c10 = c00 + gb, c01 = c00 + gc, c11 = c00 + gb + gc;
-                part = 0.5 * (positiveFraction(c00, c10, c11) + positiveFraction(c00, c11, c01));
-                const double lb = length(piece.db), lc = length(piece.dc);
-                const double slope = std::hypot(gb / lb, gc / lc);
-                if (slope > 0 && part > 0 && part < 1) {
-                    const Vec3 r00 = -0.5 * (piece.db + piece.dc), r10 = r00 + piece.db, r01 = r00 + piece.dc, r11 = r10 + piece.dc;
-                    auto bend = [&](const Vec3& r) { return 0.5 * dot(r, times(H, r)); };
-                    double shift = 0;
-                    auto crossing = [&](const Vec3* r, const double* v) {
-                        Vec3 ends[2];
-                        int found = 0;
-                        for (int i = 0; i < 3 && found < 2; ++i) {
-                            const int j = (i + 1) % 3;
-                            if ((v[i] > 0) != (v[j] > 0)) ends[found++] = r[i] + (r[j] - r[i]) * (v[i] / (v[i] - v[j]));
-                        }
-                        if (found < 2) return;
-                        const double len = length(ends[1] - ends[0]);
-                        shift += len * (bend(ends[0]) + 4 * bend(0.5 * (ends[0] + ends[1])) + bend(ends[1])) / 6;
-                    };
-                    const Vec3 ta[3] = {r00, r10, r11}, tb[3] = {r00, r11, r01};
-                    const double va[3] = {c00, c10, c11}, vb[3] = {c00, c11, c01};
-                    crossing(ta, va);
-                    crossing(tb, vb);
-                    part = std::clamp(part + shift / (slope * lb * lc), 0.0, 1.0);
-                }
+            const WallFace& wall = wallFaces[std::size_t(surfaceOf[std::size_t(piece.cell)])];
+            Vec3 centroid;
+            const double fluid = rectangleFluidFraction(piece.centre, piece.db, piece.dc, centrePhi[q], wall, &centroid);
+            // A face the solid closes entirely keeps a sliver, so no cell is cut off from the rest.
+            const double aperture = std::max(fluid, 0.02);
+            if (aperture == 1) continue;
+            if (piece.face >= 0) {
+                auto& face = mesh.internal[std::size_t(piece.face)];
+                face.centre = centroid;
+                face.area = face.area * aperture;
+                face.coefficient *= aperture;
+                face.correction = face.correction * aperture;
+            } else {
+                auto& face = mesh.boundary[std::size_t(~piece.face)];
+                face.centre = centroid;
+                face.area = face.area * aperture;
+                face.shearArea *= aperture;
             }
-            fluid += piece.strip < 0 ? part : part / stripClaims[std::size_t(piece.strip)];
         }
-        // A face the solid closes entirely keeps a sliver, so no cell is cut off from the rest.
-        const double aperture = std::max(fluid, 0.02);
-        if (aperture == 1) continue;
-        if (ref >= 0) {
-            auto& face = mesh.internal[std::size_t(ref)];
-            face.area = face.area * aperture;
-            face.coefficient *= aperture;
-            face.correction = face.correction * aperture;
-        } else {
-            auto& face = mesh.boundary[std::size_t(~ref)];
-            face.area = face.area * aperture;
-            face.shearArea *= aperture;
-        }
-    }
     });
-    fluidVolumes(mesh, wallFaces, surfaceOf, extents, geometry, periodicShifts);
+    mergeRemovedBoxes(mesh, immersedPatch, wallFaces, surfaceOf, extents, geometry, periodicShifts);
 }
 
 }  // namespace
@@ -478,16 +695,12 @@ std::size_t applyImmersedWallDistances(FvMesh& mesh, const std::string& patch, c
     const int p = mesh.findPatch(patch);
     if (p < 0) return 0;
     const auto& faces = mesh.patches[std::size_t(p)].faces;
-    std::vector<Vec3> centres(faces.size()), faceCentres(faces.size());
-    for (std::size_t k = 0; k < faces.size(); ++k) {
-        centres[k] = mesh.centre[std::size_t(mesh.boundary[std::size_t(faces[k])].owner)];
-        faceCentres[k] = mesh.boundary[std::size_t(faces[k])].centre;
-    }
+    std::vector<Vec3> centres(faces.size());
+    for (std::size_t k = 0; k < faces.size(); ++k) centres[k] = mesh.centre[std::size_t(mesh.boundary[std::size_t(faces[k])].owner)];
     // The solid is the union of the geometry and its periodic images: the distance is the
     // smallest over them, the normal that of the nearest.
-    std::vector<float> phi, phiFace;
+    std::vector<float> phi;
     geometry.signedDistances(centres, phi);
-    geometry.signedDistances(faceCentres, phiFace);
     std::vector<Vec3> nearest(faces.size(), Vec3{0, 0, 0});
     // An image can only be nearer where the shifted point falls in the level set's band box:
     // outside it the sample reads +halfWidth, which no sample exceeds. Only those few points
@@ -495,51 +708,34 @@ std::size_t applyImmersedWallDistances(FvMesh& mesh, const std::string& patch, c
     const Aabb band = geometry.bandBounds();
     for (const Vec3& shift : periodicShifts) {
         std::vector<std::size_t> near;
-        std::vector<Vec3> moved, movedFaces;
+        std::vector<Vec3> moved;
         for (std::size_t k = 0; k < faces.size(); ++k)
-            if (band.contains(centres[k] + shift) || band.contains(faceCentres[k] + shift)) {
+            if (band.contains(centres[k] + shift)) {
                 near.push_back(k);
                 moved.push_back(centres[k] + shift);
-                movedFaces.push_back(faceCentres[k] + shift);
             }
         if (near.empty()) continue;
-        std::vector<float> e, eFace;
+        std::vector<float> e;
         geometry.signedDistances(moved, e);
-        geometry.signedDistances(movedFaces, eFace);
-        for (std::size_t j = 0; j < near.size(); ++j) {
-            const std::size_t k = near[j];
-            if (e[j] < phi[k]) { phi[k] = e[j]; nearest[k] = shift; }
-            phiFace[k] = std::min(phiFace[k], eFace[j]);
-        }
+        for (std::size_t j = 0; j < near.size(); ++j)
+            if (e[j] < phi[near[j]]) {
+                phi[near[j]] = e[j];
+                nearest[near[j]] = shift;
+            }
     }
     std::vector<Vec3> where = centres;
     for (std::size_t k = 0; k < faces.size(); ++k) where[k] += nearest[k];
     std::vector<Vec3> grad;
     geometry.normals(where, grad);
     const double saturated = 0.999 * geometry.halfWidth();
-    // First pass: which faces take the immersed wall, and where each face's normal line meets
-    // the surface (this far beyond the face; negative: before it).
+    // Which faces take the immersed wall: a fluid centre whose surface normal faces the face.
+    // A centre at the band's edge reads the saturated +halfWidth, not its distance: such a
+    // face keeps the castellated wall (a level set finer than the mesh needs a wider band).
     std::vector<char> immersed(faces.size(), 0);
-    std::vector<double> beyond(faces.size(), 0.0);
-    std::vector<Vec3> wallPoints(faces.size());
     for (std::size_t k = 0; k < faces.size(); ++k) {
-        const FvMesh::BoundaryFace& b = mesh.boundary[std::size_t(faces[k])];
-        const Vec3 n = normalized(b.area);  // from the fluid cell into the solid
-        const double cosine = -dot(normalized(grad[k]), n);
-        // A centre at the band's edge reads the saturated +halfWidth, not its distance: such a
-        // face keeps the castellated wall (a level set finer than the mesh needs a wider band).
-        if (!(phi[k] >= 0) || !(phi[k] < saturated) || cosine <= 0 || length(grad[k]) == 0) continue;
-        immersed[k] = 1;
-        beyond[k] = std::clamp(double(phiFace[k]) / cosine, -b.distance, b.distance);
-        wallPoints[k] = b.centre + n * beyond[k] + nearest[k];
+        const Vec3 n = normalized(mesh.boundary[std::size_t(faces[k])].area);  // from the fluid cell into the solid
+        immersed[k] = phi[k] >= 0 && phi[k] < saturated && length(grad[k]) > 0 && -dot(normalized(grad[k]), n) > 0;
     }
-    // The surface's normal where the face's line meets it gives the face's share of the true
-    // wall area. The cell centre's normal would not: from the centre, one cell off the wall,
-    // the normal is turned towards the face's own direction, and the staircase's projected
-    // area came out 0.25 h / R too large on a cylinder (0.6 % of the area at 16 cells per
-    // radius, all of it excess shear).
-    std::vector<Vec3> wallGrad;
-    geometry.normals(wallPoints, wallGrad);
     // One surface patch per cell (its faces share the centre, so the nearest point too).
     std::vector<std::int64_t> representative(std::size_t(mesh.cellCount), -1);
     std::vector<char> firstOfCell(faces.size(), 0);
@@ -551,32 +747,16 @@ std::size_t applyImmersedWallDistances(FvMesh& mesh, const std::string& patch, c
     std::vector<SurfacePatch> surfaces = surfacePatches(geometry, where, phi, grad, firstOfCell);
     for (std::size_t k = 0; k < faces.size(); ++k)
         if (immersed[k] && !firstOfCell[k]) surfaces[k] = surfaces[std::size_t(representative[std::size_t(mesh.boundary[std::size_t(faces[k])].owner)])];
-    std::size_t changed = 0;
     std::vector<WallFace> wallFaces;
     for (std::size_t k = 0; k < faces.size(); ++k) {
         if (!immersed[k]) continue;
-        FvMesh::BoundaryFace& b = mesh.boundary[std::size_t(faces[k])];
-        const Vec3 n = normalized(b.area);
-        const double h = b.distance;         // to the castellated face
-        const Vec3 ns = normalized(grad[k]);  // surface normal at the cell, into the fluid
-        const double wallCosine = length(wallGrad[k]) > 0 ? std::max(-dot(normalized(wallGrad[k]), n), 0.0) : -dot(ns, n);
-        b.wallNormal = ns;
-        b.distance = std::clamp(double(phi[k]), 0.02 * h, 2.0 * h);
-        // The profile through the cell is curved by the wall's own curvature too: at a no-slip
-        // wall nu u'' = dp/ds - nu kappa u' (kappa = div n, 1/R outside a cylinder), so the
-        // slope from the centre's velocity is u_P / (d (1 - kappa d / 2)) less the pressure
-        // term; both scale with the shear area. Without it the shear on a cylinder was
-        // d / 2R low, a cell position's worth of noise.
-        const double bend = std::clamp(0.5 * surfaces[k].curvature() * b.distance, -0.5, 0.5);
-        b.shearArea = length(b.area) * wallCosine / (1 - bend);
-        b.wallPoint = b.centre + n * beyond[k];
+        const FvMesh::BoundaryFace& b = mesh.boundary[std::size_t(faces[k])];
         SurfacePatch surface = surfaces[k];
         surface.foot -= nearest[k];  // back to the cell's own frame
-        wallFaces.push_back({b.owner, n, length(b.area), ns, surface, b.centre, double(phi[k])});
-        ++changed;
+        wallFaces.push_back({b.owner, normalized(b.area), length(b.area), normalized(grad[k]), surface, b.centre, double(phi[k]), faces[k]});
     }
     applyFaceApertures(mesh, p, wallFaces, geometry, periodicShifts);
-    return changed;
+    return wallFaces.size();
 }
 
 }  // namespace flowsculpt::solver

@@ -1,7 +1,10 @@
-// FlowSculpt solver — immersed walls: the castellated wall faces of the fluid mesh get the
-// true distance from their cell centre to the zero level set (along the face normal), so the
-// no-slip condition acts at the real surface (a linear, ghost-cell-like reconstruction,
-// second order in the wall position) instead of at the staircase.
+// FlowSculpt solver — immersed walls as cut cells: the cells whose centre is fluid keep their
+// place and take the fluid of the removed cut cells behind their castellated faces, so each
+// control volume is a cell's fluid with faces that close around it (the fluid area on every
+// face plane, at its centroid) and one wall face at the level set's surface, whose area vector
+// is what closes them. The no-slip condition acts at the real surface, along its normal, at the
+// true distance from the cell centre (a linear profile bent by the wall's curvature and the
+// tangential pressure gradient).
 #pragma once
 
 #include "solver/FvMesh.h"
@@ -15,16 +18,17 @@ class LevelSet;
 
 namespace flowsculpt::solver {
 
-/// Sets, on the faces of `patch`, the wall as the level set has it: the surface normal at the
-/// cell, the distance from the cell centre to the surface along it, and the part of the face
-/// area that projects onto the surface (|n_face · n_surface|), so shear acts tangentially to
-/// the real wall over its real area (|n_face · n_surface| with the surface's normal where the
-/// face's normal line meets it), divided by 1 - kappa d / 2 for the wall's curvature kappa; on
-/// all faces of those cells, cut-cell apertures: the fluid area on each face's plane; and the
-/// cells' fluid volumes in mesh.fluidVolume (see applyFaceApertures and fluidVolumes in the .cpp).
+/// Turns the castellated faces of `patch` into cut cells (see above): apertures and centroids
+/// on the wall cells' faces from the level set's quadratic surface model, the removed cut
+/// cells' fluid merged into the wall cell whose face into it is the most open (new faces where
+/// a merged cell meets another cell), mesh.fluidVolume for the wall cells, and per wall cell
+/// one wall face: its area vector minus the sum of the cell's other faces, its normal the
+/// surface's at the cell centre, its distance the cell centre's from the surface, and a shear
+/// area of that face's size divided by 1 - kappa d / 2 for the wall's curvature kappa.
+/// The mesh's face lists and least-squares matrices are rebuilt.
 /// @param periodicShifts translations to the geometry's periodic images (the wall is the
 ///        nearest of the geometry and its images, as the mesher has it)
-/// @return the number of faces changed
+/// @return the number of castellated faces that took the immersed wall
 std::size_t applyImmersedWallDistances(FvMesh& mesh, const std::string& patch, const LevelSet& geometry,
                                        const std::vector<Vec3>& periodicShifts = {});
 

@@ -161,8 +161,8 @@ inline Tool slabCylinder(const Vec3& centre, double radius, double dz) {
 
 /// How well each immersed wall cell's faces close around its fluid: by the divergence theorem
 /// the area vectors of a cut cell's fluid faces sum to minus its wall's, so their sum should
-/// point along the surface normal with the wall's area. The removed boxes' shares and the
-/// apertures' strips (ImmersedWall) do not keep this per cell.
+/// point along the level set's surface normal with the wall's (shear) area. The cut cells'
+/// wall face closes them by construction; this compares that closure with the level set.
 struct WallClosure {
     int cells = 0;
     double angleRms = 0, angleMax = 0;  ///< degrees between the closure and the surface normal

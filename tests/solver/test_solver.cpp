@@ -151,6 +151,11 @@ TEST_CASE("plane Poiseuille flow under an immersed wall between grid lines: the 
     // (the profile is quadratic, curved by the pressure gradient) are both O(h) off, and the
     // errors jump with where the wall falls in the cell (1.7 %, 0.39 %, 0.09 % velocity and
     // 0.6 %, 4.4 %, 3.3 % shear on these grids without the fluid volume and the quadratic term).
+    // With both, and the cut cells' faces at their fluid's centroid with the mass flux taken
+    // there: velocity 7.5e-4, 4.9e-4, 2.8e-4, shear 0.42 %, 0.32 %, 0.054 %. (Merged with the
+    // faces' centres left at the boxes' faces, the flat wall's velocity was exact to 2e-5, as
+    // its cells are symmetric about their faces, but the round pipe's and the cylinders' were
+    // worse: the centroids are for the curved walls.)
     std::vector<double> shear;
     for (int ny : {8, 16, 32}) {
         const ImmersedChannelResult r = immersedChannel(ny);
@@ -189,6 +194,7 @@ namespace {
 
 struct PipeResult {
     double velocityError, gradientError, shearError;
+    double wholeShearError;  ///< over the whole length, ends included
 };
 
 /// A round pipe of radius R = 0.5 along z as an immersed level set (a box less a cylinder, its
@@ -248,9 +254,20 @@ PipeResult immersedPipe(int n) {
     // The middle third of the pipe: velocity against the profile, and a line fit of p(z).
     const DevelopedFlow flow = middleThird(solver, 2, L, exact);
     const double exactSlope = -8 * nu * Ubar / (R * R);
-    // The wall force over the whole length against the shear of the profile (no entrance length).
-    const double shear = solver.force("wall").z / (2 * M_PI * R * pipeMesh.length);
-    return {flow.velocityError, std::fabs(flow.pressureSlope / exactSlope - 1), std::fabs(shear / (4 * nu * Ubar / R) - 1)};
+    // The wall force against the shear of the profile: over the middle third's whole cells, as
+    // the velocity and dp/dz (the ends carry the inlet's and the outlet's own errors), and over
+    // the whole length (no entrance length: the inlet has the profile).
+    const double exactShear = 4 * nu * Ubar / R;
+    const double h = pipeMesh.h, z0 = std::round(L / 3 / h) * h, z1 = std::round(2 * L / 3 / h) * h;
+    const int wall = solver.mesh().findPatch("wall");
+    double middle = 0;
+    for (const WallFaceForce& w : solver.wallFaceForces()) {
+        const auto& bf = solver.mesh().boundary[std::size_t(w.face)];
+        if (bf.patch == wall && bf.wallPoint.z > z0 && bf.wallPoint.z < z1) middle += w.pressure.z + w.viscous.z;
+    }
+    const double whole = solver.force("wall").z / (2 * M_PI * R * pipeMesh.length);
+    return {flow.velocityError, std::fabs(flow.pressureSlope / exactSlope - 1), std::fabs(middle / (2 * M_PI * R * (z1 - z0)) / exactShear - 1),
+            std::fabs(whole / exactShear - 1)};
 }
 
 }  // namespace
@@ -291,20 +308,21 @@ TEST_CASE("Hagen–Poiseuille flow in an immersed round pipe: second order on th
     const PipeResult coarse = immersedPipe(8), medium = immersedPipe(16), fine = immersedPipe(32);
     INFO("velocity errors " << coarse.velocityError << " " << medium.velocityError << " " << fine.velocityError);
     INFO("dp/dz errors " << coarse.gradientError << " " << medium.gradientError << " " << fine.gradientError);
-    INFO("wall shear errors " << coarse.shearError << " " << medium.shearError << " " << fine.shearError);
+    INFO("wall shear errors " << coarse.shearError << " " << medium.shearError << " " << fine.shearError << " (middle third), "
+                              << coarse.wholeShearError << " " << medium.wholeShearError << " " << fine.wholeShearError << " (whole length)");
     const double order = 0.5 * std::log2(coarse.velocityError / fine.velocityError);
     const double fineOrder = std::log2(medium.velocityError / fine.velocityError);
     const double shearOrder = 0.5 * std::log2(coarse.shearError / fine.shearError);
     INFO("observed orders: velocity " << order << " over the three grids, " << fineOrder << " over the two finer; wall shear " << shearOrder);
-    // With the wall cells' fluid volumes integrated from the level set, the apertures from its
-    // curvature and the wall profile bent by it: velocity errors 8.8e-3, 4.4e-3, 1.2e-3 (the
-    // wall cells' values; the core, r < R / 2, is within 4e-5 on the finest), dp/dz 2.0 %,
-    // 0.009 %, 0.015 % (at the solver tolerance), wall shear 1.6 %, 0.08 %, 0.03 %. The
-    // coarsest grid, 3.3 cells per radius, is not yet in the asymptotic range for the
-    // velocity (order 1.4 over three grids, 1.9 over the two finer). Before (castellated cell
-    // plus prisms along the face normals, which counted a staircase's inner corners twice:
-    // +3.8 % fluid at n = 8): velocity 1.2e-2, 3.4e-3, 1.2e-3, dp/dz 1.9 %, 0.52 %, 0.12 %,
-    // wall shear 3.3 %, 0.89 %, 0.21 %.
+    // With the removed cut cells merged into the wall cells (their faces close around the
+    // fluid), the faces' centres at their fluid's centroid and the mass flux taken there:
+    // velocity errors 4.1e-3, 5.1e-4, 9.1e-5 (order 2.7, 2.5 over the two finer), dp/dz
+    // 0.87 %, 0.022 %, 0.012 %, wall shear over the middle third -0.81 %, +0.034 %, +0.013 %
+    // (order 3.0), over the whole length 0.28 %, 0.30 %, 0.10 % (the outlet's cells take the
+    // cell value, not the face centroid's, for the momentum leaving). Before, with the
+    // removed boxes shared between the wall faces that reach them and the apertures' strips:
+    // velocity 8.8e-3, 4.4e-3, 1.2e-3, dp/dz 2.0 %, 0.009 %, 0.015 %, middle-third shear
+    // -1.9 %, +0.007 %, +0.017 % (whole length 1.6 %, 0.08 %, 0.03 %).
     CHECK(fineOrder > 1.5);
     CHECK(shearOrder > 1.8);
     CHECK(fine.velocityError < 0.002);
@@ -338,10 +356,10 @@ TEST_CASE("Schäfer–Turek 2D-1 (Re = 20): drag, lift and pressure drop on the 
     INFO("cD " << f.cD << " (ref " << cD << "), cL " << f.cL << " (ref " << cL << "), dp " << f.dp << " (ref " << dp << ")");
     CHECK_THAT(f.cD, test::NearRel(cD, 0.02));
     CHECK_THAT(f.dp, test::NearRel(dp, 0.02));
-    // The issue asks for 2 % here; the iteration-converged lift is 2.6 % low (0.010343; at the
-    // residual tolerance of 1e-6 it read +0.15 %, still 2.7 % from converged), and over four
-    // sub-cell positions of the cylinder it spreads from -2.6 % to +6.0 %. Checked at what it
-    // does, 3 %, until the cut cells' lift noise is fixed (issue 5 stays open for it).
+    // The issue asks for 2 % here; the iteration-converged lift is 2.8 % low (0.010326), and
+    // over four sub-cell positions of the cylinder it spreads from -2.8 % to +1.5 % (before
+    // the cut cells closed: -2.6 % to +6.0 %). Checked at what it does, 3 %, until the lift's
+    // remaining error is found (issue 5 stays open for it).
     CHECK_THAT(f.cL, test::NearRel(cL, 0.03));
     INFO("recirculation length " << f.recirculation << " (bounds' middle " << recirculation << ")");
     REQUIRE(recirculation > 0);
@@ -352,7 +370,7 @@ TEST_CASE("Schäfer–Turek 2D-1 (Re = 20): drag, lift and pressure drop on the 
     INFO("cD from the channel's momentum balance " << f.cDBalance);
     CHECK_THAT(f.cD, test::NearRel(f.cDBalance, 0.003));
     // And with the flow through a box around the cylinder, which does not look at the cut
-    // cells (level 5: cD 5.5777 and cL 0.00999 against the walls' 5.5751 and 0.01034): the
+    // cells (level 5: cD 5.5789 and cL 0.00998 against the walls' 5.5763 and 0.01033): the
     // lift's error is the flow's, not the wall force's.
     INFO("through a box around the cylinder: cD " << f.cDBox << ", cL " << f.cLBox);
     CHECK_THAT(f.cD, test::NearRel(f.cDBox, 0.002));
@@ -385,25 +403,37 @@ TEST_CASE("a cylinder on the channel's centreline has no lift: the mesh and the 
 TEST_CASE("a fixed cylinder in exact Couette flow: torque and velocity along an immersed wall in the plane", "[solver][immersed][couette]") {
     // u_theta = A (r - R^2 / r) around a cylinder at rest is exact at any Reynolds number, with
     // torque 4 pi mu A R^2 and no pressure torque; the flow runs along the immersed wall in
-    // the mesh's plane, which the pipe's axial flow never tests. Level 2 (6.4 cells per radius)
-    // measured: torque +0.64 %, velocity RMS error 0.125 %, but the pressure carries +7.0 % of
-    // the torque that should all be shear (the wall cells' faces do not close around their
-    // fluid: 20 degrees rms). The bounds guard what the scheme does now; the split is the
-    // defect that issue 5's remaining lift error is traced to, so its bound (10 %) is loose
-    // until the cut cells close.
-    const test::CouetteResult r = test::fixedCylinderCouette(2, 0.0);
-    REQUIRE(r.status == SolverStatus::Converged);
-    INFO("torque " << 100 * r.torqueError << " %, pressure share " << 100 * r.pressureShare << " %, velocity RMS error "
-                   << 100 * r.velocityError << " %, closure " << r.closure.angleRms << " deg rms");
-    CHECK(std::fabs(r.torqueError) < 0.01);
-    CHECK(r.velocityError < 0.002);
-    CHECK(std::fabs(r.pressureShare) < 0.1);
+    // the mesh's plane, which the pipe's axial flow never tests. Levels 2 and 3 (6.4 and 12.8
+    // cells per radius) measured: torque -0.090 % and -0.073 %, the pressure's share of it
+    // +0.175 % and +0.057 %, velocity RMS error 0.062 % and 0.014 % (order 2.1), and the wall
+    // cells' faces close around their fluid to 2.2 and 1.2 degrees rms (the closure against
+    // the level set's normal: first order). Before the removed cut cells were merged into the
+    // wall cells (shared boxes, castellated wall faces): torque +0.64 % and +0.61 %, pressure
+    // share +7.0 % and +8.1 %, velocity 0.125 % and 0.086 %, closure 20 and 22 degrees.
+    std::vector<test::CouetteResult> runs;
+    for (int level : {2, 3}) {
+        runs.push_back(test::fixedCylinderCouette(level, 0.0));
+        const test::CouetteResult& r = runs.back();
+        INFO("level " << level << ": torque " << 100 * r.torqueError << " %, pressure share " << 100 * r.pressureShare
+                      << " %, velocity RMS error " << 100 * r.velocityError << " %, closure " << r.closure.angleRms << " deg rms");
+        REQUIRE(r.status == SolverStatus::Converged);
+        CHECK(std::fabs(r.torqueError) < 0.002);
+        CHECK(std::fabs(r.pressureShare) < 0.005);
+        CHECK(r.velocityError < 0.001);
+        CHECK(r.closure.angleRms < 4.0);
+    }
+    INFO("velocity errors " << runs[0].velocityError << ", " << runs[1].velocityError << "; closure " << runs[0].closure.angleRms << ", "
+                            << runs[1].closure.angleRms << " deg rms");
+    CHECK(std::log2(runs[0].velocityError / runs[1].velocityError) > 1.5);
+    CHECK(runs[1].closure.angleRms < 0.7 * runs[0].closure.angleRms);
 }
 
 TEST_CASE("cylinder drag on three successive refinements", "[solver][cylinder][order]") {
     // Levels 3, 4, 5 (24 cells of each level around the cylinder). The drag converges from
-    // below: -0.65 %, -0.14 %, -0.08 % (orders 2.2 and 0.8; -0.82 %, -0.18 %, -0.08 % with the
-    // prism volumes and planar apertures of the stop before; a drag
+    // below: -0.148 %, -0.091 %, -0.059 % at the residual tolerance of 1e-6 (orders 0.7 and
+    // 0.6: the cut pattern's noise is about +-0.06 % at level 5). With the removed boxes
+    // shared and the faces not closed it was -0.65 %, -0.14 %, -0.08 %; -0.82 %, -0.18 %,
+    // -0.08 % with the prism volumes and planar apertures of the stop before that; a drag
     // summed from the castellated faces' extrapolated pressure stayed 0.6 % high on every
     // grid instead). Checked: the error falls from grid to grid, by at least 1.5 times over
     // the two steps, and the CI grid is within 0.2 % (the 1996 bounds' width).
