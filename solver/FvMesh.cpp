@@ -95,12 +95,15 @@ FvMesh buildFvMesh(const VolumeMesh& mesh) {
     for (std::int32_t c = 0; c < mesh.cellCount; ++c)
         if (!(m.volume[std::size_t(c)] > 0)) throw Error("solver: cell " + std::to_string(c) + " has a non-positive volume");
     const std::int64_t ni = mesh.internalFaceCount();
-    // Room for the cyclic pairs too: growing the array later would copy all of it into fresh
-    // memory (a hundred megabytes at 250k cells).
-    std::int64_t cyclicFaces = 0;
-    for (const BoundaryPatch& p : mesh.patches)
+    // Room for the cyclic pairs too, and for the faces that immersed walls' cut cells add
+    // (about one for every three castellated wall faces on the demo): growing the array later
+    // would copy all of it into fresh memory (a hundred megabytes, 76 ms, at 250k cells).
+    std::int64_t cyclicFaces = 0, wallFaces = 0;
+    for (const BoundaryPatch& p : mesh.patches) {
         if (p.type == "cyclic") cyclicFaces += p.size;
-    m.internal.reserve(std::size_t(ni + cyclicFaces / 2));
+        if (p.type == "wall") wallFaces += p.size;
+    }
+    m.internal.reserve(std::size_t(ni + cyclicFaces / 2 + wallFaces));
     m.internal.resize(std::size_t(ni));
     tbb::parallel_for(tbb::blocked_range<std::int64_t>(0, ni, 4096), [&](const tbb::blocked_range<std::int64_t>& r) {
         for (std::int64_t f = r.begin(); f < r.end(); ++f)
