@@ -142,9 +142,9 @@ private:
     /// Per internal face: from the point between the centres where the linear interpolation
     /// lands to the face's centre (zero unless offCentreFace_).
     std::vector<Vec3> faceSkew_;
-    /// Per internal face: a cut cell on either side, whose centre sits at its fluid's centroid,
-    /// so the face is not half-way between the centres and its diffusive flux takes the
-    /// gradient at the face (deferred) instead of the two-point difference alone.
+    /// Per internal face: a cut cell on either side, so the face's centre sits at its fluid's
+    /// centroid, off the line between the cell centres, and the mass flux through it takes the
+    /// velocity there (faceVelocity) rather than where the linear interpolation lands.
     std::vector<char> offCentreFace_;
     /// The velocity at internal face fi's centre: linear between the cells, and on off-centre
     /// faces moved from where that lands to the face centre along the cells' gradient.

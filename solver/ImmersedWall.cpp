@@ -372,8 +372,9 @@ void mergeRemovedBoxes(FvMesh& mesh, int immersedPatch, const std::vector<WallFa
         std::vector<std::size_t> openedBox;
         std::vector<Vec3> openedCentres;
         for (std::int32_t b : mesh.patches[std::size_t(immersedPatch)].faces) {
-            if (removed[std::size_t(b)]) continue;
             const auto& bf = mesh.boundary[std::size_t(b)];
+            // Only a wall cell's: its wall face then closes it over the face's solid part.
+            if (removed[std::size_t(b)] || surfaceOf[std::size_t(bf.owner)] < 0) continue;
             // (The extents from before the apertures changed the faces' areas.)
             Vec3 e = extents[std::size_t(bf.owner)];
             if (!(length(e) > 0)) e = cellExtents(mesh, std::size_t(bf.owner));
@@ -408,10 +409,17 @@ void mergeRemovedBoxes(FvMesh& mesh, int immersedPatch, const std::vector<WallFa
         }
     }
     // Between boxes, and on the domain's boundary: the pieces, then one query for all.
+    // The domain's box: its boundary faces' centres, and along a periodic axis the cyclic
+    // faces' (the coupled halves are internal faces with a shift).
+    auto isCyclic = [&](const FvMesh::InternalFace& f) {
+        return length(f.delta - (mesh.centre[std::size_t(f.neighbour)] - mesh.centre[std::size_t(f.owner)])) > 1e-9 * length(f.delta);
+    };
     const Aabb domain = [&] {
         Aabb d;
         for (const auto& b : mesh.boundary)
             if (b.patch != immersedPatch) d.expand(b.centre);
+        for (const auto& f : mesh.internal)
+            if (isCyclic(f)) d.expand(f.centre);
         return d;
     }();
     struct Piece {
@@ -522,7 +530,7 @@ void mergeRemovedBoxes(FvMesh& mesh, int immersedPatch, const std::vector<WallFa
                 if (ref < 0) continue;
                 const auto& e = mesh.internal[std::size_t(ref)];
                 const bool own = e.owner == f.owner;
-                if ((own ? e.neighbour : e.owner) != f.neighbour) continue;
+                if ((own ? e.neighbour : e.owner) != f.neighbour || isCyclic(e)) continue;  // not across a period
                 const Vec3 area = own ? e.area : -1.0 * e.area;
                 if (sideOf(area) != key[2]) continue;
                 j = {area, length(area) * e.centre, ref};
@@ -620,12 +628,14 @@ void applyFaceApertures(FvMesh& mesh, int immersedPatch, const std::vector<WallF
     for (const WallFace& w : wallFaces) surfaceOf[std::size_t(w.cell)] = std::int32_t(&w - wallFaces.data());
     struct Piece {
         std::int64_t face;   // an internal face, or ~index of a boundary face
-        Vec3 centre, db, dc; // the rectangle: centre and edge vectors
+        Vec3 centre, db, dc; // the rectangle: centre and edge vectors, in the model cell's frame
         std::int32_t cell;   // the wall cell whose surface model applies
+        Vec3 frame;          // from the model cell's frame to the face's (a cyclic face seen from its neighbour)
     };
     std::vector<Piece> pieces;
     pieces.reserve(3 * wallFaces.size());
-    auto addFace = [&](std::int64_t ref, const Vec3& area, const Vec3& centre, const Vec3& eo, const Vec3& en, std::int32_t modelCell) {
+    auto addFace = [&](std::int64_t ref, const Vec3& area, const Vec3& centre, const Vec3& eo, const Vec3& en, std::int32_t modelCell,
+                       const Vec3& frame) {
         const Vec3 nrm = normalized(area);
         int a = 0;
         for (int i = 1; i < 3; ++i)
@@ -633,7 +643,7 @@ void applyFaceApertures(FvMesh& mesh, int immersedPatch, const std::vector<WallF
         const int b = (a + 1) % 3, c = (a + 2) % 3;
         // An octree face is the whole side of the smaller cell.
         const double lb = std::min(eo[b], en[b]), lc = std::min(eo[c], en[c]);
-        pieces.push_back({ref, centre, unitAxis(b) * lb, unitAxis(c) * lc, modelCell});
+        pieces.push_back({ref, centre - frame, unitAxis(b) * lb, unitAxis(c) * lc, modelCell, frame});
     };
     // The internal faces of the wall cells, each once (from its owner where both are wall cells).
     for (const WallFace& w : wallFaces) {
@@ -645,7 +655,10 @@ void applyFaceApertures(FvMesh& mesh, int immersedPatch, const std::vector<WallF
             const auto& face = mesh.internal[std::size_t(f)];
             const std::size_t P = std::size_t(face.owner), N = std::size_t(face.neighbour);
             if (P != cell && isWallCell(P)) continue;
-            addFace(f, face.area, face.centre, extents[P], extents[N], isWallCell(P) ? face.owner : face.neighbour);
+            // The face's centre is in the owner's frame; the neighbour sits across a period
+            // by the cyclic shift.
+            const Vec3 shift = isWallCell(P) ? Vec3{0, 0, 0} : face.delta - (mesh.centre[N] - mesh.centre[P]);
+            addFace(f, face.area, face.centre, extents[P], extents[N], isWallCell(P) ? face.owner : face.neighbour, shift);
         }
     }
     // The domain's own faces at a wall cell (an inlet the surface crosses) too, so that what
@@ -654,10 +667,10 @@ void applyFaceApertures(FvMesh& mesh, int immersedPatch, const std::vector<WallF
         const auto& bf = mesh.boundary[k];
         const std::size_t P = std::size_t(bf.owner);
         if (bf.patch == immersedPatch || !isWallCell(P)) continue;
-        addFace(~std::int64_t(k), bf.area, bf.centre, extents[P], extents[P], bf.owner);
+        addFace(~std::int64_t(k), bf.area, bf.centre, extents[P], extents[P], bf.owner, Vec3{0, 0, 0});
     }
     // The distance at each piece's centre, and across the piece the plane through it with the
-    // wall cell's surface normal (exact for a flat wall; h^2 / 8R off across a piece on a
+    // wall cell's surface model (the plane exact for a flat wall, its curvature term for a
     // curved one): one level-set query per piece, not one per sample.
     std::vector<Vec3> centres(pieces.size());
     for (std::size_t q = 0; q < pieces.size(); ++q) centres[q] = pieces[q].centre;
@@ -674,13 +687,13 @@ void applyFaceApertures(FvMesh& mesh, int immersedPatch, const std::vector<WallF
             if (aperture == 1) continue;
             if (piece.face >= 0) {
                 auto& face = mesh.internal[std::size_t(piece.face)];
-                face.centre = centroid;
+                face.centre = centroid + piece.frame;
                 face.area = face.area * aperture;
                 face.coefficient *= aperture;
                 face.correction = face.correction * aperture;
             } else {
                 auto& face = mesh.boundary[std::size_t(~piece.face)];
-                face.centre = centroid;
+                face.centre = centroid + piece.frame;
                 face.area = face.area * aperture;
                 face.shearArea *= aperture;
             }
