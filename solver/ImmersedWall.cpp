@@ -35,6 +35,14 @@ Vec3 cellExtents(const FvMesh& m, std::size_t c) {
     return {e(0, 1, 2), e(1, 0, 2), e(2, 0, 1)};
 }
 
+/// The axis along which v is largest (a face's normal axis).
+int dominantAxis(const Vec3& v) {
+    int a = 0;
+    for (int i = 1; i < 3; ++i)
+        if (std::fabs(v[i]) > std::fabs(v[a])) a = i;
+    return a;
+}
+
 Vec3 unitAxis(int a) { return a == 0 ? Vec3{1, 0, 0} : (a == 1 ? Vec3{0, 1, 0} : Vec3{0, 0, 1}); }
 
 /// The part of a triangle where a linear function with these vertex values is positive.
@@ -296,9 +304,7 @@ void mergeRemovedBoxes(FvMesh& mesh, int immersedPatch, const std::vector<WallFa
     for (std::size_t q = 0; q < wallFaces.size(); ++q) {
         const WallFace& w = wallFaces[q];
         Vec3 e = extents[std::size_t(w.cell)];
-        int a = 0;
-        for (int i = 1; i < 3; ++i)
-            if (std::fabs(w.normal[i]) > std::fabs(w.normal[a])) a = i;
+        const int a = dominantAxis(w.normal);
         // A face smaller than the cell's side looks into a finer removed cell.
         if (w.area < 0.99 * e[(a + 1) % 3] * e[(a + 2) % 3]) e = e * 0.5;
         faceExtents[q] = e;
@@ -379,9 +385,7 @@ void mergeRemovedBoxes(FvMesh& mesh, int immersedPatch, const std::vector<WallFa
             Vec3 e = extents[std::size_t(bf.owner)];
             if (!(length(e) > 0)) e = cellExtents(mesh, std::size_t(bf.owner));
             const Vec3 n = normalized(bf.area);
-            int a = 0;
-            for (int i = 1; i < 3; ++i)
-                if (std::fabs(n[i]) > std::fabs(n[a])) a = i;
+            const int a = dominantAxis(n);
             if (length(bf.area) < 0.99 * e[(a + 1) % 3] * e[(a + 2) % 3]) e = e * 0.5;
             auto it = boxAt.find(keyOf(bf.centre + unitAxis(a) * (0.5 * e[a] * (n[a] > 0 ? 1.0 : -1.0))));
             if (it == boxAt.end() || boxes[it->second].claimant < 0 || boxes[it->second].claimant == bf.owner) continue;
@@ -396,9 +400,7 @@ void mergeRemovedBoxes(FvMesh& mesh, int immersedPatch, const std::vector<WallFa
             const Box& box = boxes[openedBox[k]];
             const WallFace& model = wallFaces[std::size_t(surfaceOf[std::size_t(box.claimant)])];
             const Vec3 n = normalized(bf.area);
-            int a = 0;
-            for (int i = 1; i < 3; ++i)
-                if (std::fabs(n[i]) > std::fabs(n[a])) a = i;
+            const int a = dominantAxis(n);
             Vec3 db, dc;
             edges(box.extents, a, db, dc);
             Vec3 centroid;
@@ -505,9 +507,7 @@ void mergeRemovedBoxes(FvMesh& mesh, int immersedPatch, const std::vector<WallFa
     // ---- Internal faces: a new face between two cells that already share one on the same
     // side joins it (the fluid of two neighbouring boxes continues their cells' face) ----------
     auto sideOf = [](const Vec3& area) {
-        int a = 0;
-        for (int i = 1; i < 3; ++i)
-            if (std::fabs(area[i]) > std::fabs(area[a])) a = i;
+        const int a = dominantAxis(area);
         return 2 * a + (area[a] > 0 ? 1 : 0);
     };
     struct Joined {
@@ -568,9 +568,7 @@ void mergeRemovedBoxes(FvMesh& mesh, int immersedPatch, const std::vector<WallFa
         if (surfaceOf[c] < 0) continue;
         const WallFace& w = wallFaces[std::size_t(surfaceOf[c])];
         const Vec3 n = w.surfaceNormal;
-        int a = 0;
-        for (int i = 1; i < 3; ++i)
-            if (std::fabs(n[i]) > std::fabs(n[a])) a = i;
+        const int a = dominantAxis(n);
         const double half = 0.5 * extents[c][a];
         FvMesh::BoundaryFace bf = mesh.boundary[std::size_t(w.boundary)];
         bf.area = -1.0 * closure[c];
@@ -637,9 +635,7 @@ void applyFaceApertures(FvMesh& mesh, int immersedPatch, const std::vector<WallF
     auto addFace = [&](std::int64_t ref, const Vec3& area, const Vec3& centre, const Vec3& eo, const Vec3& en, std::int32_t modelCell,
                        const Vec3& frame) {
         const Vec3 nrm = normalized(area);
-        int a = 0;
-        for (int i = 1; i < 3; ++i)
-            if (std::fabs(nrm[i]) > std::fabs(nrm[a])) a = i;
+        const int a = dominantAxis(nrm);
         const int b = (a + 1) % 3, c = (a + 2) % 3;
         // An octree face is the whole side of the smaller cell.
         const double lb = std::min(eo[b], en[b]), lc = std::min(eo[c], en[c]);
