@@ -133,13 +133,11 @@ FlowSolver::FlowSolver(FvMesh mesh, FlowSettings settings) : mesh_(std::move(mes
     fluidVolume_ = mesh_.fluidVolume.size() == n ? mesh_.fluidVolume : mesh_.volume;
     for (std::size_t c = 0; c < n; ++c) fluidVolume_[c] = std::max(fluidVolume_[c], 0.1 * mesh_.volume[c]);
     offCentreFace_.assign(mesh_.internal.size(), 0);
-    faceSkew_.assign(mesh_.internal.size(), Vec3{0, 0, 0});
     if (mesh_.fluidVolume.size() == n)
         for (std::size_t f = 0; f < mesh_.internal.size(); ++f) {
             const auto& face = mesh_.internal[f];
             const std::size_t P = std::size_t(face.owner), N = std::size_t(face.neighbour);
             offCentreFace_[f] = mesh_.fluidVolume[P] != mesh_.volume[P] || mesh_.fluidVolume[N] != mesh_.volume[N];
-            if (offCentreFace_[f]) faceSkew_[f] = face.centre - (mesh_.centre[P] + (1 - face.weight) * face.delta);
         }
     for (auto& g : gradU_) g.assign(n, Vec3{0, 0, 0});
     U_.assign(n, settings_.initialVelocity);
@@ -442,14 +440,9 @@ Vec3 FlowSolver::faceVelocity(std::size_t fi) const {
     const std::size_t P = std::size_t(f.owner), N = std::size_t(f.neighbour);
     Vec3 u = f.weight * U_[P] + (1 - f.weight) * U_[N];
     if (offCentreFace_[fi]) {
-        const Vec3& r = faceSkew_[fi];
-        for (int c = 0; c < 3; ++c) {
-            const Vec3 g = f.weight * gradU_[c][P] + (1 - f.weight) * gradU_[c][N];
-            const double du = dot(g, r);
-            if (c == 0) u.x += du;
-            else if (c == 1) u.y += du;
-            else u.z += du;
-        }
+        // From where the interpolation lands on the line between the centres to the face centre.
+        const Vec3 r = f.centre - (mesh_.centre[P] + (1 - f.weight) * f.delta);
+        for (int c = 0; c < 3; ++c) u[c] += dot(f.weight * gradU_[c][P] + (1 - f.weight) * gradU_[c][N], r);
     }
     return u;
 }

@@ -139,9 +139,6 @@ private:
     std::vector<double> momentumWork_, momentumProduct_; ///< the momentum solve's interleaved velocity and A x
     std::vector<Vec3> gradP_;
     std::vector<Vec3> gradU_[3];  ///< of the last momentum assembly (the off-centre faces' fluxes take it)
-    /// Per internal face: from the point between the centres where the linear interpolation
-    /// lands to the face's centre (zero unless offCentreFace_).
-    std::vector<Vec3> faceSkew_;
     /// Per internal face: a cut cell on either side, so the face's centre sits at its fluid's
     /// centroid, off the line between the cell centres, and the mass flux through it takes the
     /// velocity there (faceVelocity) rather than where the linear interpolation lands.

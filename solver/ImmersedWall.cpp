@@ -43,6 +43,11 @@ int dominantAxis(const Vec3& v) {
     return a;
 }
 
+/// The translation that moves a face's neighbour next to its owner: zero except on cyclic faces.
+Vec3 cyclicShift(const FvMesh& m, const FvMesh::InternalFace& f) {
+    return f.delta - (m.centre[std::size_t(f.neighbour)] - m.centre[std::size_t(f.owner)]);
+}
+
 Vec3 unitAxis(int a) { return a == 0 ? Vec3{1, 0, 0} : (a == 1 ? Vec3{0, 1, 0} : Vec3{0, 0, 1}); }
 
 /// The part of a triangle where a linear function with these vertex values is positive.
@@ -301,14 +306,20 @@ void mergeRemovedBoxes(FvMesh& mesh, int immersedPatch, const std::vector<WallFa
     std::vector<int> faceAxis(wallFaces.size());
     double smallest = std::numeric_limits<double>::max();
     std::vector<Vec3> faceExtents(wallFaces.size());
+    std::vector<Vec3> boxCentre(wallFaces.size());
+    // The removed box behind a castellated face of a cell with these extents.
+    auto boxBehind = [](const Vec3& faceCentre, const Vec3& normal, double area, Vec3 e, Vec3& centre, int& axis) {
+        const int a = dominantAxis(normal);
+        // A face smaller than the cell's side looks into a finer removed cell.
+        if (area < 0.99 * e[(a + 1) % 3] * e[(a + 2) % 3]) e = e * 0.5;
+        centre = faceCentre + unitAxis(a) * (0.5 * e[a] * (normal[a] > 0 ? 1.0 : -1.0));
+        axis = a;
+        return e;
+    };
     for (std::size_t q = 0; q < wallFaces.size(); ++q) {
         const WallFace& w = wallFaces[q];
-        Vec3 e = extents[std::size_t(w.cell)];
-        const int a = dominantAxis(w.normal);
-        // A face smaller than the cell's side looks into a finer removed cell.
-        if (w.area < 0.99 * e[(a + 1) % 3] * e[(a + 2) % 3]) e = e * 0.5;
+        const Vec3 e = boxBehind(w.centre, w.normal, w.area, extents[std::size_t(w.cell)], boxCentre[q], faceAxis[q]);
         faceExtents[q] = e;
-        faceAxis[q] = a;
         smallest = std::min({smallest, e.x, e.y, e.z});
     }
     if (wallFaces.empty()) return;
@@ -319,12 +330,8 @@ void mergeRemovedBoxes(FvMesh& mesh, int immersedPatch, const std::vector<WallFa
     auto keyOf = [&](const Vec3& x) { return Key{std::llround(x.x / step), std::llround(x.y / step), std::llround(x.z / step)}; };
     std::map<Key, std::size_t> boxAt;
     for (std::size_t q = 0; q < wallFaces.size(); ++q) {
-        const WallFace& w = wallFaces[q];
-        const int a = faceAxis[q];
-        const Vec3& e = faceExtents[q];
-        const Vec3 centre = w.centre + unitAxis(a) * (0.5 * e[a] * (w.normal[a] > 0 ? 1.0 : -1.0));
-        auto [it, added] = boxAt.emplace(keyOf(centre), boxes.size());
-        if (added) boxes.push_back({centre, e, {}, -1, 0});
+        auto [it, added] = boxAt.emplace(keyOf(boxCentre[q]), boxes.size());
+        if (added) boxes.push_back({boxCentre[q], faceExtents[q], {}, -1, 0});
         boxes[it->second].faces.push_back(q);
         boxOfFace[q] = it->second;
     }
@@ -381,13 +388,10 @@ void mergeRemovedBoxes(FvMesh& mesh, int immersedPatch, const std::vector<WallFa
             const auto& bf = mesh.boundary[std::size_t(b)];
             // Only a wall cell's: its wall face then closes it over the face's solid part.
             if (removed[std::size_t(b)] || surfaceOf[std::size_t(bf.owner)] < 0) continue;
-            // (The extents from before the apertures changed the faces' areas.)
-            Vec3 e = extents[std::size_t(bf.owner)];
-            if (!(length(e) > 0)) e = cellExtents(mesh, std::size_t(bf.owner));
-            const Vec3 n = normalized(bf.area);
-            const int a = dominantAxis(n);
-            if (length(bf.area) < 0.99 * e[(a + 1) % 3] * e[(a + 2) % 3]) e = e * 0.5;
-            auto it = boxAt.find(keyOf(bf.centre + unitAxis(a) * (0.5 * e[a] * (n[a] > 0 ? 1.0 : -1.0))));
+            Vec3 centre;
+            int axis;
+            boxBehind(bf.centre, normalized(bf.area), length(bf.area), extents[std::size_t(bf.owner)], centre, axis);
+            auto it = boxAt.find(keyOf(centre));
             if (it == boxAt.end() || boxes[it->second].claimant < 0 || boxes[it->second].claimant == bf.owner) continue;
             opened.push_back(b);
             openedBox.push_back(it->second);
@@ -399,10 +403,8 @@ void mergeRemovedBoxes(FvMesh& mesh, int immersedPatch, const std::vector<WallFa
             const auto& bf = mesh.boundary[std::size_t(opened[k])];
             const Box& box = boxes[openedBox[k]];
             const WallFace& model = wallFaces[std::size_t(surfaceOf[std::size_t(box.claimant)])];
-            const Vec3 n = normalized(bf.area);
-            const int a = dominantAxis(n);
             Vec3 db, dc;
-            edges(box.extents, a, db, dc);
+            edges(box.extents, dominantAxis(bf.area), db, dc);
             Vec3 centroid;
             const double open = rectangleFluidFraction(bf.centre, db, dc, openedPhi[k], model, &centroid);
             if (!(open > 0)) continue;
@@ -413,9 +415,7 @@ void mergeRemovedBoxes(FvMesh& mesh, int immersedPatch, const std::vector<WallFa
     // Between boxes, and on the domain's boundary: the pieces, then one query for all.
     // The domain's box: its boundary faces' centres, and along a periodic axis the cyclic
     // faces' (the coupled halves are internal faces with a shift).
-    auto isCyclic = [&](const FvMesh::InternalFace& f) {
-        return length(f.delta - (mesh.centre[std::size_t(f.neighbour)] - mesh.centre[std::size_t(f.owner)])) > 1e-9 * length(f.delta);
-    };
+    auto isCyclic = [&](const FvMesh::InternalFace& f) { return length(cyclicShift(mesh, f)) > 1e-9 * length(f.delta); };
     const Aabb domain = [&] {
         Aabb d;
         for (const auto& b : mesh.boundary)
@@ -545,9 +545,8 @@ void mergeRemovedBoxes(FvMesh& mesh, int immersedPatch, const std::vector<WallFa
         const Vec3 centre = j.moment / length(j.area);  // a sum of areas on one side: never zero
         if (j.existing >= 0) {
             auto& e = mesh.internal[std::size_t(j.existing)];
-            const Vec3 shift = e.delta - (mesh.centre[std::size_t(e.neighbour)] - mesh.centre[std::size_t(e.owner)]);
             const bool own = e.owner == std::int32_t(key[0]);
-            e = makeInternalFace(mesh, e.owner, e.neighbour, own ? j.area : -1.0 * j.area, centre, shift);
+            e = makeInternalFace(mesh, e.owner, e.neighbour, own ? j.area : -1.0 * j.area, centre, cyclicShift(mesh, e));
         } else {
             mesh.internal.push_back(makeInternalFace(mesh, std::int32_t(key[0]), std::int32_t(key[1]), j.area, centre, Vec3{0, 0, 0}));
         }
@@ -653,7 +652,7 @@ void applyFaceApertures(FvMesh& mesh, int immersedPatch, const std::vector<WallF
             if (P != cell && isWallCell(P)) continue;
             // The face's centre is in the owner's frame; the neighbour sits across a period
             // by the cyclic shift.
-            const Vec3 shift = isWallCell(P) ? Vec3{0, 0, 0} : face.delta - (mesh.centre[N] - mesh.centre[P]);
+            const Vec3 shift = isWallCell(P) ? Vec3{0, 0, 0} : cyclicShift(mesh, face);
             addFace(f, face.area, face.centre, extents[P], extents[N], isWallCell(P) ? face.owner : face.neighbour, shift);
         }
     }
