@@ -237,6 +237,8 @@ std::array<SolveStats, 3> solveBiCGStab3(const SparseMatrix& A, const std::array
 // ---------------------------------------------------------------------------------------------
 
 struct AmgPreconditioner::Level {
+    /// The Galerkin sums in double (level 0: the pattern and the values it was built with;
+    /// update() takes the caller's matrix for level 0 and does not copy it here).
     SparseMatrix A;
     /// Galerkin map: where each fine entry lands on the next level (-1 - I: its diagonal).
     std::vector<std::int64_t> offMap;
@@ -244,12 +246,16 @@ struct AmgPreconditioner::Level {
     std::int32_t coarseRows = 0;
     /// The fine rows of each coarse row, ascending (restriction as a parallel gather).
     std::vector<std::int32_t> memberStart, members;
+    /// The operator the cycle applies, in single precision: a preconditioner needs no more,
+    /// and the cycle's products, which are most of a pressure solve, read half the bytes.
+    std::vector<float> value, diagonal, invDiagonal;
     /// Work vectors of the cycle on this level (allocated once, on the first cycle).
-    mutable std::vector<double> x, b, Ax, r, e;
-    std::vector<double> invDiagonal;
-    // Coarsest level: dense LU (row-major) with pivots.
+    mutable std::vector<float> x, b, r, e, y;
+    mutable std::vector<float> secondRhs;  ///< the W-cycle's second visit: the residual after the first
+    // Coarsest level: dense LU (row-major) with pivots, in double.
     std::vector<double> lu;
     std::vector<int> pivot;
+    mutable std::vector<double> dense;
 };
 
 namespace {
@@ -383,22 +389,45 @@ AmgPreconditioner::AmgPreconditioner(const SparseMatrix& A, bool singular) : sin
         galerkinValues(L.A, L.offMap, L.memberStart, L.members, next->A);
         levels_.push_back(std::move(next));
     }
+    refreshSinglePrecision(A);
     factorCoarsest();
+    // Level 0's values were needed for the aggregates only: update() reads the caller's.
+    if (levels_.size() > 1) {
+        std::vector<double>().swap(levels_[0]->A.value);
+        std::vector<double>().swap(levels_[0]->A.diagonal);
+    }
 }
 
 void AmgPreconditioner::update(const SparseMatrix& A) {
-    levels_[0]->A.value = A.value;
-    levels_[0]->A.diagonal = A.diagonal;
+    // Level 0 reads the caller's matrix (same pattern): no copy of its values, unless it is
+    // the only level (then it is the coarsest, factored from its own copy).
+    if (levels_.size() == 1) {
+        levels_[0]->A.value = A.value;
+        levels_[0]->A.diagonal = A.diagonal;
+    }
     for (std::size_t l = 0; l + 1 < levels_.size(); ++l)
-        galerkinValues(levels_[l]->A, levels_[l]->offMap, levels_[l]->memberStart, levels_[l]->members, levels_[l + 1]->A);
+        galerkinValues(l == 0 ? A : levels_[l]->A, levels_[l]->offMap, levels_[l]->memberStart, levels_[l]->members, levels_[l + 1]->A);
+    refreshSinglePrecision(A);
     factorCoarsest();
 }
 
-void AmgPreconditioner::factorCoarsest() {
-    for (auto& L : levels_) {
-        L->invDiagonal.resize(std::size_t(L->A.rows));
-        for (std::int32_t i = 0; i < L->A.rows; ++i) L->invDiagonal[std::size_t(i)] = L->A.diagonal[std::size_t(i)] != 0 ? 1.0 / L->A.diagonal[std::size_t(i)] : 0.0;
+void AmgPreconditioner::refreshSinglePrecision(const SparseMatrix& fine) {
+    for (std::size_t l = 0; l < levels_.size(); ++l) {
+        Level& L = *levels_[l];
+        const SparseMatrix& M = l == 0 ? fine : L.A;
+        L.value.resize(M.value.size());
+        L.diagonal.resize(std::size_t(M.rows));
+        L.invDiagonal.resize(std::size_t(M.rows));
+        forRows(std::int64_t(M.rows), [&](std::int64_t i) {
+            const std::size_t r = std::size_t(i);
+            L.diagonal[r] = float(M.diagonal[r]);
+            L.invDiagonal[r] = M.diagonal[r] != 0 ? float(1.0 / M.diagonal[r]) : 0.0f;
+            for (std::int64_t k = M.start[r]; k < M.start[r + 1]; ++k) L.value[std::size_t(k)] = float(M.value[std::size_t(k)]);
+        });
     }
+}
+
+void AmgPreconditioner::factorCoarsest() {
     // Coarsest: dense LU with partial pivoting (a singular Neumann matrix gets its first
     // unknown pinned, which is harmless since CG projects the mean).
     Level& C = *levels_.back();
@@ -440,13 +469,25 @@ std::int64_t AmgPreconditioner::operatorComplexityCells() const {
     return n;
 }
 
-void AmgPreconditioner::cycle(std::size_t l, const std::vector<double>& b, std::vector<double>& x) const {
+namespace {
+
+/// Row i of A x with the level's single-precision values (the pattern from A).
+inline float rowProduct(const SparseMatrix& A, const std::vector<float>& value, const std::vector<float>& x, std::size_t i) {
+    float s = 0;
+    for (std::int64_t k = A.start[i]; k < A.start[i + 1]; ++k) s += value[std::size_t(k)] * x[std::size_t(A.column[std::size_t(k)])];
+    return s;
+}
+
+}  // namespace
+
+void AmgPreconditioner::cycle(std::size_t l, const std::vector<float>& b, std::vector<float>& x) const {
     const Level& L = *levels_[l];
-    const std::size_t n = std::size_t(L.A.rows);
+    const SparseMatrix& A = L.A;  // the pattern (level 0: the values are not current, the pattern is)
+    const std::size_t n = std::size_t(A.rows);
     x.resize(n);
     if (l + 1 == levels_.size()) {
-        // Direct solve on the coarsest level.
-        std::vector<double>& y = x;
+        // Direct solve on the coarsest level, in double.
+        std::vector<double>& y = L.dense;
         y.assign(b.begin(), b.end());
         if (singular_ && n > 0) y[0] = 0.0;
         for (std::size_t k = 0; k < n; ++k) std::swap(y[k], y[std::size_t(L.pivot[k])]);
@@ -456,29 +497,38 @@ void AmgPreconditioner::cycle(std::size_t l, const std::vector<double>& b, std::
             for (std::size_t j = i + 1; j < n; ++j) y[i] -= L.lu[i * n + j] * y[j];
             y[i] /= L.lu[i * n + i];
         }
+        for (std::size_t i = 0; i < n; ++i) x[i] = float(y[i]);
         return;
     }
-    const double omega = 0.67;
+    const float omega = 0.67f;
     const int pre = 2, post = 2;  // damped Jacobi sweeps
-    std::vector<double>& Ax = L.Ax;
-    Ax.resize(n);
-    // Damped Jacobi from x = 0: the first sweep needs no product.
-    forRows(std::int64_t(n), [&](std::int64_t i) { x[std::size_t(i)] = omega * L.invDiagonal[std::size_t(i)] * b[std::size_t(i)]; });
+    // One damped Jacobi sweep, x -> L.y, product and update in one pass; then the two swap.
+    std::vector<float>& y = L.y;
+    y.resize(n);
     auto sweep = [&] {
-        L.A.multiply(x, Ax);
-        forRows(std::int64_t(n), [&](std::int64_t i) { x[std::size_t(i)] += omega * L.invDiagonal[std::size_t(i)] * (b[std::size_t(i)] - Ax[std::size_t(i)]); });
+        forRows(std::int64_t(n), [&](std::int64_t i) {
+            const std::size_t r = std::size_t(i);
+            y[r] = x[r] + omega * L.invDiagonal[r] * (b[r] - L.diagonal[r] * x[r] - rowProduct(A, L.value, x, r));
+        });
+        x.swap(y);
     };
+    // From x = 0 the first sweep needs no product.
+    forRows(std::int64_t(n), [&](std::int64_t i) { x[std::size_t(i)] = omega * L.invDiagonal[std::size_t(i)] * b[std::size_t(i)]; });
     for (int k = 1; k < pre; ++k) sweep();
-    L.A.multiply(x, Ax);
-    // Restriction: each coarse row sums its members' residuals in ascending order.
+    // The residual in row order, then the restriction: each coarse row sums its members'
+    // residuals in ascending order. (Computing the members' rows inside the gather instead
+    // reads the matrix out of order and took three times a sweep.)
+    std::vector<float>& r = L.r;
+    r.resize(n);
+    forRows(std::int64_t(n), [&](std::int64_t i) {
+        const std::size_t k = std::size_t(i);
+        r[k] = b[k] - L.diagonal[k] * x[k] - rowProduct(A, L.value, x, k);
+    });
     const Level& C = *levels_[l + 1];
     C.b.resize(std::size_t(L.coarseRows));
     forRows(std::int64_t(L.coarseRows), [&](std::int64_t I) {
-        double sum = 0;
-        for (std::int32_t k = L.memberStart[std::size_t(I)]; k < L.memberStart[std::size_t(I) + 1]; ++k) {
-            const std::size_t i = std::size_t(L.members[std::size_t(k)]);
-            sum += b[i] - Ax[i];
-        }
+        float sum = 0;
+        for (std::int32_t k = L.memberStart[std::size_t(I)]; k < L.memberStart[std::size_t(I) + 1]; ++k) sum += r[std::size_t(L.members[std::size_t(k)])];
         C.b[std::size_t(I)] = sum;
     });
     cycle(l + 1, C.b, C.x);
@@ -488,19 +538,29 @@ void AmgPreconditioner::cycle(std::size_t l, const std::vector<double>& b, std::
     // each coarse level has an eighth of the rows, so the cycle costs ~1.3 V-cycles).
     if (l + 2 < levels_.size()) {
         const std::size_t nc = C.b.size();
-        C.r.resize(nc);
-        C.A.multiply(C.x, C.r);
-        forRows(std::int64_t(nc), [&](std::int64_t i) { C.r[std::size_t(i)] = C.b[std::size_t(i)] - C.r[std::size_t(i)]; });
-        cycle(l + 1, C.r, C.e);
+        C.secondRhs.resize(nc);
+        forRows(std::int64_t(nc), [&](std::int64_t i) {
+            const std::size_t k = std::size_t(i);
+            C.secondRhs[k] = C.b[k] - C.diagonal[k] * C.x[k] - rowProduct(C.A, C.value, C.x, k);
+        });
+        cycle(l + 1, C.secondRhs, C.e);
         forRows(std::int64_t(nc), [&](std::int64_t i) { C.x[std::size_t(i)] += C.e[std::size_t(i)]; });
     }
     // Unsmoothed aggregation under-corrects smooth errors; a scaled correction helps.
-    const double scale = 1.5;
+    const float scale = 1.5f;
     forRows(std::int64_t(n), [&](std::int64_t i) { x[std::size_t(i)] += scale * C.x[std::size_t(L.aggregate[std::size_t(i)])]; });
     for (int k = 0; k < post; ++k) sweep();
 }
 
-void AmgPreconditioner::apply(const std::vector<double>& r, std::vector<double>& z) const { cycle(0, r, z); }
+void AmgPreconditioner::apply(const std::vector<double>& r, std::vector<double>& z) const {
+    const Level& L = *levels_[0];
+    const std::size_t n = r.size();
+    L.b.resize(n);
+    forRows(std::int64_t(n), [&](std::int64_t i) { L.b[std::size_t(i)] = float(r[std::size_t(i)]); });
+    cycle(0, L.b, L.x);
+    z.resize(n);
+    forRows(std::int64_t(n), [&](std::int64_t i) { z[std::size_t(i)] = double(L.x[std::size_t(i)]); });
+}
 
 SolveStats solveCg(const SparseMatrix& A, const AmgPreconditioner& M, const std::vector<double>& bIn, std::vector<double>& x,
                    double relTol, int maxIter, bool singular, const std::function<bool()>& stop) {

@@ -76,7 +76,9 @@ private:
     std::vector<std::unique_ptr<Level>> levels_;
     bool singular_;
     void factorCoarsest();
-    void cycle(std::size_t level, const std::vector<double>& b, std::vector<double>& x) const;
+    /// The levels' single-precision operators from their double sums (level 0 from `fine`).
+    void refreshSinglePrecision(const SparseMatrix& fine);
+    void cycle(std::size_t level, const std::vector<float>& b, std::vector<float>& x) const;
 };
 
 /// Preconditioned conjugate gradients. With `singular`, the mean is projected out of the
