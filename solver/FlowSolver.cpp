@@ -62,17 +62,6 @@ Vec3 wallShearCurvature(const FvMesh::BoundaryFace& bf, const Vec3& gradP) {
     return 0.5 * bf.distance * bf.shearArea * tangential(gradP, bf.wallNormal);
 }
 
-/// Calls internal(face, isOwner) for the internal faces of cell c in the mesh's fixed order
-/// (the gather half of a face loop: each cell sums its own faces, so the loop over cells
-/// runs in parallel without races and gives the same bits on any number of threads).
-template <typename Internal>
-void forInternalFacesOf(const FvMesh& m, std::size_t c, Internal&& internal) {
-    for (std::int64_t k = m.cellFaceStart[c]; k < m.cellFaceStart[c + 1]; ++k) {
-        const std::int64_t ref = m.cellFaces[std::size_t(k)];
-        if (ref >= 0) internal(std::size_t(ref), m.internal[std::size_t(ref)].owner == std::int32_t(c));
-    }
-}
-
 double component(const Vec3& v, int c) { return c == 0 ? v.x : (c == 1 ? v.y : v.z); }
 
 /// Adds the seconds since the last call (or construction) to a counter.
@@ -87,17 +76,6 @@ public:
 private:
     std::chrono::steady_clock::time_point last_ = std::chrono::steady_clock::now();
 };
-
-/// Pattern of a face-based matrix: each internal face couples owner and neighbour both ways.
-SparseMatrix facePattern(const FvMesh& m) {
-    std::vector<std::pair<std::int32_t, std::int32_t>> off;
-    off.reserve(m.internal.size() * 2);
-    for (const auto& f : m.internal) {
-        off.push_back({f.owner, f.neighbour});
-        off.push_back({f.neighbour, f.owner});
-    }
-    return SparseMatrix::fromPattern(m.cellCount, off);
-}
 
 }  // namespace
 
@@ -139,7 +117,9 @@ FlowSolver::FlowSolver(FvMesh mesh, FlowSettings settings) : mesh_(std::move(mes
             const std::size_t P = std::size_t(face.owner), N = std::size_t(face.neighbour);
             offCentreFace_[f] = mesh_.fluidVolume[P] != mesh_.volume[P] || mesh_.fluidVolume[N] != mesh_.volume[N];
         }
-    for (auto& g : gradU_) g.assign(n, Vec3{0, 0, 0});
+    gradU_.assign(3 * n, Vec3{0, 0, 0});
+    faceDiffusion_.resize(mesh_.internal.size());
+    for (std::size_t f = 0; f < mesh_.internal.size(); ++f) faceDiffusion_[f] = settings_.viscosity * mesh_.internal[f].coefficient;
     U_.assign(n, settings_.initialVelocity);
     p_.assign(n, 0.0);
     flux_.assign(mesh_.internal.size(), 0.0);
@@ -157,14 +137,7 @@ FlowSolver::FlowSolver(FvMesh mesh, FlowSettings settings) : mesh_(std::move(mes
         if (t == BoundaryType::VelocityInlet || t == BoundaryType::Wall) bflux_[b] = dot(boundaryValue_[b], mesh_.boundary[b].area);
         else if (t == BoundaryType::PressureOutlet) bflux_[b] = dot(settings_.initialVelocity, mesh_.boundary[b].area);
     }
-    A_ = facePattern(mesh_);
-    P_ = A_;  // the same pattern
-    entryPN_.resize(mesh_.internal.size());
-    entryNP_.resize(mesh_.internal.size());
-    forFaces(mesh_.internal.size(), [&](std::size_t f) {
-        entryPN_[f] = A_.find(mesh_.internal[f].owner, mesh_.internal[f].neighbour);
-        entryNP_[f] = A_.find(mesh_.internal[f].neighbour, mesh_.internal[f].owner);
-    });
+    buildCellStencil();
     for (int c = 0; c < 3; ++c) {
         diag_[c].assign(n, 0.0);
         source_[c].assign(n, 0.0);
@@ -177,6 +150,76 @@ FlowSolver::FlowSolver(FvMesh mesh, FlowSettings settings) : mesh_(std::move(mes
 }
 
 FlowSolver::~FlowSolver() = default;
+
+void FlowSolver::buildCellStencil() {
+    const FvMesh& m = mesh_;
+    const std::size_t n = std::size_t(m.cellCount);
+    SparseMatrix& A = A_;
+    A.rows = m.cellCount;
+    A.start.assign(n + 1, 0);
+    cellBoundaryStart_.assign(n + 1, 0);
+    for (std::size_t c = 0; c < n; ++c) {
+        std::int64_t internal = 0, boundary = 0;
+        for (std::int64_t k = m.cellFaceStart[c]; k < m.cellFaceStart[c + 1]; ++k) (m.cellFaces[std::size_t(k)] >= 0 ? internal : boundary) += 1;
+        A.start[c + 1] = A.start[c] + internal;
+        cellBoundaryStart_[c + 1] = cellBoundaryStart_[c] + std::int32_t(boundary);
+    }
+    const std::size_t entries = std::size_t(A.start[n]);
+    A.column.resize(entries);
+    A.value.assign(entries, 0.0);
+    A.diagonal.assign(n, 0.0);
+    entryFace_.resize(entries);
+    entryGradient_.resize(entries);
+    cellBoundary_.resize(std::size_t(cellBoundaryStart_[n]));
+    boundaryGradient_.assign(m.boundary.size(), Vec3{});
+    forCells(m.cellCount, [&](std::int32_t i) {
+        const std::size_t c = std::size_t(i);
+        const auto& G = m.lsInverse[c];
+        auto weight = [&](const Vec3& d) {  // G w d, w = 1 / |d|^2
+            const Vec3 v = d / dot(d, d);
+            return Vec3{G[0] * v.x + G[1] * v.y + G[2] * v.z, G[3] * v.x + G[4] * v.y + G[5] * v.z, G[6] * v.x + G[7] * v.y + G[8] * v.z};
+        };
+        std::int64_t e = A.start[c];
+        std::int32_t j = cellBoundaryStart_[c];
+        for (std::int64_t k = m.cellFaceStart[c]; k < m.cellFaceStart[c + 1]; ++k) {
+            const std::int64_t ref = m.cellFaces[std::size_t(k)];
+            if (ref >= 0) {
+                const FvMesh::InternalFace& f = m.internal[std::size_t(ref)];
+                const bool own = f.owner == i;
+                A.column[std::size_t(e)] = own ? f.neighbour : f.owner;
+                entryFace_[std::size_t(e)] = own ? std::int32_t(ref) : ~std::int32_t(ref);
+                entryGradient_[std::size_t(e)] = weight(own ? f.delta : -f.delta);
+                ++e;
+            } else {
+                const std::size_t b = std::size_t(~ref);
+                cellBoundary_[std::size_t(j++)] = std::int32_t(b);
+                boundaryGradient_[b] = weight(m.boundary[b].centre - m.centre[c]);
+            }
+        }
+    });
+    P_ = A_;  // the same pattern
+}
+
+template <int K, typename BoundaryValue>
+void FlowSolver::gradients(const double* field, BoundaryValue&& boundaryValue, std::vector<Vec3>& out) const {
+    out.resize(std::size_t(K) * std::size_t(mesh_.cellCount));
+    forCells(mesh_.cellCount, [&](std::int32_t cell) {
+        const std::size_t c = std::size_t(cell);
+        const double* own = field + K * c;
+        Vec3 g[K];
+        for (std::int64_t k = A_.start[c]; k < A_.start[c + 1]; ++k) {
+            const Vec3& w = entryGradient_[std::size_t(k)];
+            const double* other = field + K * std::size_t(A_.column[std::size_t(k)]);
+            for (int i = 0; i < K; ++i) g[i] += (other[i] - own[i]) * w;
+        }
+        for (std::int32_t j = cellBoundaryStart_[c]; j < cellBoundaryStart_[c + 1]; ++j) {
+            const std::int32_t b = cellBoundary_[std::size_t(j)];
+            const Vec3& w = boundaryGradient_[std::size_t(b)];
+            for (int i = 0; i < K; ++i) g[i] += (boundaryValue(b, i) - own[i]) * w;
+        }
+        for (int i = 0; i < K; ++i) out[K * c + std::size_t(i)] = g[i];
+    });
+}
 
 void FlowSolver::setFields(const std::vector<Vec3>& velocity, const std::vector<double>& pressure) {
     if (velocity.size() != U_.size() || pressure.size() != p_.size()) throw Error("solver: initial fields do not match the mesh");
@@ -272,23 +315,16 @@ double FlowSolver::normalisedResidual(std::size_t component, double mean, const 
 
 bool FlowSolver::assembleMomentum() {
     StageClock clock;
-    const std::size_t n = std::size_t(mesh_.cellCount);
     const double nu = settings_.viscosity;
     // Gradients of U (for deferred correction and non-orthogonal diffusion) and of p.
-    std::vector<Vec3>(&gradU)[3] = gradU_;
-    std::vector<double> flat(n * 3);
-    for (std::size_t i = 0; i < n; ++i) {
-        flat[3 * i] = U_[i].x;
-        flat[3 * i + 1] = U_[i].y;
-        flat[3 * i + 2] = U_[i].z;
-    }
-    std::vector<Vec3> bu(mesh_.boundary.size());
-    for (std::size_t b = 0; b < bu.size(); ++b) bu[b] = boundaryVelocity(std::int32_t(b));
-    leastSquaresGradient3(mesh_, flat.data(), [&](std::int32_t b, int comp) { return component(bu[std::size_t(b)], comp); }, gradU);
+    static_assert(sizeof(Vec3) == 3 * sizeof(double), "U_ is read as interleaved doubles");
+    const double* velocity = reinterpret_cast<const double*>(U_.data());
+    std::vector<Vec3>& gradU = gradU_;
+    gradients<3>(velocity, [&](std::int32_t b, int comp) { return component(boundaryVelocity(b), comp); }, gradU);
     // Walls: zero gradient along the wall's own normal, which for an immersed wall is not the
     // castellated face's: the face value follows the tangential part of the gradient of the
     // last completed iteration (lagged; an interrupted iteration leaves it as it was).
-    leastSquaresGradient(mesh_, p_.data(), 1, 0, [&](std::int32_t b, int) {
+    gradients<1>(p_.data(), [&](std::int32_t b, int) {
         const FvMesh::BoundaryFace& bf = mesh_.boundary[std::size_t(b)];
         const std::size_t P = std::size_t(bf.owner);
         switch (boundaryType_[std::size_t(b)]) {
@@ -303,44 +339,45 @@ bool FlowSolver::assembleMomentum() {
     // A new geometry may wait no longer than the assembly: the gradients are recomputed anyway.
     if (interrupt_ && interrupt_()) return false;
 
-    std::fill(A_.value.begin(), A_.value.end(), 0.0);
     for (int c = 0; c < 3; ++c) std::fill(diag_[c].begin(), diag_[c].end(), 0.0);
-    // Internal faces in two parallel passes: per face the coefficients and the explicit
-    // fluxes (non-orthogonal diffusion, deferred high-order convection), then per cell the
-    // sums over its faces.
+    // Internal faces in two parallel passes: per face the explicit fluxes (non-orthogonal
+    // diffusion, deferred high-order convection), then per cell the sums over its faces.
     const std::size_t nf = mesh_.internal.size();
-    faceDiffusion_.resize(nf);
-    for (auto& t : faceSource_) t.resize(nf);
+    faceSource_.resize(3 * nf);
     forFaces(nf, [&](std::size_t fi) {
         const auto& f = mesh_.internal[fi];
         const std::size_t P = std::size_t(f.owner), N = std::size_t(f.neighbour);
         const double F = flux_[fi];
-        faceDiffusion_[fi] = nu * f.coefficient;
+        const bool fromOwner = F > 0;
+        const std::size_t up = fromOwner ? P : N, down = fromOwner ? N : P;
+        const Vec3 r = fromOwner ? (f.centre - mesh_.centre[P]) : (f.centre - (mesh_.centre[P] + f.delta));
         for (int c = 0; c < 3; ++c) {
-            const Vec3 gf = f.weight * gradU[c][P] + (1 - f.weight) * gradU[c][N];
+            const Vec3 gf = f.weight * gradU[3 * P + std::size_t(c)] + (1 - f.weight) * gradU[3 * N + std::size_t(c)];
             double explicitFlux = nu * dot(f.correction, gf);  // into the owner
             if (settings_.secondOrder && F != 0) {
-                const bool fromOwner = F > 0;
-                const std::size_t up = fromOwner ? P : N;
-                const double uU = component(U_[up], c), uD = component(U_[fromOwner ? N : P], c);
-                const Vec3 r = fromOwner ? (f.centre - mesh_.centre[P]) : (f.centre - (mesh_.centre[P] + f.delta));
-                const double ho = std::clamp(uU + dot(gradU[c][up], r), std::min(uU, uD), std::max(uU, uD));
+                const double uU = component(U_[up], c), uD = component(U_[down], c);
+                const double ho = std::clamp(uU + dot(gradU[3 * up + std::size_t(c)], r), std::min(uU, uD), std::max(uU, uD));
                 explicitFlux -= F * (ho - uU);
             }
-            faceSource_[std::size_t(c)][fi] = explicitFlux;
+            faceSource_[3 * fi + std::size_t(c)] = explicitFlux;
         }
     });
+    // Each cell sums its own faces (the gather half of the face loop): the loop over cells
+    // runs in parallel without races and gives the same bits on any number of threads.
     forCells(mesh_.cellCount, [&](std::int32_t i) {
         const std::size_t c = std::size_t(i);
         double diagonal = 0, src[3] = {0, 0, 0}, outflow = 0;
-        forInternalFacesOf(mesh_, c, [&](std::size_t fi, bool own) {
-            const double F = flux_[fi], D = faceDiffusion_[fi];
+        for (std::int64_t k = A_.start[c]; k < A_.start[c + 1]; ++k) {
+            const std::int32_t e = entryFace_[std::size_t(k)];
+            const bool own = e >= 0;
+            const std::size_t fi = std::size_t(own ? e : ~e);
             const double sign = own ? 1.0 : -1.0;
-            diagonal += D + std::max(sign * F, 0.0);
-            outflow += sign * F;
-            A_.value[std::size_t(own ? entryPN_[fi] : entryNP_[fi])] += -D - std::max(-sign * F, 0.0);
-            for (int k = 0; k < 3; ++k) src[k] += sign * faceSource_[std::size_t(k)][fi];
-        });
+            const double F = sign * flux_[fi], D = faceDiffusion_[fi];  // F outward
+            diagonal += D + std::max(F, 0.0);
+            outflow += F;
+            A_.value[std::size_t(k)] = -D - std::max(-F, 0.0);
+            for (int j = 0; j < 3; ++j) src[j] += sign * faceSource_[3 * fi + std::size_t(j)];
+        }
         A_.diagonal[c] = diagonal;
         netOutflow_[c] = outflow;
         for (int k = 0; k < 3; ++k) source_[k][c] = src[k];
@@ -442,7 +479,7 @@ Vec3 FlowSolver::faceVelocity(std::size_t fi) const {
     if (offCentreFace_[fi]) {
         // From where the interpolation lands on the line between the centres to the face centre.
         const Vec3 r = f.centre - (mesh_.centre[P] + (1 - f.weight) * f.delta);
-        for (int c = 0; c < 3; ++c) u[c] += dot(f.weight * gradU_[c][P] + (1 - f.weight) * gradU_[c][N], r);
+        for (std::size_t c = 0; c < 3; ++c) u[int(c)] += dot(f.weight * gradU_[3 * P + c] + (1 - f.weight) * gradU_[3 * N + c], r);
     }
     return u;
 }
@@ -458,7 +495,6 @@ bool FlowSolver::pressureCorrection() {
     std::vector<double>& rhs = rhs_;
     faceD.resize(nf);
     rhs.resize(n);
-    std::fill(P_.value.begin(), P_.value.end(), 0.0);
     forFaces(nf, [&](std::size_t fi) {
         const auto& f = mesh_.internal[fi];
         const std::size_t P = std::size_t(f.owner), N = std::size_t(f.neighbour);
@@ -478,12 +514,14 @@ bool FlowSolver::pressureCorrection() {
     forCells(mesh_.cellCount, [&](std::int32_t i) {
         const std::size_t c = std::size_t(i);
         double diagonal = 0, r = 0;
-        forInternalFacesOf(mesh_, c, [&](std::size_t fi, bool own) {
+        for (std::int64_t k = P_.start[c]; k < P_.start[c + 1]; ++k) {
+            const std::int32_t e = entryFace_[std::size_t(k)];
+            const std::size_t fi = std::size_t(e >= 0 ? e : ~e);
             const double a = faceD[fi];
-            P_.value[std::size_t(own ? entryPN_[fi] : entryNP_[fi])] -= a;
+            P_.value[std::size_t(k)] = -a;
             diagonal += a;
-            r += own ? -flux_[fi] : flux_[fi];
-        });
+            r += e >= 0 ? -flux_[fi] : flux_[fi];
+        }
         P_.diagonal[c] = diagonal;
         rhs[c] = r;
     });
@@ -527,8 +565,8 @@ bool FlowSolver::pressureCorrection() {
     });
     for (std::size_t b = 0; b < mesh_.boundary.size(); ++b)
         if (boundaryType_[b] == BoundaryType::PressureOutlet) bflux_[b] -= outletD[b] * (0.0 - pc[std::size_t(mesh_.boundary[b].owner)]);
-    std::vector<Vec3> gradPc;
-    leastSquaresGradient(mesh_, pc.data(), 1, 0, [&](std::int32_t b, int) {
+    std::vector<Vec3>& gradPc = gradPc_;
+    gradients<1>(pc.data(), [&](std::int32_t b, int) {
         return boundaryType_[std::size_t(b)] == BoundaryType::PressureOutlet ? 0.0 : pc[std::size_t(mesh_.boundary[std::size_t(b)].owner)];
     }, gradPc);
     const double ap = settings_.relaxPressure;

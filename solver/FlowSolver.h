@@ -109,6 +109,7 @@ public:
     Vec3 force(const std::string& patch) const;
 
 private:
+    void buildCellStencil();  ///< A_ and P_'s pattern, entryFace_, the gradient weights
     bool assembleMomentum();  ///< false: interrupted after the gradients
     bool solveMomentum();  ///< false: interrupted in a linear solve
     bool pressureCorrection();  ///< false: interrupted in its linear solve
@@ -134,11 +135,12 @@ private:
     std::vector<double> rAU_;      ///< V / (a_P - H1): SIMPLEC
     std::vector<double> rAUSimple_;  ///< V / a_P (a_P relaxed): the Rhie–Chow smoothing
     std::vector<double> netOutflow_;  ///< per cell, the sum of the outgoing face fluxes (bounded convection)
-    std::vector<double> faceDiffusion_, faceSource_[3];  ///< per internal face, assembly work arrays
+    std::vector<double> faceDiffusion_;  ///< per internal face: nu |S|^2 / (d . S)
+    std::vector<double> faceSource_;     ///< per internal face, interleaved by component: the explicit fluxes of the assembly
     std::vector<double> faceD_, rhs_, pc_;               ///< pressure correction work arrays
     std::vector<double> momentumWork_, momentumProduct_; ///< the momentum solve's interleaved velocity and A x
-    std::vector<Vec3> gradP_;
-    std::vector<Vec3> gradU_[3];  ///< of the last momentum assembly (the off-centre faces' fluxes take it)
+    std::vector<Vec3> gradP_, gradPc_;
+    std::vector<Vec3> gradU_;  ///< of the last momentum assembly, gradU_[3 c + i] of component i (the off-centre faces' fluxes take it)
     /// Per internal face: a cut cell on either side, so the face's centre sits at its fluid's
     /// centroid, off the line between the cell centres, and the mass flux through it takes the
     /// velocity there (faceVelocity) rather than where the linear interpolation lands.
@@ -149,7 +151,17 @@ private:
     std::vector<double> fluidVolume_;  ///< per cell: the fluid part of its volume (FvMesh::fluidVolume), at least a tenth
     std::vector<Vec3> wallGradP_;  ///< gradP_ of the last completed iteration: its tangential part sets the wall values
     SparseMatrix P_;               ///< pressure correction pattern
-    std::vector<std::int64_t> entryPN_, entryNP_;  ///< per internal face: where (P,N) and (N,P) sit in A_ and P_
+    // The cell stencil. Row c of A_ and P_ has one entry per internal face of c, in the mesh's
+    // order for c, so that each cell's gather loops walk its row: no face-to-entry search and
+    // no pass over the 120-byte face records for what the row already holds.
+    std::vector<std::int32_t> entryFace_;  ///< per entry: its internal face, or ~face where the cell is the neighbour
+    std::vector<Vec3> entryGradient_;      ///< per entry: the least-squares weight G w d, so grad = sum of it times the difference
+    std::vector<std::int32_t> cellBoundaryStart_, cellBoundary_;  ///< per cell: its boundary faces
+    std::vector<Vec3> boundaryGradient_;   ///< per boundary face: its least-squares weight in its owner's gradient
+    /// Least-squares gradients of K interleaved components (field[K c + i]) on the stencil, with
+    /// boundaryValue(b, i) at boundary face b, into out[K c + i].
+    template <int K, typename BoundaryValue>
+    void gradients(const double* field, BoundaryValue&& boundaryValue, std::vector<Vec3>& out) const;
     std::unique_ptr<AmgPreconditioner> amg_;       ///< hierarchy reused; values refreshed each iteration
     bool closed_ = true;           ///< no pressure outlet: pressure defined up to a constant
     int iteration_ = 0;

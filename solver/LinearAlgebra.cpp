@@ -53,30 +53,38 @@ std::array<double, 3> deterministicSum3(std::int64_t n, F&& term) {
         [](const Triple& a, const Triple& b) { return Triple{a[0] + b[0], a[1] + b[1], a[2] + b[2]}; }, tbb::simple_partitioner());
 }
 
-/// y_c = A_c x_c for three interleaved vectors (diagonals per component, off-diagonals shared).
-void multiply3(const SparseMatrix& A, const std::array<const std::vector<double>*, 3>& diagonal, const std::vector<double>& x,
-               std::vector<double>& y) {
-    forRows(A.rows, [&](std::int64_t i) {
-        const std::size_t r = std::size_t(i);
-        double s0 = (*diagonal[0])[r] * x[3 * r], s1 = (*diagonal[1])[r] * x[3 * r + 1], s2 = (*diagonal[2])[r] * x[3 * r + 2];
-        for (std::int64_t k = A.start[r]; k < A.start[r + 1]; ++k) {
-            const double a = A.value[std::size_t(k)];
-            const std::size_t j = 3 * std::size_t(A.column[std::size_t(k)]);
-            s0 += a * x[j];
-            s1 += a * x[j + 1];
-            s2 += a * x[j + 2];
-        }
-        y[3 * r] = s0;
-        y[3 * r + 1] = s1;
-        y[3 * r + 2] = s2;
-    });
+/// M sums at once over rows, each row adding its terms through add(i, acc): the fixed blocks
+/// and tree of deterministicSum, so the bits do not depend on the number of threads.
+template <std::size_t M, typename F>
+std::array<double, M> deterministicSums(std::int64_t n, F&& add) {
+    using Sums = std::array<double, M>;
+    return tbb::parallel_deterministic_reduce(
+        tbb::blocked_range<std::int64_t>(0, n, kGrain), Sums{},
+        [&](const tbb::blocked_range<std::int64_t>& r, Sums acc) {
+            for (std::int64_t i = r.begin(); i != r.end(); ++i) add(i, acc);
+            return acc;
+        },
+        [](const Sums& a, const Sums& b) {
+            Sums c;
+            for (std::size_t k = 0; k < M; ++k) c[k] = a[k] + b[k];
+            return c;
+        },
+        tbb::simple_partitioner());
 }
 
-std::array<double, 3> dot3(const std::vector<double>& a, const std::vector<double>& b) {
-    return deterministicSum3(std::int64_t(a.size() / 3), [&](std::int64_t i) {
-        const std::size_t k = 3 * std::size_t(i);
-        return std::array<double, 3>{a[k] * b[k], a[k + 1] * b[k + 1], a[k + 2] * b[k + 2]};
-    });
+/// Row r of y_c = A_c x_c for three interleaved vectors, the diagonals interleaved too.
+inline void rowProduct3(const SparseMatrix& A, const std::vector<double>& diagonal, const std::vector<double>& x, std::size_t r, double out[3]) {
+    double s0 = diagonal[3 * r] * x[3 * r], s1 = diagonal[3 * r + 1] * x[3 * r + 1], s2 = diagonal[3 * r + 2] * x[3 * r + 2];
+    for (std::int64_t k = A.start[r]; k < A.start[r + 1]; ++k) {
+        const double a = A.value[std::size_t(k)];
+        const std::size_t j = 3 * std::size_t(A.column[std::size_t(k)]);
+        s0 += a * x[j];
+        s1 += a * x[j + 1];
+        s2 += a * x[j + 2];
+    }
+    out[0] = s0;
+    out[1] = s1;
+    out[2] = s2;
 }
 
 }  // namespace
@@ -134,38 +142,54 @@ std::array<SolveStats, 3> solveBiCGStab3(const SparseMatrix& A, const std::array
                                          const std::array<const std::vector<double>*, 3>& b, std::vector<double>& x, double relTol,
                                          int maxIter, const std::function<bool()>& stop, std::vector<double>* initialProduct) {
     const std::size_t n = std::size_t(A.rows);
+    const std::int64_t rows = std::int64_t(n);
     std::array<SolveStats, 3> st;
     x.resize(3 * n, 0.0);
     // Work vectors kept between calls (the solver calls this once per iteration): no
     // allocation, no page zeroing; p and v must start at zero. (References to the caller's
     // thread_local vectors: inside TBB tasks a thread_local named directly would be the
     // worker thread's own.) Interleaved (x[3 i + c]), so that a product's gathers read one
-    // cache line for all three components.
-    static thread_local std::vector<double> work[9];
+    // cache line for all three components. The dot products ride on the passes that write
+    // their vectors: five passes over the rows per iteration instead of nine.
+    static thread_local std::vector<double> work[10];
     std::vector<double>&r = work[0], &rhat = work[1], &p = work[2], &v = work[3], &s = work[4], &t = work[5], &y = work[6], &z = work[7],
-                        &Ax = work[8];
-    for (auto* w : {&r, &rhat, &s, &t, &y, &z, &Ax}) w->resize(3 * n);
+                        &d = work[8], &invD = work[9];
+    for (auto* w : {&r, &rhat, &s, &t, &y, &z, &d, &invD}) w->resize(3 * n);
     p.assign(3 * n, 0.0);
     v.assign(3 * n, 0.0);
-    multiply3(A, diagonal, x, Ax);
-    if (initialProduct) *initialProduct = Ax;
-    forRows(std::int64_t(n), [&](std::int64_t i) {
-        for (std::size_t c = 0; c < 3; ++c) r[3 * std::size_t(i) + c] = (*b[c])[std::size_t(i)] - Ax[3 * std::size_t(i) + c];
+    forRows(rows, [&](std::int64_t i) {
+        for (std::size_t c = 0; c < 3; ++c) {
+            const double a = (*diagonal[c])[std::size_t(i)];
+            d[3 * std::size_t(i) + c] = a;
+            invD[3 * std::size_t(i) + c] = 1.0 / a;
+        }
     });
-    std::copy(r.begin(), r.end(), rhat.begin());
-    const std::array<double, 3> rr = dot3(r, r);
-    std::array<double, 3> bb;
-    for (std::size_t c = 0; c < 3; ++c) bb[c] = dot(*b[c], *b[c]);
-    double r0[3], bn[3], res[3], rho[3], alpha[3], omega[3], beta[3];
+    if (initialProduct) initialProduct->resize(3 * n);
+    // r = b - A x, rhat = r; sums: r.r and b.b.
+    const std::array<double, 6> start = deterministicSums<6>(rows, [&](std::int64_t i, std::array<double, 6>& acc) {
+        const std::size_t row = std::size_t(i);
+        double Ax[3];
+        rowProduct3(A, d, x, row, Ax);
+        for (std::size_t c = 0; c < 3; ++c) {
+            const std::size_t k = 3 * row + c;
+            if (initialProduct) (*initialProduct)[k] = Ax[c];
+            const double bk = (*b[c])[row];
+            r[k] = rhat[k] = bk - Ax[c];
+            acc[c] += r[k] * r[k];
+            acc[3 + c] += bk * bk;
+        }
+    });
+    double r0[3], bn[3], res[3], rho[3], alpha[3], omega[3], beta[3], rhoNew[3];
     bool active[3];
     for (std::size_t c = 0; c < 3; ++c) {
-        r0[c] = std::sqrt(rr[c]);
-        bn[c] = std::sqrt(bb[c]);
+        r0[c] = std::sqrt(start[c]);
+        bn[c] = std::sqrt(start[3 + c]);
         st[c].initialResidual = bn[c] > 0 ? r0[c] / bn[c] : 0;
         active[c] = r0[c] != 0;
         rho[c] = alpha[c] = omega[c] = 1;
         res[c] = r0[c];
         beta[c] = 0;
+        rhoNew[c] = start[c];  // rhat . r with rhat = r
     }
     const bool anyStart = active[0] || active[1] || active[2];
     for (int it = 0; it < maxIter && anyStart; ++it) {
@@ -176,7 +200,6 @@ std::array<SolveStats, 3> solveBiCGStab3(const SparseMatrix& A, const std::array
             for (auto& e : st) e.stopped = true;
             return st;
         }
-        const std::array<double, 3> rhoNew = dot3(rhat, r);
         for (std::size_t c = 0; c < 3; ++c) {
             if (!active[c]) continue;
             if (rhoNew[c] == 0) { active[c] = false; continue; }
@@ -184,46 +207,66 @@ std::array<SolveStats, 3> solveBiCGStab3(const SparseMatrix& A, const std::array
             rho[c] = rhoNew[c];
         }
         const bool on[3] = {active[0], active[1], active[2]};
-        forRows(std::int64_t(n), [&](std::int64_t i) {
+        forRows(rows, [&](std::int64_t i) {
             for (std::size_t c = 0; c < 3; ++c) {
                 if (!on[c]) continue;
                 const std::size_t k = 3 * std::size_t(i) + c;
                 p[k] = r[k] + beta[c] * (p[k] - omega[c] * v[k]);
-                y[k] = p[k] / (*diagonal[c])[std::size_t(i)];
+                y[k] = p[k] * invD[k];
             }
         });
-        multiply3(A, diagonal, y, v);
-        const std::array<double, 3> rv = dot3(rhat, v);
+        // v = A y, and rhat . v.
+        const std::array<double, 3> rv = deterministicSums<3>(rows, [&](std::int64_t i, std::array<double, 3>& acc) {
+            const std::size_t row = std::size_t(i);
+            double Ay[3];
+            rowProduct3(A, d, y, row, Ay);
+            for (std::size_t c = 0; c < 3; ++c) {
+                v[3 * row + c] = Ay[c];
+                acc[c] += rhat[3 * row + c] * Ay[c];
+            }
+        });
         for (std::size_t c = 0; c < 3; ++c) {
             if (!active[c]) continue;
             if (rv[c] == 0) { active[c] = false; continue; }
             alpha[c] = rho[c] / rv[c];
         }
         const bool on2[3] = {active[0], active[1], active[2]};
-        forRows(std::int64_t(n), [&](std::int64_t i) {
+        forRows(rows, [&](std::int64_t i) {
             for (std::size_t c = 0; c < 3; ++c) {
                 if (!on2[c]) continue;
                 const std::size_t k = 3 * std::size_t(i) + c;
                 s[k] = r[k] - alpha[c] * v[k];
-                z[k] = s[k] / (*diagonal[c])[std::size_t(i)];
+                z[k] = s[k] * invD[k];
             }
         });
-        multiply3(A, diagonal, z, t);
-        const std::array<double, 3> tt = dot3(t, t), ts = dot3(t, s);
+        // t = A z, and t . t, t . s.
+        const std::array<double, 6> tts = deterministicSums<6>(rows, [&](std::int64_t i, std::array<double, 6>& acc) {
+            const std::size_t row = std::size_t(i);
+            double Az[3];
+            rowProduct3(A, d, z, row, Az);
+            for (std::size_t c = 0; c < 3; ++c) {
+                t[3 * row + c] = Az[c];
+                acc[c] += Az[c] * Az[c];
+                acc[3 + c] += Az[c] * s[3 * row + c];
+            }
+        });
         for (std::size_t c = 0; c < 3; ++c)
-            if (active[c]) omega[c] = tt[c] > 0 ? ts[c] / tt[c] : 0;
-        forRows(std::int64_t(n), [&](std::int64_t i) {
+            if (active[c]) omega[c] = tts[c] > 0 ? tts[3 + c] / tts[c] : 0;
+        // x and r, and r . r and the next iteration's rhat . r.
+        const std::array<double, 6> rr = deterministicSums<6>(rows, [&](std::int64_t i, std::array<double, 6>& acc) {
             for (std::size_t c = 0; c < 3; ++c) {
                 if (!on2[c]) continue;
                 const std::size_t k = 3 * std::size_t(i) + c;
                 x[k] += alpha[c] * y[k] + omega[c] * z[k];
                 r[k] = s[k] - omega[c] * t[k];
+                acc[c] += r[k] * r[k];
+                acc[3 + c] += rhat[k] * r[k];
             }
         });
-        const std::array<double, 3> rr2 = dot3(r, r);
         for (std::size_t c = 0; c < 3; ++c) {
             if (!active[c]) continue;
-            res[c] = std::sqrt(rr2[c]);
+            res[c] = std::sqrt(rr[c]);
+            rhoNew[c] = rr[3 + c];
             st[c].iterations = it + 1;
             if (omega[c] == 0) active[c] = false;
         }

@@ -577,7 +577,7 @@ SolveStats referenceBiCGStab(const SparseMatrix& A, const std::vector<double>& b
         rho = rhoNew;
         for (std::size_t i = 0; i < n; ++i) {
             p[i] = r[i] + beta * (p[i] - omega * v[i]);
-            y[i] = p[i] / A.diagonal[i];
+            y[i] = p[i] * (1.0 / A.diagonal[i]);  // the preconditioner as its inverse diagonal
         }
         A.multiply(y, v);
         const double rv = dot(rhat, v);
@@ -585,7 +585,7 @@ SolveStats referenceBiCGStab(const SparseMatrix& A, const std::vector<double>& b
         alpha = rho / rv;
         for (std::size_t i = 0; i < n; ++i) {
             s[i] = r[i] - alpha * v[i];
-            z[i] = s[i] / A.diagonal[i];
+            z[i] = s[i] * (1.0 / A.diagonal[i]);
         }
         A.multiply(z, t);
         const double tt = dot(t, t);
