@@ -5,10 +5,12 @@
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_reduce.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <sstream>
 
 namespace flowsculpt::solver {
@@ -144,6 +146,7 @@ FlowSolver::FlowSolver(FvMesh mesh, FlowSettings settings) : mesh_(std::move(mes
     }
     rAU_.assign(n, 0.0);
     rAUSimple_.assign(n, 0.0);
+    offDiagonalSum_.assign(n, 0.0);
     netOutflow_.assign(n, 0.0);
     gradP_.assign(n, Vec3{});
     wallGradP_.assign(n, Vec3{});
@@ -289,28 +292,28 @@ Vec3 FlowSolver::wallPressureForce(std::size_t c) const {
     return gradP_[c] * fluidVolume_[c] - others;
 }
 
-double FlowSolver::normalisedResidual(std::size_t component, double mean, const std::vector<double>& product) const {
+std::array<double, 3> FlowSolver::normalisedResiduals(const std::array<double, 3>& mean, const std::vector<double>& product) const {
     // OpenFOAM's normalisation: Σ|b - Ax| / (Σ|Ax - A x̄| + Σ|b - A x̄| + tiny), x̄ = mean(x);
-    // A x̄ is x̄ times the row sums. Sums in fixed order (deterministic).
+    // A x̄ is x̄ times the row sums (the component's diagonal plus the shared off-diagonal
+    // sum). The three components in one pass; sums in fixed order (deterministic).
     const std::size_t n = std::size_t(mesh_.cellCount);
-    const std::vector<double>& diagonal = diag_[component];
-    const std::vector<double>& b = source_[component];
     // Work vectors kept per calling thread; the lambdas below must see the caller's through
     // references (a thread_local named inside a TBB task would be the worker's own).
     static thread_local std::vector<double> workResidual, workScale;
     std::vector<double>&residual = workResidual, &scale = workScale;
-    residual.resize(n);
-    scale.resize(n);
+    residual.resize(3 * n);
+    scale.resize(3 * n);
     forCells(std::int32_t(n), [&](std::int32_t i) {
         const std::size_t c = std::size_t(i);
-        double rowSum = diagonal[c];
-        for (std::int64_t k = A_.start[c]; k < A_.start[c + 1]; ++k) rowSum += A_.value[std::size_t(k)];
-        const double Am = mean * rowSum;
-        const double Ax = product[3 * c + component];
-        residual[c] = b[c] - Ax;
-        scale[c] = std::fabs(Ax - Am) + std::fabs(b[c] - Am);
+        for (std::size_t k = 0; k < 3; ++k) {
+            const double Am = mean[k] * (diag_[k][c] + offDiagonalSum_[c]);
+            const double Ax = product[3 * c + k], b = source_[k][c];
+            residual[3 * c + k] = std::fabs(b - Ax);
+            scale[3 * c + k] = std::fabs(Ax - Am) + std::fabs(b - Am);
+        }
     });
-    return norm1(residual) / (norm1(scale) + 1e-300);
+    const std::array<double, 3> r = sum3(residual), d = sum3(scale);
+    return {r[0] / (d[0] + 1e-300), r[1] / (d[1] + 1e-300), r[2] / (d[2] + 1e-300)};
 }
 
 bool FlowSolver::assembleMomentum() {
@@ -437,6 +440,7 @@ bool FlowSolver::assembleMomentum() {
         }
         double h1 = 0;
         for (std::int64_t j = A_.start[c]; j < A_.start[c + 1]; ++j) h1 -= A_.value[std::size_t(j)];
+        offDiagonalSum_[c] = -h1;
         const double aP = A_.diagonal[c] / alpha;
         rAU_[c] = V / std::max(aP - h1, 1e-12 * aP);
         rAUSimple_[c] = V / aP;
@@ -451,12 +455,11 @@ bool FlowSolver::solveMomentum() {
     // The three components in lock step: one pass over the shared matrix per product.
     std::vector<double>& x = momentumWork_;
     x.resize(3 * n);
-    for (std::size_t i = 0; i < n; ++i) {
-        x[3 * i] = U_[i].x;
-        x[3 * i + 1] = U_[i].y;
-        x[3 * i + 2] = U_[i].z;
-    }
-    const std::array<double, 3> mean = sum3(x);
+    forCells(mesh_.cellCount, [&](std::int32_t i) {
+        for (std::size_t k = 0; k < 3; ++k) x[3 * std::size_t(i) + k] = component(U_[std::size_t(i)], int(k));
+    });
+    std::array<double, 3> mean = sum3(x);
+    for (double& m : mean) m /= double(std::max<std::size_t>(n, 1));
     std::vector<double>& Ax = momentumProduct_;
     const std::array<const std::vector<double>*, 3> diagonal{&diag_[0], &diag_[1], &diag_[2]}, b{&source_[0], &source_[1], &source_[2]};
     const std::array<SolveStats, 3> solved = solveBiCGStab3(A_, diagonal, b, x, 0.05, 50, interrupt_, &Ax);
@@ -465,9 +468,11 @@ bool FlowSolver::solveMomentum() {
         clock.charge(profile_.momentum);
         return false;  // interrupted: iterate() puts the velocity back
     }
-    double* residual[3] = {&residuals_.ux, &residuals_.uy, &residuals_.uz};
-    for (int c = 0; c < 3; ++c) *residual[c] = normalisedResidual(std::size_t(c), mean[std::size_t(c)] / double(std::max<std::size_t>(n, 1)), Ax);
-    for (std::size_t i = 0; i < n; ++i) U_[i] = Vec3{x[3 * i], x[3 * i + 1], x[3 * i + 2]};
+    const std::array<double, 3> residual = normalisedResiduals(mean, Ax);
+    residuals_.ux = residual[0];
+    residuals_.uy = residual[1];
+    residuals_.uz = residual[2];
+    forCells(mesh_.cellCount, [&](std::int32_t i) { U_[std::size_t(i)] = Vec3{x[3 * std::size_t(i)], x[3 * std::size_t(i) + 1], x[3 * std::size_t(i) + 2]}; });
     clock.charge(profile_.momentum);
     return true;
 }
@@ -559,10 +564,6 @@ bool FlowSolver::pressureCorrection() {
         return false;  // interrupted: iterate() puts the fields back
     }
     // Correct fluxes, pressure, velocity.
-    forFaces(nf, [&](std::size_t fi) {
-        const auto& f = mesh_.internal[fi];
-        flux_[fi] -= faceD[fi] * (pc[std::size_t(f.neighbour)] - pc[std::size_t(f.owner)]);
-    });
     for (std::size_t b = 0; b < mesh_.boundary.size(); ++b)
         if (boundaryType_[b] == BoundaryType::PressureOutlet) bflux_[b] -= outletD[b] * (0.0 - pc[std::size_t(mesh_.boundary[b].owner)]);
     std::vector<Vec3>& gradPc = gradPc_;
@@ -575,8 +576,10 @@ bool FlowSolver::pressureCorrection() {
         p_[c] += ap * pc[c];
         U_[c] -= rAU_[c] * gradPc[c];
     });
+    // The internal fluxes' correction, and the new velocity's interpolated flux, in one pass.
     forFaces(nf, [&](std::size_t fi) {
         const auto& f = mesh_.internal[fi];
+        flux_[fi] -= faceD[fi] * (pc[std::size_t(f.neighbour)] - pc[std::size_t(f.owner)]);
         interpolatedFlux_[fi] = dot(faceVelocity(fi), f.area);
     });
     clock.charge(profile_.pressure);
@@ -612,13 +615,20 @@ bool FlowSolver::iterate() {
     ++iteration_;
     history_.push_back(residuals_);
     wallGradP_ = gradP_;
-    // Divergence guard: NaN anywhere, or speeds far beyond anything prescribed.
-    double maxSpeed = 0;
-    bool finite = true;
-    for (std::size_t i = 0; i < U_.size(); ++i) {
-        if (!isFinite(U_[i]) || !std::isfinite(p_[i])) { finite = false; break; }
-        maxSpeed = std::max(maxSpeed, length(U_[i]));
-    }
+    // Divergence guard: NaN anywhere, or speeds far beyond anything prescribed (a maximum:
+    // the same answer on any number of threads; a NaN or infinity anywhere makes it infinite).
+    const double maxSpeedSquared = tbb::parallel_reduce(
+        tbb::blocked_range<std::size_t>(0, U_.size(), 4096), 0.0,
+        [&](const tbb::blocked_range<std::size_t>& r, double m) {
+            for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                const double s = dot(U_[i], U_[i]);
+                m = std::isfinite(s) && std::isfinite(p_[i]) ? std::max(m, s) : std::numeric_limits<double>::infinity();
+            }
+            return m;
+        },
+        [](double a, double b) { return std::max(a, b); });
+    const bool finite = std::isfinite(maxSpeedSquared);
+    const double maxSpeed = std::sqrt(maxSpeedSquared);
     if (!finite || !std::isfinite(residuals_.max()) || maxSpeed > 1e4 * referenceVelocity_) {
         status_ = SolverStatus::Diverged;
         std::ostringstream m;

@@ -10,6 +10,7 @@
 #include "solver/FvMesh.h"
 #include "solver/LinearAlgebra.h"
 
+#include <array>
 #include <functional>
 #include <map>
 #include <memory>
@@ -116,9 +117,9 @@ private:
     Vec3 boundaryVelocity(std::int32_t b) const;
     double boundaryPressureValue(std::size_t b) const;  ///< kinematic, at the face (walls: at the wall point)
     Vec3 wallPressureForce(std::size_t c) const;        ///< kinematic: the pressure force cell c's walls exert, as its momentum equation has it
-    /// The momentum component's residual, normalised as OpenFOAM does, from the product A x at
-    /// the start of its solve (`product`, interleaved) and the mean of x.
-    double normalisedResidual(std::size_t component, double mean, const std::vector<double>& product) const;
+    /// The momentum components' residuals, normalised as OpenFOAM does, from the product A x at
+    /// the start of their solve (`product`, interleaved) and the means of x.
+    std::array<double, 3> normalisedResiduals(const std::array<double, 3>& mean, const std::vector<double>& product) const;
 
     FvMesh mesh_;
     FlowSettings settings_;
@@ -133,6 +134,7 @@ private:
     SparseMatrix A_;               ///< momentum (shared off-diagonals)
     std::vector<double> diag_[3], source_[3];
     std::vector<double> rAU_;      ///< V / (a_P - H1): SIMPLEC
+    std::vector<double> offDiagonalSum_;  ///< per cell: the sum of its row's off-diagonal entries in A_
     std::vector<double> rAUSimple_;  ///< V / a_P (a_P relaxed): the Rhie–Chow smoothing
     std::vector<double> netOutflow_;  ///< per cell, the sum of the outgoing face fluxes (bounded convection)
     std::vector<double> faceDiffusion_;  ///< per internal face: nu |S|^2 / (d . S)
