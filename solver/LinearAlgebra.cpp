@@ -294,7 +294,7 @@ struct AmgPreconditioner::Level {
     std::vector<float> value, diagonal, invDiagonal;
     /// Work vectors of the cycle on this level (allocated once, on the first cycle).
     mutable std::vector<float> x, b, r, e, y;
-    mutable std::vector<float> secondRhs;  ///< the W-cycle's second visit: the residual after the first
+    mutable std::vector<float> secondRhs, v;  ///< the K-cycle: the residual after the first visit, and A times that visit
     // Coarsest level: dense LU (row-major) with pivots, in double.
     std::vector<double> lu;
     std::vector<int> pivot;
@@ -575,19 +575,59 @@ void AmgPreconditioner::cycle(std::size_t l, const std::vector<float>& b, std::v
         C.b[std::size_t(I)] = sum;
     });
     cycle(l + 1, C.b, C.x);
-    // A W-cycle: the coarse problem is visited twice (its residual after the first visit
-    // corrected by a second), as a V-cycle on plain aggregates converges slowly (cascade
-    // pressure, first iteration on a new mesh: 13 CG iterations to 0.02 with V, 7 with W;
-    // each coarse level has an eighth of the rows, so the cycle costs ~1.3 V-cycles).
+    // A K-cycle (Notay & Vassilevski 2008, "Recursive Krylov-based multigrid cycles"): a
+    // coarse problem that is not the coarsest gets up to two steps of flexible CG,
+    // preconditioned by its own cycle, instead of one visit. The first visit's correction c is
+    // scaled optimally (a1 = c.b / c.Ac); if that leaves more than a quarter of the residual,
+    // a second visit d joins it with the step that minimises the energy of the error. A
+    // V-cycle on plain aggregates converges slowly (cascade pressure, first iteration on a
+    // new mesh: 13 CG iterations to 0.02 with V, 7 with a W-cycle); the K-cycle costs about
+    // what the W-cycle did (two visits and one product more on the coarse level) and on the
+    // 3-D cube took the CG from 5.8 iterations to 3.6.
     if (l + 2 < levels_.size()) {
         const std::size_t nc = C.b.size();
+        const std::int64_t rows = std::int64_t(nc);
+        C.v.resize(nc);
         C.secondRhs.resize(nc);
-        forRows(std::int64_t(nc), [&](std::int64_t i) {
+        // v = A c for the first visit's c, with c.v and c.b.
+        const std::array<double, 2> first = deterministicSums<2>(rows, [&](std::int64_t i, std::array<double, 2>& acc) {
             const std::size_t k = std::size_t(i);
-            C.secondRhs[k] = C.b[k] - C.diagonal[k] * C.x[k] - rowProduct(C.A, C.value, C.x, k);
+            const float v = C.diagonal[k] * C.x[k] + rowProduct(C.A, C.value, C.x, k);
+            C.v[k] = v;
+            acc[0] += double(C.x[k]) * v;
+            acc[1] += double(C.x[k]) * C.b[k];
         });
-        cycle(l + 1, C.secondRhs, C.e);
-        forRows(std::int64_t(nc), [&](std::int64_t i) { C.x[std::size_t(i)] += C.e[std::size_t(i)]; });
+        if (first[0] > 0) {
+            const double rho1 = first[0], a1 = first[1] / rho1;
+            const std::array<double, 2> norms = deterministicSums<2>(rows, [&](std::int64_t i, std::array<double, 2>& acc) {
+                const std::size_t k = std::size_t(i);
+                const float r = C.b[k] - float(a1) * C.v[k];
+                C.secondRhs[k] = r;
+                acc[0] += double(r) * r;
+                acc[1] += double(C.b[k]) * C.b[k];
+            });
+            const double t = 0.25;
+            if (norms[0] <= t * t * norms[1]) {
+                forRows(rows, [&](std::int64_t i) { C.x[std::size_t(i)] *= float(a1); });
+            } else {
+                cycle(l + 1, C.secondRhs, C.e);
+                const std::array<double, 3> second = deterministicSums<3>(rows, [&](std::int64_t i, std::array<double, 3>& acc) {
+                    const std::size_t k = std::size_t(i);
+                    const float w = C.diagonal[k] * C.e[k] + rowProduct(C.A, C.value, C.e, k);
+                    acc[0] += double(C.e[k]) * C.v[k];            // gamma
+                    acc[1] += double(C.e[k]) * w;                 // beta
+                    acc[2] += double(C.e[k]) * C.secondRhs[k];    // alpha2
+                });
+                const double gamma = second[0], beta = second[1], alpha2 = second[2];
+                const double rho2 = beta - gamma * gamma / rho1;
+                if (rho2 > 0) {
+                    const float cc = float(a1 - gamma * alpha2 / (rho1 * rho2)), cd = float(alpha2 / rho2);
+                    forRows(rows, [&](std::int64_t i) { C.x[std::size_t(i)] = cc * C.x[std::size_t(i)] + cd * C.e[std::size_t(i)]; });
+                } else {
+                    forRows(rows, [&](std::int64_t i) { C.x[std::size_t(i)] *= float(a1); });
+                }
+            }
+        }
     }
     // Unsmoothed aggregation under-corrects smooth errors; a scaled correction helps.
     const float scale = 1.5f;
@@ -630,28 +670,44 @@ SolveStats solveCg(const SparseMatrix& A, const AmgPreconditioner& M, const std:
     std::copy(z.begin(), z.end(), p.begin());
     double rz = dot(r, z);
     double res = r0;
+    const std::int64_t rows = std::int64_t(n);
     for (int it = 0; it < maxIter && res > relTol * r0; ++it) {
         if (stop && stop()) {
             st.stopped = true;
             return st;
         }
-        A.multiply(p, Ap);
-        const double pAp = dot(p, Ap);
+        // Ap and p.Ap in one pass; x, r and r.r in another.
+        const double pAp = deterministicSums<1>(rows, [&](std::int64_t i, std::array<double, 1>& acc) {
+            const std::size_t k = std::size_t(i);
+            double s = A.diagonal[k] * p[k];
+            for (std::int64_t e = A.start[k]; e < A.start[k + 1]; ++e) s += A.value[std::size_t(e)] * p[std::size_t(A.column[std::size_t(e)])];
+            Ap[k] = s;
+            acc[0] += p[k] * s;
+        })[0];
         if (pAp <= 0) break;
         const double alpha = rz / pAp;
-        forRows(std::int64_t(n), [&](std::int64_t i) {
-            x[std::size_t(i)] += alpha * p[std::size_t(i)];
-            r[std::size_t(i)] -= alpha * Ap[std::size_t(i)];
-        });
-        res = std::sqrt(dot(r, r));
+        const double rr = deterministicSums<1>(rows, [&](std::int64_t i, std::array<double, 1>& acc) {
+            const std::size_t k = std::size_t(i);
+            x[k] += alpha * p[k];
+            r[k] -= alpha * Ap[k];
+            acc[0] += r[k] * r[k];
+        })[0];
+        res = std::sqrt(rr);
         st.iterations = it + 1;
         if (res <= relTol * r0) break;
         M.apply(r, z);
         if (singular) removeMean(z);
-        const double rzNew = dot(r, z);
-        const double beta = rzNew / rz;
-        rz = rzNew;
-        forRows(std::int64_t(n), [&](std::int64_t i) { p[std::size_t(i)] = z[std::size_t(i)] + beta * p[std::size_t(i)]; });
+        // Flexible CG (Notay 2000): beta = z_new . (r_new - r_old) / (z_old . r_old), with
+        // r_new - r_old = -alpha A p. The K-cycle makes the preconditioner slightly nonlinear;
+        // with a linear one this is the usual z_new . r_new / (z_old . r_old).
+        const std::array<double, 2> zs = deterministicSums<2>(rows, [&](std::int64_t i, std::array<double, 2>& acc) {
+            const std::size_t k = std::size_t(i);
+            acc[0] += r[k] * z[k];
+            acc[1] += Ap[k] * z[k];
+        });
+        const double beta = -alpha * zs[1] / rz;
+        rz = zs[0];
+        forRows(rows, [&](std::int64_t i) { p[std::size_t(i)] = z[std::size_t(i)] + beta * p[std::size_t(i)]; });
     }
     if (singular) removeMean(x);
     st.finalResidual = res / bn;

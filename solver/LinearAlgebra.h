@@ -1,6 +1,6 @@
 // FlowSculpt solver — sparse matrices and the linear solvers: Jacobi-preconditioned BiCGStab
-// for the momentum equations and conjugate gradients preconditioned by aggregation algebraic
-// multigrid for the pressure equation. Every reduction has a fixed order (deterministic over
+// for the momentum equations and flexible conjugate gradients preconditioned by aggregation
+// algebraic multigrid (a single-precision K-cycle) for the pressure equation. Every reduction has a fixed order (deterministic over
 // thread counts), so results do not depend on how many threads run.
 #pragma once
 
@@ -66,7 +66,8 @@ public:
     /// New values on the same sparsity pattern: keeps the aggregates, recomputes the coarse
     /// operators (cheaper than a new hierarchy; the pressure matrix changes every iteration).
     void update(const SparseMatrix& A);
-    /// One W-cycle: z ≈ A⁻¹ r. Uses work vectors of the hierarchy: one caller at a time.
+    /// One K-cycle: z ≈ A⁻¹ r (slightly nonlinear in r: use flexible CG, as solveCg does).
+    /// Uses work vectors of the hierarchy: one caller at a time.
     void apply(const std::vector<double>& r, std::vector<double>& z) const;
     int levels() const;
     std::int64_t operatorComplexityCells() const;  ///< unknowns summed over levels
@@ -81,7 +82,8 @@ private:
     void cycle(std::size_t level, const std::vector<float>& b, std::vector<float>& x) const;
 };
 
-/// Preconditioned conjugate gradients. With `singular`, the mean is projected out of the
+/// Flexible preconditioned conjugate gradients (the Polak–Ribière beta, which the K-cycle's
+/// slight nonlinearity needs; with a linear preconditioner it is plain PCG). With `singular`, the mean is projected out of the
 /// right-hand side and the solution (consistent Neumann problems).
 /// @param stop  asked before every iteration (empty: never); true abandons the solve
 SolveStats solveCg(const SparseMatrix& A, const AmgPreconditioner& M, const std::vector<double>& b, std::vector<double>& x,
