@@ -139,7 +139,13 @@ FlowSolver::FlowSolver(FvMesh mesh, FlowSettings settings) : mesh_(std::move(mes
         if (t == BoundaryType::VelocityInlet || t == BoundaryType::Wall) bflux_[b] = dot(boundaryValue_[b], mesh_.boundary[b].area);
         else if (t == BoundaryType::PressureOutlet) bflux_[b] = dot(settings_.initialVelocity, mesh_.boundary[b].area);
     }
-    buildCellStencil();
+    stencil_ = buildCellStencil(mesh_);
+    A_.rows = mesh_.cellCount;
+    A_.start = stencil_.start;
+    A_.column = stencil_.other;
+    A_.value.assign(A_.column.size(), 0.0);
+    A_.diagonal.assign(n, 0.0);
+    P_ = A_;  // the same pattern
     for (int c = 0; c < 3; ++c) {
         diag_[c].assign(n, 0.0);
         source_[c].assign(n, 0.0);
@@ -153,76 +159,6 @@ FlowSolver::FlowSolver(FvMesh mesh, FlowSettings settings) : mesh_(std::move(mes
 }
 
 FlowSolver::~FlowSolver() = default;
-
-void FlowSolver::buildCellStencil() {
-    const FvMesh& m = mesh_;
-    const std::size_t n = std::size_t(m.cellCount);
-    SparseMatrix& A = A_;
-    A.rows = m.cellCount;
-    A.start.assign(n + 1, 0);
-    cellBoundaryStart_.assign(n + 1, 0);
-    for (std::size_t c = 0; c < n; ++c) {
-        std::int64_t internal = 0, boundary = 0;
-        for (std::int64_t k = m.cellFaceStart[c]; k < m.cellFaceStart[c + 1]; ++k) (m.cellFaces[std::size_t(k)] >= 0 ? internal : boundary) += 1;
-        A.start[c + 1] = A.start[c] + internal;
-        cellBoundaryStart_[c + 1] = cellBoundaryStart_[c] + std::int32_t(boundary);
-    }
-    const std::size_t entries = std::size_t(A.start[n]);
-    A.column.resize(entries);
-    A.value.assign(entries, 0.0);
-    A.diagonal.assign(n, 0.0);
-    entryFace_.resize(entries);
-    entryGradient_.resize(entries);
-    cellBoundary_.resize(std::size_t(cellBoundaryStart_[n]));
-    boundaryGradient_.assign(m.boundary.size(), Vec3{});
-    forCells(m.cellCount, [&](std::int32_t i) {
-        const std::size_t c = std::size_t(i);
-        const auto& G = m.lsInverse[c];
-        auto weight = [&](const Vec3& d) {  // G w d, w = 1 / |d|^2
-            const Vec3 v = d / dot(d, d);
-            return Vec3{G[0] * v.x + G[1] * v.y + G[2] * v.z, G[3] * v.x + G[4] * v.y + G[5] * v.z, G[6] * v.x + G[7] * v.y + G[8] * v.z};
-        };
-        std::int64_t e = A.start[c];
-        std::int32_t j = cellBoundaryStart_[c];
-        for (std::int64_t k = m.cellFaceStart[c]; k < m.cellFaceStart[c + 1]; ++k) {
-            const std::int64_t ref = m.cellFaces[std::size_t(k)];
-            if (ref >= 0) {
-                const FvMesh::InternalFace& f = m.internal[std::size_t(ref)];
-                const bool own = f.owner == i;
-                A.column[std::size_t(e)] = own ? f.neighbour : f.owner;
-                entryFace_[std::size_t(e)] = own ? std::int32_t(ref) : ~std::int32_t(ref);
-                entryGradient_[std::size_t(e)] = weight(own ? f.delta : -f.delta);
-                ++e;
-            } else {
-                const std::size_t b = std::size_t(~ref);
-                cellBoundary_[std::size_t(j++)] = std::int32_t(b);
-                boundaryGradient_[b] = weight(m.boundary[b].centre - m.centre[c]);
-            }
-        }
-    });
-    P_ = A_;  // the same pattern
-}
-
-template <int K, typename BoundaryValue>
-void FlowSolver::gradients(const double* field, BoundaryValue&& boundaryValue, std::vector<Vec3>& out) const {
-    out.resize(std::size_t(K) * std::size_t(mesh_.cellCount));
-    forCells(mesh_.cellCount, [&](std::int32_t cell) {
-        const std::size_t c = std::size_t(cell);
-        const double* own = field + K * c;
-        Vec3 g[K];
-        for (std::int64_t k = A_.start[c]; k < A_.start[c + 1]; ++k) {
-            const Vec3& w = entryGradient_[std::size_t(k)];
-            const double* other = field + K * std::size_t(A_.column[std::size_t(k)]);
-            for (int i = 0; i < K; ++i) g[i] += (other[i] - own[i]) * w;
-        }
-        for (std::int32_t j = cellBoundaryStart_[c]; j < cellBoundaryStart_[c + 1]; ++j) {
-            const std::int32_t b = cellBoundary_[std::size_t(j)];
-            const Vec3& w = boundaryGradient_[std::size_t(b)];
-            for (int i = 0; i < K; ++i) g[i] += (boundaryValue(b, i) - own[i]) * w;
-        }
-        for (int i = 0; i < K; ++i) out[K * c + std::size_t(i)] = g[i];
-    });
-}
 
 void FlowSolver::setFields(const std::vector<Vec3>& velocity, const std::vector<double>& pressure) {
     if (velocity.size() != U_.size() || pressure.size() != p_.size()) throw Error("solver: initial fields do not match the mesh");
@@ -279,15 +215,15 @@ Vec3 FlowSolver::wallPressureForce(std::size_t c) const {
     // The momentum equation gives the cell's fluid -grad(p) V (least squares); its faces other
     // than walls pass on the integral of p over them; the rest is what the walls exert.
     Vec3 others{0, 0, 0};
-    for (std::int64_t k = mesh_.cellFaceStart[c]; k < mesh_.cellFaceStart[c + 1]; ++k) {
-        const std::int64_t ref = mesh_.cellFaces[std::size_t(k)];
-        if (ref >= 0) {
-            const auto& f = mesh_.internal[std::size_t(ref)];
-            const double pf = f.weight * p_[std::size_t(f.owner)] + (1 - f.weight) * p_[std::size_t(f.neighbour)];
-            others += (f.owner == std::int32_t(c) ? pf : -pf) * f.area;
-        } else if (boundaryType_[std::size_t(~ref)] != BoundaryType::Wall) {
-            others += boundaryPressureValue(std::size_t(~ref)) * mesh_.boundary[std::size_t(~ref)].area;
-        }
+    for (std::int64_t k = stencil_.start[c]; k < stencil_.start[c + 1]; ++k) {
+        const std::int32_t e = stencil_.face[std::size_t(k)];
+        const auto& f = mesh_.internal[std::size_t(e >= 0 ? e : ~e)];
+        const double pf = f.weight * p_[std::size_t(f.owner)] + (1 - f.weight) * p_[std::size_t(f.neighbour)];
+        others += (e >= 0 ? pf : -pf) * f.area;
+    }
+    for (std::int32_t j = stencil_.boundaryStart[c]; j < stencil_.boundaryStart[c + 1]; ++j) {
+        const std::size_t b = std::size_t(stencil_.boundary[std::size_t(j)]);
+        if (boundaryType_[b] != BoundaryType::Wall) others += boundaryPressureValue(b) * mesh_.boundary[b].area;
     }
     return gradP_[c] * fluidVolume_[c] - others;
 }
@@ -323,11 +259,13 @@ bool FlowSolver::assembleMomentum() {
     static_assert(sizeof(Vec3) == 3 * sizeof(double), "U_ is read as interleaved doubles");
     const double* velocity = reinterpret_cast<const double*>(U_.data());
     std::vector<Vec3>& gradU = gradU_;
-    gradients<3>(velocity, [&](std::int32_t b, int comp) { return component(boundaryVelocity(b), comp); }, gradU);
+    boundaryVelocity_.resize(mesh_.boundary.size());
+    for (std::size_t b = 0; b < boundaryVelocity_.size(); ++b) boundaryVelocity_[b] = boundaryVelocity(std::int32_t(b));
+    stencilGradients<3>(stencil_, velocity, [&](std::int32_t b, int comp) { return component(boundaryVelocity_[std::size_t(b)], comp); }, gradU);
     // Walls: zero gradient along the wall's own normal, which for an immersed wall is not the
     // castellated face's: the face value follows the tangential part of the gradient of the
     // last completed iteration (lagged; an interrupted iteration leaves it as it was).
-    gradients<1>(p_.data(), [&](std::int32_t b, int) {
+    stencilGradients<1>(stencil_, p_.data(), [&](std::int32_t b, int) {
         const FvMesh::BoundaryFace& bf = mesh_.boundary[std::size_t(b)];
         const std::size_t P = std::size_t(bf.owner);
         switch (boundaryType_[std::size_t(b)]) {
@@ -371,7 +309,7 @@ bool FlowSolver::assembleMomentum() {
         const std::size_t c = std::size_t(i);
         double diagonal = 0, src[3] = {0, 0, 0}, outflow = 0;
         for (std::int64_t k = A_.start[c]; k < A_.start[c + 1]; ++k) {
-            const std::int32_t e = entryFace_[std::size_t(k)];
+            const std::int32_t e = stencil_.face[std::size_t(k)];
             const bool own = e >= 0;
             const std::size_t fi = std::size_t(own ? e : ~e);
             const double sign = own ? 1.0 : -1.0;
@@ -520,7 +458,7 @@ bool FlowSolver::pressureCorrection() {
         const std::size_t c = std::size_t(i);
         double diagonal = 0, r = 0;
         for (std::int64_t k = P_.start[c]; k < P_.start[c + 1]; ++k) {
-            const std::int32_t e = entryFace_[std::size_t(k)];
+            const std::int32_t e = stencil_.face[std::size_t(k)];
             const std::size_t fi = std::size_t(e >= 0 ? e : ~e);
             const double a = faceD[fi];
             P_.value[std::size_t(k)] = -a;
@@ -567,7 +505,7 @@ bool FlowSolver::pressureCorrection() {
     for (std::size_t b = 0; b < mesh_.boundary.size(); ++b)
         if (boundaryType_[b] == BoundaryType::PressureOutlet) bflux_[b] -= outletD[b] * (0.0 - pc[std::size_t(mesh_.boundary[b].owner)]);
     std::vector<Vec3>& gradPc = gradPc_;
-    gradients<1>(pc.data(), [&](std::int32_t b, int) {
+    stencilGradients<1>(stencil_, pc.data(), [&](std::int32_t b, int) {
         return boundaryType_[std::size_t(b)] == BoundaryType::PressureOutlet ? 0.0 : pc[std::size_t(mesh_.boundary[std::size_t(b)].owner)];
     }, gradPc);
     const double ap = settings_.relaxPressure;

@@ -110,7 +110,6 @@ public:
     Vec3 force(const std::string& patch) const;
 
 private:
-    void buildCellStencil();  ///< A_ and P_'s pattern, entryFace_, the gradient weights
     bool assembleMomentum();  ///< false: interrupted after the gradients
     bool solveMomentum();  ///< false: interrupted in a linear solve
     bool pressureCorrection();  ///< false: interrupted in its linear solve
@@ -153,17 +152,10 @@ private:
     std::vector<double> fluidVolume_;  ///< per cell: the fluid part of its volume (FvMesh::fluidVolume), at least a tenth
     std::vector<Vec3> wallGradP_;  ///< gradP_ of the last completed iteration: its tangential part sets the wall values
     SparseMatrix P_;               ///< pressure correction pattern
-    // The cell stencil. Row c of A_ and P_ has one entry per internal face of c, in the mesh's
-    // order for c, so that each cell's gather loops walk its row: no face-to-entry search and
-    // no pass over the 120-byte face records for what the row already holds.
-    std::vector<std::int32_t> entryFace_;  ///< per entry: its internal face, or ~face where the cell is the neighbour
-    std::vector<Vec3> entryGradient_;      ///< per entry: the least-squares weight G w d, so grad = sum of it times the difference
-    std::vector<std::int32_t> cellBoundaryStart_, cellBoundary_;  ///< per cell: its boundary faces
-    std::vector<Vec3> boundaryGradient_;   ///< per boundary face: its least-squares weight in its owner's gradient
-    /// Least-squares gradients of K interleaved components (field[K c + i]) on the stencil, with
-    /// boundaryValue(b, i) at boundary face b, into out[K c + i].
-    template <int K, typename BoundaryValue>
-    void gradients(const double* field, BoundaryValue&& boundaryValue, std::vector<Vec3>& out) const;
+    /// Rows of A_ and P_: one entry per internal face of the cell, in the stencil's order (so
+    /// the gather loops write their entries in order), and the gradients' weights.
+    CellStencil stencil_;
+    std::vector<Vec3> boundaryVelocity_;  ///< per boundary face, for the velocity gradient (work array)
     std::unique_ptr<AmgPreconditioner> amg_;       ///< hierarchy reused; values refreshed each iteration
     bool closed_ = true;           ///< no pressure outlet: pressure defined up to a constant
     int iteration_ = 0;

@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <limits>
 #include <cmath>
 #include <map>
 
@@ -157,6 +158,58 @@ FvMesh buildFvMesh(const VolumeMesh& mesh) {
     }
     connectFaces(m);
     return m;
+}
+
+CellStencil buildCellStencil(const FvMesh& m) {
+    if (m.internal.size() >= std::size_t(std::numeric_limits<std::int32_t>::max()))
+        throw Error("solver: " + std::to_string(m.internal.size()) + " internal faces, more than the stencil's 32-bit face indices hold");
+    const std::size_t n = std::size_t(m.cellCount);
+    CellStencil s;
+    s.start.assign(n + 1, 0);
+    s.boundaryStart.assign(n + 1, 0);
+    for (std::size_t c = 0; c < n; ++c) {
+        std::int64_t internal = 0, boundary = 0;
+        for (std::int64_t k = m.cellFaceStart[c]; k < m.cellFaceStart[c + 1]; ++k) (m.cellFaces[std::size_t(k)] >= 0 ? internal : boundary) += 1;
+        s.start[c + 1] = s.start[c] + internal;
+        s.boundaryStart[c + 1] = s.boundaryStart[c] + std::int32_t(boundary);
+    }
+    const std::size_t entries = std::size_t(s.start[n]);
+    s.other.resize(entries);
+    s.face.resize(entries);
+    s.weight.resize(entries);
+    s.boundary.resize(std::size_t(s.boundaryStart[n]));
+    s.boundaryWeight.assign(m.boundary.size(), Vec3{});
+    tbb::parallel_for(tbb::blocked_range<std::int32_t>(0, m.cellCount, 2048), [&](const tbb::blocked_range<std::int32_t>& r) {
+        for (std::int32_t i = r.begin(); i != r.end(); ++i) {
+            const std::size_t c = std::size_t(i);
+            const auto& G = m.lsInverse[c];
+            auto weight = [&](const Vec3& d) {  // G w d, w = 1 / |d|^2
+                const Vec3 v = d / dot(d, d);
+                return Vec3{G[0] * v.x + G[1] * v.y + G[2] * v.z, G[3] * v.x + G[4] * v.y + G[5] * v.z, G[6] * v.x + G[7] * v.y + G[8] * v.z};
+            };
+            std::int64_t e = s.start[c];
+            std::int32_t j = s.boundaryStart[c];
+            for (std::int64_t k = m.cellFaceStart[c]; k < m.cellFaceStart[c + 1]; ++k) {
+                const std::int64_t ref = m.cellFaces[std::size_t(k)];
+                if (ref < 0) {
+                    const std::size_t b = std::size_t(~ref);
+                    s.boundary[std::size_t(j++)] = std::int32_t(b);
+                    s.boundaryWeight[b] = weight(m.boundary[b].centre - m.centre[c]);
+                    continue;
+                }
+                const FvMesh::InternalFace& f = m.internal[std::size_t(ref)];
+                // A cyclic face between the cell and itself is listed twice: the first copy is
+                // its owner side, the second its neighbour side (so the two cancel in the sums).
+                bool own = f.owner == i;
+                if (own && f.neighbour == i && k > m.cellFaceStart[c] && m.cellFaces[std::size_t(k - 1)] == ref) own = false;
+                s.other[std::size_t(e)] = own ? f.neighbour : f.owner;
+                s.face[std::size_t(e)] = own ? std::int32_t(ref) : ~std::int32_t(ref);
+                s.weight[std::size_t(e)] = weight(own ? f.delta : -f.delta);
+                ++e;
+            }
+        }
+    });
+    return s;
 }
 
 }  // namespace flowsculpt::solver

@@ -73,17 +73,33 @@ FvMesh::InternalFace makeInternalFace(const FvMesh& m, std::int32_t o, std::int3
 /// @throws Error when a cell's least-squares matrix is singular
 void connectFaces(FvMesh& m);
 
-/// Least-squares gradient of a cell field; `boundaryValue(b, component)` gives the value at
-/// every boundary face b (for zero-gradient faces: the cell's own value, which is what a
-/// zero normal gradient means at the face).
-template <typename BoundaryValue>
-void leastSquaresGradient(const FvMesh& m, const double* field, int stride, int component, BoundaryValue boundaryValue,
-                          std::vector<Vec3>& gradient);
+/// Each cell's faces as the solver walks them. Row c holds c's internal faces in the mesh's
+/// order, one entry per face (a cyclic face between a cell and itself twice, once from each
+/// side), with the cell across, the face, and the face's weight in c's least-squares gradient;
+/// then c's boundary faces. A matrix with this pattern has one entry per face of the row, so a
+/// cell's gather loops walk its row in order, without a search and without reading the face
+/// records for what the row holds.
+struct CellStencil {
+    std::vector<std::int64_t> start;  ///< per cell (cellCount + 1), into other, face and weight
+    std::vector<std::int32_t> other;  ///< the cell across the face
+    std::vector<std::int32_t> face;   ///< the internal face, or ~face where the cell is its neighbour
+    /// G w d (G the cell's lsInverse, d towards the other cell, w = 1 / |d|²): the gradient is
+    /// the sum over the row of weight × (value across - value here).
+    std::vector<Vec3> weight;
+    std::vector<std::int32_t> boundaryStart, boundary;  ///< per cell (cellCount + 1): its boundary faces
+    std::vector<Vec3> boundaryWeight;                    ///< per boundary face: its weight in its owner's gradient
+};
 
-/// The gradients of a three-component field (interleaved: field[3 c + i]) in one pass over the
-/// faces, each component with the bits leastSquaresGradient gives it.
-template <typename BoundaryValue>
-void leastSquaresGradient3(const FvMesh& m, const double* field, BoundaryValue boundaryValue, std::vector<Vec3> (&gradient)[3]);
+/// The stencil of a mesh whose cell-to-face lists and least-squares matrices are built.
+/// @throws Error when the mesh has 2³¹ internal faces or more (the stencil's face indices are 32-bit)
+CellStencil buildCellStencil(const FvMesh& m);
+
+/// Least-squares gradients of K interleaved components of a cell field (field[K c + i]) on the
+/// stencil, with `boundaryValue(b, i)` at every boundary face b (for zero-gradient faces: the
+/// cell's own value, which is what a zero normal gradient means at the face), into
+/// out[K c + i]. Exact for linear fields.
+template <int K, typename BoundaryValue>
+void stencilGradients(const CellStencil& s, const double* field, BoundaryValue&& boundaryValue, std::vector<Vec3>& out);
 
 }  // namespace flowsculpt::solver
 

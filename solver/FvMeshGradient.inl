@@ -1,62 +1,34 @@
-// Least-squares gradients (header part of FvMesh.h: a template over the boundary rule).
+// Least-squares gradients on the cell stencil (header part of FvMesh.h: a template over the
+// boundary rule).
 #pragma once
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
-#include <cmath>
-
 namespace flowsculpt::solver {
 
-namespace detail {
-
-/// The least-squares gradients of K components of a cell field in one pass over the faces:
-/// component i of cell c is field[c * stride + first + i], its boundary values
-/// boundaryValue(b, first + i).
 template <int K, typename BoundaryValue>
-void leastSquaresGradients(const FvMesh& m, const double* field, int stride, int first, BoundaryValue& boundaryValue,
-                           std::vector<Vec3>* gradient) {
-    for (int i = 0; i < K; ++i) gradient[i].resize(std::size_t(m.cellCount));
-    auto value = [&](std::int32_t cell, int i) { return field[std::size_t(cell) * std::size_t(stride) + std::size_t(first + i)]; };
-    tbb::parallel_for(tbb::blocked_range<std::int32_t>(0, m.cellCount, 2048), [&](const tbb::blocked_range<std::int32_t>& r) {
-        for (std::int32_t c = r.begin(); c != r.end(); ++c) {
-            Vec3 rhs[K];
-            for (std::int64_t k = m.cellFaceStart[std::size_t(c)]; k < m.cellFaceStart[std::size_t(c) + 1]; ++k) {
-                const std::int64_t ref = m.cellFaces[std::size_t(k)];
-                if (ref >= 0) {
-                    const FvMesh::InternalFace& f = m.internal[std::size_t(ref)];
-                    const bool own = f.owner == c;
-                    const Vec3 d = own ? f.delta : -f.delta;
-                    const std::int32_t other = own ? f.neighbour : f.owner;
-                    const double w = 1.0 / dot(d, d);
-                    for (int i = 0; i < K; ++i) rhs[i] += (w * (value(other, i) - value(c, i))) * d;
-                } else {
-                    const std::int32_t b = std::int32_t(~ref);
-                    const FvMesh::BoundaryFace& bf = m.boundary[std::size_t(b)];
-                    const Vec3 d = bf.centre - m.centre[std::size_t(c)];
-                    const double w = 1.0 / dot(d, d);
-                    for (int i = 0; i < K; ++i) rhs[i] += (w * (boundaryValue(b, first + i) - value(c, i))) * d;
-                }
+void stencilGradients(const CellStencil& s, const double* field, BoundaryValue&& boundaryValue, std::vector<Vec3>& out) {
+    const std::int32_t cells = std::int32_t(s.start.size()) - 1;
+    out.resize(std::size_t(K) * std::size_t(cells));
+    tbb::parallel_for(tbb::blocked_range<std::int32_t>(0, cells, 2048), [&](const tbb::blocked_range<std::int32_t>& r) {
+        for (std::int32_t cell = r.begin(); cell != r.end(); ++cell) {
+            const std::size_t c = std::size_t(cell);
+            const double* here = field + K * c;
+            Vec3 g[K];
+            for (std::int64_t k = s.start[c]; k < s.start[c + 1]; ++k) {
+                const Vec3& w = s.weight[std::size_t(k)];
+                const double* across = field + K * std::size_t(s.other[std::size_t(k)]);
+                for (int i = 0; i < K; ++i) g[i] += (across[i] - here[i]) * w;
             }
-            const auto& G = m.lsInverse[std::size_t(c)];
-            for (int i = 0; i < K; ++i)
-                gradient[i][std::size_t(c)] = {G[0] * rhs[i].x + G[1] * rhs[i].y + G[2] * rhs[i].z, G[3] * rhs[i].x + G[4] * rhs[i].y + G[5] * rhs[i].z,
-                                               G[6] * rhs[i].x + G[7] * rhs[i].y + G[8] * rhs[i].z};
+            for (std::int32_t j = s.boundaryStart[c]; j < s.boundaryStart[c + 1]; ++j) {
+                const std::int32_t b = s.boundary[std::size_t(j)];
+                const Vec3& w = s.boundaryWeight[std::size_t(b)];
+                for (int i = 0; i < K; ++i) g[i] += (boundaryValue(b, i) - here[i]) * w;
+            }
+            for (int i = 0; i < K; ++i) out[K * c + std::size_t(i)] = g[i];
         }
     });
-}
-
-}  // namespace detail
-
-template <typename BoundaryValue>
-void leastSquaresGradient(const FvMesh& m, const double* field, int stride, int component, BoundaryValue boundaryValue,
-                          std::vector<Vec3>& gradient) {
-    detail::leastSquaresGradients<1>(m, field, stride, component, boundaryValue, &gradient);
-}
-
-template <typename BoundaryValue>
-void leastSquaresGradient3(const FvMesh& m, const double* field, BoundaryValue boundaryValue, std::vector<Vec3> (&gradient)[3]) {
-    detail::leastSquaresGradients<3>(m, field, 3, 0, boundaryValue, gradient);
 }
 
 }  // namespace flowsculpt::solver

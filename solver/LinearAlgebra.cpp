@@ -120,12 +120,6 @@ SparseMatrix SparseMatrix::fromPattern(std::int32_t rows, const std::vector<std:
     return m;
 }
 
-std::int64_t SparseMatrix::find(std::int32_t row, std::int32_t col) const {
-    const auto b = column.begin() + start[std::size_t(row)], e = column.begin() + start[std::size_t(row) + 1];
-    const auto it = std::lower_bound(b, e, col);
-    return (it != e && *it == col) ? std::int64_t(it - column.begin()) : -1;
-}
-
 double dot(const std::vector<double>& a, const std::vector<double>& b) {
     return deterministicSum(std::int64_t(a.size()), [&](std::int64_t i) { return a[std::size_t(i)] * b[std::size_t(i)]; });
 }
@@ -280,8 +274,9 @@ std::array<SolveStats, 3> solveBiCGStab3(const SparseMatrix& A, const std::array
 // ---------------------------------------------------------------------------------------------
 
 struct AmgPreconditioner::Level {
-    /// The Galerkin sums in double (level 0: the pattern and the values it was built with;
-    /// update() takes the caller's matrix for level 0 and does not copy it here).
+    /// The Galerkin sums in double. Level 0 keeps only the pattern (its values, needed to build
+    /// the aggregates, are freed; update() reads the caller's matrix), unless it is the only
+    /// level.
     SparseMatrix A;
     /// Galerkin map: where each fine entry lands on the next level (-1 - I: its diagonal).
     std::vector<std::int64_t> offMap;
@@ -366,7 +361,7 @@ SparseMatrix galerkin(const SparseMatrix& A, const std::vector<std::int32_t>& ag
                 rowColumns.push_back(J);
             }
         }
-        // Columns ascending, as find() and the products expect.
+        // Columns ascending in the coarse rows (tidy and deterministic; the products do not need it).
         std::sort(rowColumns.begin(), rowColumns.end());
         for (std::int32_t J : rowColumns) {
             slot[std::size_t(J)] = std::int64_t(c.column.size());
@@ -525,7 +520,7 @@ inline float rowProduct(const SparseMatrix& A, const std::vector<float>& value, 
 
 void AmgPreconditioner::cycle(std::size_t l, const std::vector<float>& b, std::vector<float>& x) const {
     const Level& L = *levels_[l];
-    const SparseMatrix& A = L.A;  // the pattern (level 0: the values are not current, the pattern is)
+    const SparseMatrix& A = L.A;  // the pattern (level 0 holds no double values: the cycle uses L.value)
     const std::size_t n = std::size_t(A.rows);
     x.resize(n);
     if (l + 1 == levels_.size()) {
@@ -597,8 +592,12 @@ void AmgPreconditioner::cycle(std::size_t l, const std::vector<float>& b, std::v
             acc[0] += double(C.x[k]) * v;
             acc[1] += double(C.x[k]) * C.b[k];
         });
-        if (first[0] > 0) {
-            const double rho1 = first[0], a1 = first[1] / rho1;
+        // The coefficients come from float products (about seven digits): a near-zero energy
+        // or a second visit nearly parallel to the first falls back to the scaled first visit,
+        // and a non-finite step leaves the first visit as it is.
+        const double a1 = first[0] > 0 ? first[1] / first[0] : 0.0;
+        if (first[0] > 0 && std::isfinite(a1)) {
+            const double rho1 = first[0];
             const std::array<double, 2> norms = deterministicSums<2>(rows, [&](std::int64_t i, std::array<double, 2>& acc) {
                 const std::size_t k = std::size_t(i);
                 const float r = C.b[k] - float(a1) * C.v[k];
@@ -620,9 +619,10 @@ void AmgPreconditioner::cycle(std::size_t l, const std::vector<float>& b, std::v
                 });
                 const double gamma = second[0], beta = second[1], alpha2 = second[2];
                 const double rho2 = beta - gamma * gamma / rho1;
-                if (rho2 > 0) {
-                    const float cc = float(a1 - gamma * alpha2 / (rho1 * rho2)), cd = float(alpha2 / rho2);
-                    forRows(rows, [&](std::int64_t i) { C.x[std::size_t(i)] = cc * C.x[std::size_t(i)] + cd * C.e[std::size_t(i)]; });
+                const double cc = a1 - gamma * alpha2 / (rho1 * rho2), cd = alpha2 / rho2;
+                if (rho2 > 1e-5 * beta && std::isfinite(cc) && std::isfinite(cd)) {
+                    const float fc = float(cc), fd = float(cd);
+                    forRows(rows, [&](std::int64_t i) { C.x[std::size_t(i)] = fc * C.x[std::size_t(i)] + fd * C.e[std::size_t(i)]; });
                 } else {
                     forRows(rows, [&](std::int64_t i) { C.x[std::size_t(i)] *= float(a1); });
                 }
@@ -638,11 +638,23 @@ void AmgPreconditioner::cycle(std::size_t l, const std::vector<float>& b, std::v
 void AmgPreconditioner::apply(const std::vector<double>& r, std::vector<double>& z) const {
     const Level& L = *levels_[0];
     const std::size_t n = r.size();
+    // The cycle is linear in r but for the K-cycle's scale-free coefficients, so r goes to
+    // single precision scaled by a power of two that brings its largest entry near 1 (exact,
+    // and no underflow or overflow in float whatever the pressure's units), z back unscaled.
+    const double largest = tbb::parallel_reduce(
+        tbb::blocked_range<std::size_t>(0, n, std::size_t(kGrain)), 0.0,
+        [&](const tbb::blocked_range<std::size_t>& b, double m) {
+            for (std::size_t i = b.begin(); i != b.end(); ++i) m = std::max(m, std::fabs(r[i]));
+            return m;
+        },
+        [](double a, double b) { return std::max(a, b); });
+    const int exponent = largest > 0 && std::isfinite(largest) ? std::ilogb(largest) : 0;
+    const double down = std::ldexp(1.0, -exponent), up = std::ldexp(1.0, exponent);
     L.b.resize(n);
-    forRows(std::int64_t(n), [&](std::int64_t i) { L.b[std::size_t(i)] = float(r[std::size_t(i)]); });
+    forRows(std::int64_t(n), [&](std::int64_t i) { L.b[std::size_t(i)] = float(down * r[std::size_t(i)]); });
     cycle(0, L.b, L.x);
     z.resize(n);
-    forRows(std::int64_t(n), [&](std::int64_t i) { z[std::size_t(i)] = double(L.x[std::size_t(i)]); });
+    forRows(std::int64_t(n), [&](std::int64_t i) { z[std::size_t(i)] = up * double(L.x[std::size_t(i)]); });
 }
 
 SolveStats solveCg(const SparseMatrix& A, const AmgPreconditioner& M, const std::vector<double>& bIn, std::vector<double>& x,
@@ -684,7 +696,7 @@ SolveStats solveCg(const SparseMatrix& A, const AmgPreconditioner& M, const std:
             Ap[k] = s;
             acc[0] += p[k] * s;
         })[0];
-        if (pAp <= 0) break;
+        if (!(pAp > 0) || !(rz > 0)) break;  // also NaN: the preconditioner or A is not positive here
         const double alpha = rz / pAp;
         const double rr = deterministicSums<1>(rows, [&](std::int64_t i, std::array<double, 1>& acc) {
             const std::size_t k = std::size_t(i);
@@ -698,14 +710,15 @@ SolveStats solveCg(const SparseMatrix& A, const AmgPreconditioner& M, const std:
         M.apply(r, z);
         if (singular) removeMean(z);
         // Flexible CG (Notay 2000): beta = z_new . (r_new - r_old) / (z_old . r_old), with
-        // r_new - r_old = -alpha A p. The K-cycle makes the preconditioner slightly nonlinear;
-        // with a linear one this is the usual z_new . r_new / (z_old . r_old).
+        // r_new - r_old = -alpha A p and alpha = z_old . r_old / p.Ap, so beta = -z_new . Ap / p.Ap.
+        // The K-cycle makes the preconditioner slightly nonlinear; with a linear one this is
+        // the usual z_new . r_new / (z_old . r_old).
         const std::array<double, 2> zs = deterministicSums<2>(rows, [&](std::int64_t i, std::array<double, 2>& acc) {
             const std::size_t k = std::size_t(i);
             acc[0] += r[k] * z[k];
             acc[1] += Ap[k] * z[k];
         });
-        const double beta = -alpha * zs[1] / rz;
+        const double beta = -zs[1] / pAp;
         rz = zs[0];
         forRows(rows, [&](std::int64_t i) { p[std::size_t(i)] = z[std::size_t(i)] + beta * p[std::size_t(i)]; });
     }

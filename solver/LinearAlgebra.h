@@ -23,8 +23,6 @@ struct SparseMatrix {
     void multiply(const std::vector<double>& x, std::vector<double>& y) const;
     /// Builds the pattern from (row, col) pairs, sorted per row; values zeroed.
     static SparseMatrix fromPattern(std::int32_t rows, const std::vector<std::pair<std::int32_t, std::int32_t>>& offDiagonal);
-    /// Index of entry (row, col) in `value`, or -1.
-    std::int64_t find(std::int32_t row, std::int32_t col) const;
 };
 
 double dot(const std::vector<double>& a, const std::vector<double>& b);

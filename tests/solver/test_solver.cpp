@@ -480,11 +480,13 @@ TEST_CASE("the converged solution does not depend on the velocity relaxation", "
 TEST_CASE("the solution is the same to round-off on one thread or several", "[solver][threads]") {
     auto run = [](int threads) {
         tbb::global_control limit(tbb::global_control::max_allowed_parallelism, std::size_t(threads));
-        MesherSettings s = test::slab(0, 1, 0, 1, 24, 24, {"left", "right", "bottom", "lid"});
+        // 6,400 cells: more than one block of every parallel loop and fixed-order reduction
+        // (grains of 2,048 and 4,096 rows), and a pressure hierarchy deep enough for K-cycles.
+        MesherSettings s = test::slab(0, 1, 0, 1, 80, 80, {"left", "right", "bottom", "lid"});
         FvMesh mesh = buildFvMesh(fluidRegion(buildOctreeMesh(test::emptyGeometry(), s)));
         FlowSettings fs;
         fs.viscosity = 1.0 / 100;
-        fs.maxIterations = 60;
+        fs.maxIterations = 40;
         fs.tolerance = 0;
         fs.boundary["lid"] = test::bc(BoundaryType::Wall, {1, 0, 0});
         fs.boundary["front"] = test::bc(BoundaryType::Symmetry);
@@ -501,6 +503,40 @@ TEST_CASE("the solution is the same to round-off on one thread or several", "[so
         maxDiff = std::max(maxDiff, std::fabs(one.second[i] - four.second[i]));
     }
     CHECK(maxDiff == 0.0);
+}
+
+TEST_CASE("a cell that is its own periodic neighbour: Couette flow through a one-cell-thick periodic slab", "[solver][periodic]") {
+    // Walls at y = 0 (fixed) and y = 1 (moving along z), periodic in x and in z, one cell thick
+    // in z: each cell's z faces are one cyclic face between the cell and itself, and the flow
+    // crosses it. The exact solution w = y, u = v = 0, uniform p is a discrete one; a face
+    // counted twice from the same side puts a mass source of twice its flux into every cell.
+    const int n = 8;
+    MesherSettings s;
+    s.domain = Aabb{{0, 0, 0}, {1, 1, 1.0 / n}};
+    s.cells = {n, n, 1};
+    s.levels = 0;
+    s.patchNames = {"x0", "x1", "bottom", "top", "z0", "z1"};
+    s.periodic.push_back({XMin, XMax});
+    s.periodic.push_back({ZMin, ZMax});
+    FvMesh mesh = buildFvMesh(fluidRegion(buildOctreeMesh(test::emptyGeometry(), s)));
+    std::int64_t selfFaces = 0;
+    for (const auto& f : mesh.internal) selfFaces += f.owner == f.neighbour;
+    REQUIRE(selfFaces == n * n);
+    FlowSettings fs;
+    fs.viscosity = 0.1;
+    fs.maxIterations = 400;
+    fs.tolerance = 1e-10;
+    fs.boundary["top"] = test::bc(BoundaryType::Wall, {0, 0, 1});
+    FlowSolver solver(std::move(mesh), fs);
+    solver.solve();
+    const FvMesh& m = solver.mesh();
+    double worst = 0;
+    for (std::int32_t c = 0; c < m.cellCount; ++c) {
+        const Vec3 exact{0, 0, m.centre[std::size_t(c)].y};
+        worst = std::max(worst, length(solver.velocity()[std::size_t(c)] - exact));
+    }
+    INFO("status " << statusName(solver.status()) << " after " << solver.iteration() << " iterations");
+    CHECK(worst < 1e-8);
 }
 
 TEST_CASE("an interrupted iteration leaves the fields as they were and is not counted", "[solver][interrupt]") {
@@ -673,12 +709,26 @@ TEST_CASE("the momentum components solved in lock step give what each solve alon
     }
 }
 
-TEST_CASE("the three-component least-squares gradient gives each component's gradient, bit for bit", "[solver][gradient]") {
+TEST_CASE("the stencil's least-squares gradients: exact for linear fields, three components as each alone, bit for bit",
+          "[solver][gradient]") {
     MesherSettings s = test::slab(0, 1, 0, 1, 12, 12, {"left", "right", "bottom", "top"});
     s.levels = 1;
     s.planarAxis = 2;
     s.refine.push_back({Aabb{{0.3, 0.3, 0}, {0.6, 0.7, 1}}, 1});  // refinement interfaces: non-orthogonal faces
     const FvMesh m = buildFvMesh(fluidRegion(buildOctreeMesh(test::emptyGeometry(), s)));
+    const CellStencil stencil = buildCellStencil(m);
+    REQUIRE(m.cellCount > 144);
+    // A linear field with its exact boundary values: every cell's gradient is the field's own.
+    const Vec3 slope{0.7, -1.3, 0.0};
+    auto linear = [&](const Vec3& x) { return 2.0 + dot(slope, x); };
+    std::vector<double> values(std::size_t(m.cellCount));
+    for (std::int32_t c = 0; c < m.cellCount; ++c) values[std::size_t(c)] = linear(m.centre[std::size_t(c)]);
+    std::vector<Vec3> g;
+    stencilGradients<1>(stencil, values.data(), [&](std::int32_t b, int) { return linear(m.boundary[std::size_t(b)].centre); }, g);
+    double worst = 0;
+    for (const Vec3& v : g) worst = std::max(worst, length(v - slope));
+    CHECK(worst < 1e-12);
+
     std::vector<double> field(3 * std::size_t(m.cellCount));
     for (std::int32_t c = 0; c < m.cellCount; ++c) {
         const Vec3& x = m.centre[std::size_t(c)];
@@ -687,15 +737,110 @@ TEST_CASE("the three-component least-squares gradient gives each component's gra
         field[3 * std::size_t(c) + 2] = std::exp(x.x + x.y);
     }
     auto boundary = [&](std::int32_t b, int comp) { return 0.1 * comp + m.boundary[std::size_t(b)].centre.x; };
-    std::vector<Vec3> fused[3];
-    leastSquaresGradient3(m, field.data(), boundary, fused);
-    REQUIRE(m.cellCount > 144);
+    std::vector<Vec3> fused;
+    stencilGradients<3>(stencil, field.data(), boundary, fused);
     for (int comp = 0; comp < 3; ++comp) {
+        std::vector<double> one(std::size_t(m.cellCount));
+        for (std::int32_t c = 0; c < m.cellCount; ++c) one[std::size_t(c)] = field[3 * std::size_t(c) + std::size_t(comp)];
         std::vector<Vec3> alone;
-        leastSquaresGradient(m, field.data(), 3, comp, boundary, alone);
+        stencilGradients<1>(stencil, one.data(), [&](std::int32_t b, int) { return boundary(b, comp); }, alone);
         bool same = true;
-        for (std::int32_t c = 0; c < m.cellCount; ++c) same = same && fused[comp][std::size_t(c)] == alone[std::size_t(c)];
+        for (std::int32_t c = 0; c < m.cellCount; ++c) same = same && fused[3 * std::size_t(c) + std::size_t(comp)] == alone[std::size_t(c)];
         CAPTURE(comp);
         CHECK(same);
     }
+}
+
+namespace {
+
+/// The 7-point Laplacian on an nx x ny x nz lattice: with `closed`, zero-flux sides (singular:
+/// the constants are its null space), else fixed values beyond every side.
+SparseMatrix latticeLaplacian(int nx, int ny, int nz, bool closed) {
+    auto at = [&](int i, int j, int k) { return std::int32_t((k * ny + j) * nx + i); };
+    std::vector<std::pair<std::int32_t, std::int32_t>> pattern;
+    for (int k = 0; k < nz; ++k)
+        for (int j = 0; j < ny; ++j)
+            for (int i = 0; i < nx; ++i) {
+                if (i + 1 < nx) pattern.push_back({at(i, j, k), at(i + 1, j, k)}), pattern.push_back({at(i + 1, j, k), at(i, j, k)});
+                if (j + 1 < ny) pattern.push_back({at(i, j, k), at(i, j + 1, k)}), pattern.push_back({at(i, j + 1, k), at(i, j, k)});
+                if (k + 1 < nz) pattern.push_back({at(i, j, k), at(i, j, k + 1)}), pattern.push_back({at(i, j, k + 1), at(i, j, k)});
+            }
+    SparseMatrix A = SparseMatrix::fromPattern(nx * ny * nz, pattern);
+    for (std::int32_t r = 0; r < A.rows; ++r) {
+        const std::int64_t neighbours = A.start[std::size_t(r) + 1] - A.start[std::size_t(r)];
+        for (std::int64_t e = A.start[std::size_t(r)]; e < A.start[std::size_t(r) + 1]; ++e) A.value[std::size_t(e)] = -1.0;
+        A.diagonal[std::size_t(r)] = closed ? double(neighbours) : 6.0;
+    }
+    return A;
+}
+
+}  // namespace
+
+TEST_CASE("pressure solver: AMG-preconditioned flexible CG on open and closed Laplacians, one to four levels", "[solver][linear][amg]") {
+    struct Case { int nx, ny, nz; bool closed; };
+    const Case cases[] = {{4, 4, 3, false}, {4, 4, 3, true}, {10, 10, 6, false}, {10, 10, 6, true}, {24, 24, 16, false}, {24, 24, 16, true}};
+    for (const Case& k : cases) {
+        const SparseMatrix A = latticeLaplacian(k.nx, k.ny, k.nz, k.closed);
+        std::vector<double> b(std::size_t(A.rows));
+        for (std::int32_t r = 0; r < A.rows; ++r) b[std::size_t(r)] = std::sin(0.37 * r) + (k.closed ? 0.0 : 0.3);
+        const AmgPreconditioner amg(A, k.closed);
+        std::vector<double> x;
+        const SolveStats st = solveCg(A, amg, b, x, 1e-10, 200, k.closed);
+        // The residual against the right-hand side the solver solves (its mean removed when closed).
+        double mean = 0;
+        for (double v : b) mean += v;
+        mean = k.closed ? mean / double(b.size()) : 0.0;
+        std::vector<double> Ax;
+        A.multiply(x, Ax);
+        double r2 = 0, b2 = 0, xMean = 0, xMax = 0;
+        for (std::size_t i = 0; i < b.size(); ++i) {
+            r2 += (b[i] - mean - Ax[i]) * (b[i] - mean - Ax[i]);
+            b2 += (b[i] - mean) * (b[i] - mean);
+            xMean += x[i] / double(b.size());
+            xMax = std::max(xMax, std::fabs(x[i]));
+        }
+        CAPTURE(k.nx, k.ny, k.nz, k.closed, amg.levels(), st.iterations);
+        CHECK(std::sqrt(r2 / b2) < 1e-9);
+        CHECK(st.iterations < 40);
+        if (k.closed) CHECK(std::fabs(xMean) < 1e-12 * xMax);  // the closed problem's solution has zero mean
+        // Right-hand sides far outside single precision's range (2^-140 is below its normal
+        // numbers, 2^140 above its largest): the cycle runs on a power-of-two rescaled copy, so
+        // the solution scales exactly, bit for bit.
+        for (int e : {-140, 140}) {
+            std::vector<double> be(b.size()), xe;
+            for (std::size_t i = 0; i < b.size(); ++i) be[i] = std::ldexp(b[i], e);
+            const SolveStats se = solveCg(A, amg, be, xe, 1e-10, 200, k.closed);
+            bool exact = se.iterations == st.iterations;
+            for (std::size_t i = 0; i < x.size(); ++i) exact = exact && xe[i] == std::ldexp(x[i], e);
+            CAPTURE(e, se.iterations);
+            CHECK(exact);
+        }
+        // Refreshed values on the same pattern (the flow solver's every iteration) solve the
+        // new system as well: the scaled matrix takes the scaled solution.
+        SparseMatrix scaled = A;
+        for (double& v : scaled.value) v *= 4.0;
+        for (double& v : scaled.diagonal) v *= 4.0;
+        AmgPreconditioner updated(A, k.closed);
+        updated.update(scaled);
+        std::vector<double> y;
+        solveCg(scaled, updated, b, y, 1e-10, 200, k.closed);
+        double worst = 0, size = 0;
+        for (std::size_t i = 0; i < x.size(); ++i) worst = std::max(worst, std::fabs(4.0 * y[i] - x[i])), size = std::max(size, std::fabs(x[i]));
+        CHECK(worst < 1e-8 * size);
+    }
+    CHECK(AmgPreconditioner(latticeLaplacian(4, 4, 3, false)).levels() == 1);
+    CHECK(AmgPreconditioner(latticeLaplacian(24, 24, 16, false)).levels() >= 4);
+
+    // The same bits on one thread and on four (9,216 rows: more than one block of every loop).
+    auto solveOn = [](int threads) {
+        tbb::global_control limit(tbb::global_control::max_allowed_parallelism, std::size_t(threads));
+        const SparseMatrix A = latticeLaplacian(24, 24, 16, true);
+        std::vector<double> b(std::size_t(A.rows));
+        for (std::int32_t r = 0; r < A.rows; ++r) b[std::size_t(r)] = std::cos(0.11 * r);
+        const AmgPreconditioner amg(A, true);
+        std::vector<double> x;
+        solveCg(A, amg, b, x, 1e-8, 200, true);
+        return x;
+    };
+    CHECK(solveOn(1) == solveOn(4));
 }
