@@ -96,8 +96,8 @@ void scaling(const std::vector<int>& sizes) {
     std::printf("bench_solver scaling: 3-D lid-driven cube, Re = 100, SIMPLEC, %d threads\n",
                 int(tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism)));
     std::printf("  triad bandwidth        %.1f GB/s\n", bandwidth * 1e-9);
-    std::printf("  %9s %10s %10s %9s %9s %9s %9s %8s %8s %10s\n", "cells", "s/iter", "ns/cell", "grad", "assemble", "momentum", "pressure",
-                "U its", "p its", "bytes/cell");
+    std::printf("  %9s %10s %10s %9s %9s %9s %9s %9s %8s %8s %10s\n", "cells", "s/iter", "ns/cell", "grad", "assemble", "momentum", "pressure",
+                "(AMG upd)", "U its", "p its", "bytes/cell");
     for (int n : sizes) {
         const std::size_t before = heapBytes();
         FvMesh mesh = cubeMesh(n);
@@ -120,14 +120,15 @@ void scaling(const std::vector<int>& sizes) {
         const SolverProfile& end = solver.profile();
         const double total = end.total - start.total;
         auto share = [&](double a, double b) { return 100.0 * (a - b) / total; };
-        std::printf("  %9d %10.4f %10.1f %8.1f%% %8.1f%% %8.1f%% %8.1f%% %8.1f %8.1f %10.0f\n", cells, best, best / cells * 1e9,
+        std::printf("  %9d %10.4f %10.1f %8.1f%% %8.1f%% %8.1f%% %8.1f%% %8.1f%% %8.1f %8.1f %10.0f\n", cells, best, best / cells * 1e9,
                     share(end.gradients, start.gradients), share(end.assembly, start.assembly), share(end.momentum, start.momentum),
-                    share(end.pressure, start.pressure), double(end.momentumIterations - start.momentumIterations) / timed / 3,
+                    share(end.pressure, start.pressure), share(end.pressurePreconditioner, start.pressurePreconditioner), double(end.momentumIterations - start.momentumIterations) / timed / 3,
                     double(end.pressureIterations - start.pressureIterations) / timed, best * bandwidth / cells);
         std::printf("  %9s heap held by mesh + solver: %.0f bytes/cell\n", "", double(heapBytes() - before) / cells);
         std::fflush(stdout);
     }
     std::printf("  (bytes/cell: the traffic one iteration would move if it ran at the triad bandwidth throughout;\n"
+                "   AMG upd: the part of the pressure column that refreshes the hierarchy's values;\n"
                 "   U its per component and p its are the linear-solver iterations per SIMPLEC iteration)\n");
 }
 
