@@ -18,7 +18,10 @@
 //                                  CYLINDER_SHIFT_Y=1: across the stream instead, k = 1..n:
 //                                  the lift changes with y, and the whole cell's move (k = n,
 //                                  the same cut pattern) gives that change without the noise);
-//                                  CYLINDER_BUFFER=b cells of each level around it, default 24;
+//                                  CYLINDER_BUFFER=b cells of each level around it, default
+//                                  24 at level 5 (the CI grid) and doubled per level above it,
+//                                  halved below: the same 0.375 D around the surface at the
+//                                  finest level on every grid, so the grids refine each other;
 //                                  CYLINDER_TOLERANCE=t on the residuals, default 1e-8;
 //                                  CYLINDER_PROFILE=1: the lift by sector of the surface,
 //                                  and how well the wall cells' faces close).
@@ -337,14 +340,19 @@ void cylinder(const std::vector<int>& levels, int channelOffset) {
         test::CylinderRun run;
         run.levels = level;
         run.channel = level - channelOffset;
+        // The finest cells' layer as thick on every grid as on the CI grid (24 cells at level 5,
+        // 0.375 D). With 24 cells at level 6 it was half as thick, and the level change sat in
+        // the boundary layer: lift -4.0 % and La 0.08392 (below its bounds) at level 6, against
+        // -1.1 % and 0.08506 with 48.
+        run.buffer = level >= 5 ? 24 << (level - 5) : std::max(3, 24 >> (5 - level));
         if (const char* buffer = std::getenv("CYLINDER_BUFFER")) run.buffer = std::atoi(buffer);
         if (const char* tolerance = std::getenv("CYLINDER_TOLERANCE")) run.tolerance = std::atof(tolerance);
         const test::CylinderForces f = test::schaeferTurek(run);
         std::printf("  levels %d (channel %d, buffer %d, tolerance %.0e): %d cells, %s after %d iterations, %.1f s\n", level,
                     run.channel, run.buffer, run.tolerance, f.cells, solver::statusName(f.status), f.iterations, since(start));
         std::printf("    cD %.5f (%+.2f %%, %s; pressure %.5f, viscous %.5f; channel momentum balance %.5f), cL %.6f (%+.2f %%, %s), "
-                    "(pressure %.6f, viscous %.6f), dp %.5f (%+.2f %%, %s)\n", f.cD, 100 * (f.cD / ref["cD"].reference - 1), mark("cD", f.cD), f.cDPressure, f.cDViscous, f.cDBalance, f.cL,
-                    100 * (f.cL / ref["cL"].reference - 1), mark("cL", f.cL), f.cLPressure, f.cLViscous, f.dp, 100 * (f.dp / ref["dp"].reference - 1), mark("dp", f.dp));
+                    "(pressure %.6f, viscous %.6f), dp %.5f (%+.2f %%, %s; front %.6f, rear %.6f)\n", f.cD, 100 * (f.cD / ref["cD"].reference - 1), mark("cD", f.cD), f.cDPressure, f.cDViscous, f.cDBalance, f.cL,
+                    100 * (f.cL / ref["cL"].reference - 1), mark("cL", f.cL), f.cLPressure, f.cLViscous, f.dp, 100 * (f.dp / ref["dp"].reference - 1), mark("dp", f.dp), f.pFront, f.pRear);
         std::printf("    through a box around the cylinder: cD %.5f (%+.2f %%), cL %.6f (%+.2f %%); recirculation length %.5f (%s)\n",
                     f.cDBox, 100 * (f.cDBox / ref["cD"].reference - 1), f.cLBox, 100 * (f.cLBox / ref["cL"].reference - 1),
                     f.recirculation, f.recirculation >= ref["La"].lower && f.recirculation <= ref["La"].upper ? "in" : "out");

@@ -207,6 +207,7 @@ inline WallClosure wallCellClosure(const solver::FvMesh& mesh, const std::string
 
 struct CylinderForces {
     double cD = 0, cL = 0, dp = 0;
+    double pFront = 0, pRear = 0;          ///< the two points of dp
     double cDPressure = 0, cDViscous = 0;  ///< the drag's two parts
     double cLPressure = 0, cLViscous = 0;  ///< the lift's two parts
     double cDBalance = 0;                  ///< the drag from the channel's momentum balance
@@ -476,7 +477,9 @@ inline CylinderForces schaeferTurek(const CylinderRun& run) {
     }
     out.cD = F.x / q;
     out.cL = F.y / q;
-    out.dp = wallPressure(centre.x - D / 2, centre.y) - wallPressure(centre.x + D / 2, centre.y);
+    out.pFront = wallPressure(centre.x - D / 2, centre.y);
+    out.pRear = wallPressure(centre.x + D / 2, centre.y);
+    out.dp = out.pFront - out.pRear;
     return out;
 }
 

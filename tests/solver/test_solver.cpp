@@ -358,8 +358,10 @@ TEST_CASE("Schäfer–Turek 2D-1 (Re = 20): drag, lift and pressure drop on the 
     CHECK_THAT(f.dp, test::NearRel(dp, 0.02));
     // The issue asks for 2 % here; the iteration-converged lift is 2.8 % low (0.010326), and
     // over four sub-cell positions of the cylinder it spreads from -2.8 % to +1.5 % (before
-    // the cut cells closed: -2.6 % to +6.0 %). Checked at what it does, 3 %, until the lift's
-    // remaining error is found (issue 5 stays open for it).
+    // the cut cells closed: -2.6 % to +6.0 %). It converges on refinement that keeps this
+    // grid's 0.375 D layer of finest cells (level 6 with 48 cells: -1.1 %; bench_solver
+    // cylinder 6), so this grid's error is its resolution's. Checked at what it does, 3 %
+    // (issue 5 stays open for the 2 %).
     CHECK_THAT(f.cL, test::NearRel(cL, 0.03));
     INFO("recirculation length " << f.recirculation << " (bounds' middle " << recirculation << ")");
     REQUIRE(recirculation > 0);
