@@ -351,8 +351,8 @@ void cylinder(const std::vector<int>& levels, int channelOffset) {
         std::printf("  levels %d (channel %d, buffer %d, tolerance %.0e): %d cells, %s after %d iterations, %.1f s\n", level,
                     run.channel, run.buffer, run.tolerance, f.cells, solver::statusName(f.status), f.iterations, since(start));
         std::printf("    cD %.5f (%+.2f %%, %s; pressure %.5f, viscous %.5f; channel momentum balance %.5f), cL %.6f (%+.2f %%, %s), "
-                    "(pressure %.6f, viscous %.6f), dp %.5f (%+.2f %%, %s; front %.6f, rear %.6f)\n", f.cD, 100 * (f.cD / ref["cD"].reference - 1), mark("cD", f.cD), f.cDPressure, f.cDViscous, f.cDBalance, f.cL,
-                    100 * (f.cL / ref["cL"].reference - 1), mark("cL", f.cL), f.cLPressure, f.cLViscous, f.dp, 100 * (f.dp / ref["dp"].reference - 1), mark("dp", f.dp), f.pFront, f.pRear);
+                    "(pressure %.6f, viscous %.6f), dp %.5f (%+.2f %%, %s; front %.6f, rear %.6f; the cells' fit: %.5f, %+.2f %%)\n", f.cD, 100 * (f.cD / ref["cD"].reference - 1), mark("cD", f.cD), f.cDPressure, f.cDViscous, f.cDBalance, f.cL,
+                    100 * (f.cL / ref["cL"].reference - 1), mark("cL", f.cL), f.cLPressure, f.cLViscous, f.dp, 100 * (f.dp / ref["dp"].reference - 1), mark("dp", f.dp), f.pFront, f.pRear, f.dpFit, 100 * (f.dpFit / ref["dp"].reference - 1));
         std::printf("    through a box around the cylinder: cD %.5f (%+.2f %%), cL %.6f (%+.2f %%); recirculation length %.5f (%s)\n",
                     f.cDBox, 100 * (f.cDBox / ref["cD"].reference - 1), f.cLBox, 100 * (f.cLBox / ref["cL"].reference - 1),
                     f.recirculation, f.recirculation >= ref["La"].lower && f.recirculation <= ref["La"].upper ? "in" : "out");

@@ -206,8 +206,14 @@ inline WallClosure wallCellClosure(const solver::FvMesh& mesh, const std::string
 }
 
 struct CylinderForces {
+    /// dp from the wall faces' pressure (what the force evaluation uses), linear in angle
+    /// between the two faces on either side of each point.
     double cD = 0, cL = 0, dp = 0;
     double pFront = 0, pRear = 0;          ///< the two points of dp
+    /// dp, front and rear from a linear least-squares fit of the cell values within three
+    /// finest cells of each point instead: the fit reaches the wall from one side through a
+    /// strongly curved field, and at the front stagnation point it reads 0.3 % high.
+    double dpFit = 0, pFrontFit = 0, pRearFit = 0;
     double cDPressure = 0, cDViscous = 0;  ///< the drag's two parts
     double cLPressure = 0, cLViscous = 0;  ///< the lift's two parts
     double cDBalance = 0;                  ///< the drag from the channel's momentum balance
@@ -219,6 +225,7 @@ struct CylinderForces {
         double angle = 0;    ///< of the face's wall point about the cylinder axis, degrees from +x
         double distance = 0; ///< cell centre to surface, in finest cells
         Vec3 pressure, viscous;
+        double wallPressure = 0;  ///< the pressure that the face's pressure force implies (Pa)
     };
     std::vector<WallSample> wall;
     WallClosure closure;  ///< of the wall cells' faces
@@ -472,13 +479,30 @@ inline CylinderForces schaeferTurek(const CylinderRun& run) {
             sample.distance = bf.distance / finest;
             sample.pressure = w.pressure / q;
             sample.viscous = w.viscous / q;
+            sample.wallPressure = -dot(w.pressure, bf.wallNormal) / length(bf.area);
             out.wall.push_back(sample);
         }
     }
     out.cD = F.x / q;
     out.cL = F.y / q;
-    out.pFront = wallPressure(centre.x - D / 2, centre.y);
-    out.pRear = wallPressure(centre.x + D / 2, centre.y);
+    out.pFrontFit = wallPressure(centre.x - D / 2, centre.y);
+    out.pRearFit = wallPressure(centre.x + D / 2, centre.y);
+    out.dpFit = out.pFrontFit - out.pRearFit;
+    // The wall faces' own pressure at the two points.
+    auto surfacePressure = [&](double degrees) {
+        const CylinderForces::WallSample *below = nullptr, *above = nullptr;
+        auto gap = [&](double a) { return std::remainder(a - degrees, 360.0); };
+        for (const auto& w : out.wall) {
+            const double d = gap(w.angle);
+            if (d <= 0 && (!below || d > gap(below->angle))) below = &w;
+            if (d > 0 && (!above || d < gap(above->angle))) above = &w;
+        }
+        if (!below || !above) throw std::runtime_error("schaeferTurek: no wall faces on both sides of a dp point");
+        const double a = -gap(below->angle), b = gap(above->angle);
+        return (below->wallPressure * b + above->wallPressure * a) / (a + b);
+    };
+    out.pFront = surfacePressure(180);
+    out.pRear = surfacePressure(0);
     out.dp = out.pFront - out.pRear;
     return out;
 }
