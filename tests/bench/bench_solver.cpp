@@ -340,11 +340,7 @@ void cylinder(const std::vector<int>& levels, int channelOffset) {
         test::CylinderRun run;
         run.levels = level;
         run.channel = level - channelOffset;
-        // The finest cells' layer as thick on every grid as on the CI grid (24 cells at level 5,
-        // 0.375 D). With 24 cells at level 6 it was half as thick, and the level change sat in
-        // the boundary layer: lift -4.0 % and La 0.08392 (below its bounds) at level 6, against
-        // -1.1 % and 0.08506 with 48.
-        run.buffer = level >= 5 ? 24 << (level - 5) : std::max(3, 24 >> (5 - level));
+        run.buffer = test::similarBuffer(level);  // the CI grid's finest layer on every grid
         if (const char* buffer = std::getenv("CYLINDER_BUFFER")) run.buffer = std::atoi(buffer);
         if (const char* tolerance = std::getenv("CYLINDER_TOLERANCE")) run.tolerance = std::atof(tolerance);
         const test::CylinderForces f = test::schaeferTurek(run);

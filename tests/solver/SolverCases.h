@@ -314,6 +314,13 @@ inline CouetteResult fixedCylinderCouette(int level, double shift) {
     return out;
 }
 
+/// Cells of each level kept around the cylinder that make the finest layer as thick on every
+/// grid as on the CI grid (24 cells at level 5: 0.375 D), so the grids of a study refine each
+/// other. With 24 at every level the layer halves per level: at level 6 it was 0.19 D, inside
+/// the boundary layer, and the level change biased the flow (lift -4.0 %, La below its bounds;
+/// with 48 cells: -1.1 % and inside).
+inline int similarBuffer(int levels) { return levels >= 5 ? 24 << (levels - 5) : std::max(3, 24 >> (5 - levels)); }
+
 /// A grid and run of the Schäfer–Turek case.
 struct CylinderRun {
     int levels = 5;   ///< refinement at the cylinder

@@ -431,14 +431,14 @@ TEST_CASE("a fixed cylinder in exact Couette flow: torque and velocity along an 
 }
 
 TEST_CASE("cylinder drag on three successive refinements", "[solver][cylinder][order]") {
-    // Levels 3, 4, 5 (24 cells of each level around the cylinder). The drag converges from
-    // below: -0.148 %, -0.091 %, -0.059 % at the residual tolerance of 1e-6 (orders 0.7 and
-    // 0.6: the cut pattern's noise is about +-0.06 % at level 5). With the removed boxes
-    // shared and the faces not closed it was -0.65 %, -0.14 %, -0.08 %; -0.82 %, -0.18 %,
-    // -0.08 % with the prism volumes and planar apertures of the stop before that; a drag
-    // summed from the castellated faces' extrapolated pressure stayed 0.6 % high on every
-    // grid instead). Checked: the error falls from grid to grid, by at least 1.5 times over
-    // the two steps, and the CI grid is within 0.2 % (the 1996 bounds' width).
+    // Levels 3, 4, 5 with the finest layer 0.375 D thick on each (6, 12, 24 cells: the grids
+    // refine each other near the cylinder). The drag converges from below: -0.20 %, -0.12 %,
+    // -0.06 % at the residual tolerance of 1e-6 (orders 0.7 and 1.0). With 24 cells at every
+    // level (the layer halving per level) it was -0.148 %, -0.091 %, -0.059 %; with the
+    // removed boxes shared and the faces not closed -0.65 %, -0.14 %, -0.08 %; a drag summed
+    // from the castellated faces' extrapolated pressure stayed 0.6 % high on every grid.
+    // Checked: the error falls from grid to grid, by at least 1.5 times over the two steps,
+    // and the CI grid is within 0.2 % (the 1996 bounds' width).
     double reference = 0;
     for (const auto& row : test::readCsvRows(kValidation + "schaefer_turek_1996_cylinder_2d.csv"))
         if (row[0] == "2D-1" && row[1] == "cD") reference = std::stod(row[4]);
@@ -447,6 +447,7 @@ TEST_CASE("cylinder drag on three successive refinements", "[solver][cylinder][o
         test::CylinderRun run;
         run.levels = levels;
         run.channel = levels - 2;
+        run.buffer = test::similarBuffer(levels);
         run.tolerance = 1e-6;  // the drag has its digits long before the lift
         error.push_back(std::fabs(test::schaeferTurek(run).cD / reference - 1));
     }
