@@ -217,7 +217,7 @@ Vec3 FlowSolver::wallPressureForce(std::size_t c) const {
     Vec3 others{0, 0, 0};
     for (std::int64_t k = stencil_.start[c]; k < stencil_.start[c + 1]; ++k) {
         const std::int32_t e = stencil_.face[std::size_t(k)];
-        const auto& f = mesh_.internal[std::size_t(e >= 0 ? e : ~e)];
+        const auto& f = mesh_.internal[CellStencil::faceIndex(e)];
         const double pf = f.weight * p_[std::size_t(f.owner)] + (1 - f.weight) * p_[std::size_t(f.neighbour)];
         others += (e >= 0 ? pf : -pf) * f.area;
     }
@@ -311,7 +311,7 @@ bool FlowSolver::assembleMomentum() {
         for (std::int64_t k = A_.start[c]; k < A_.start[c + 1]; ++k) {
             const std::int32_t e = stencil_.face[std::size_t(k)];
             const bool own = e >= 0;
-            const std::size_t fi = std::size_t(own ? e : ~e);
+            const std::size_t fi = CellStencil::faceIndex(e);
             const double sign = own ? 1.0 : -1.0;
             const double F = sign * flux_[fi], D = faceDiffusion_[fi];  // F outward
             diagonal += D + std::max(F, 0.0);
@@ -459,7 +459,7 @@ bool FlowSolver::pressureCorrection() {
         double diagonal = 0, r = 0;
         for (std::int64_t k = P_.start[c]; k < P_.start[c + 1]; ++k) {
             const std::int32_t e = stencil_.face[std::size_t(k)];
-            const std::size_t fi = std::size_t(e >= 0 ? e : ~e);
+            const std::size_t fi = CellStencil::faceIndex(e);
             const double a = faceD[fi];
             P_.value[std::size_t(k)] = -a;
             diagonal += a;

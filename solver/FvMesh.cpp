@@ -7,8 +7,8 @@
 
 #include <algorithm>
 #include <atomic>
-#include <limits>
 #include <cmath>
+#include <limits>
 #include <map>
 
 namespace flowsculpt::solver {

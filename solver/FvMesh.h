@@ -83,6 +83,8 @@ struct CellStencil {
     std::vector<std::int64_t> start;  ///< per cell (cellCount + 1), into other, face and weight
     std::vector<std::int32_t> other;  ///< the cell across the face
     std::vector<std::int32_t> face;   ///< the internal face, or ~face where the cell is its neighbour
+    /// The internal face of entry `face[k]`, whichever side the cell is on.
+    static std::size_t faceIndex(std::int32_t entry) { return std::size_t(entry >= 0 ? entry : ~entry); }
     /// G w d (G the cell's lsInverse, d towards the other cell, w = 1 / |d|²): the gradient is
     /// the sum over the row of weight × (value across - value here).
     std::vector<Vec3> weight;

@@ -22,39 +22,9 @@ void forRows(std::int64_t n, F&& f) {
     });
 }
 
-/// Sum with a fixed tree over fixed blocks: the same bits for any number of threads.
-template <typename F>
-double deterministicSum(std::int64_t n, F&& term) {
-    return tbb::parallel_deterministic_reduce(
-        tbb::blocked_range<std::int64_t>(0, n, kGrain), 0.0,
-        [&](const tbb::blocked_range<std::int64_t>& r, double acc) {
-            for (std::int64_t i = r.begin(); i != r.end(); ++i) acc += term(i);
-            return acc;
-        },
-        std::plus<double>(), tbb::simple_partitioner());
-}
-
-/// deterministicSum of three terms at once: the same blocks and tree, so each component
-/// comes out with the bits deterministicSum gives it alone.
-template <typename F>
-std::array<double, 3> deterministicSum3(std::int64_t n, F&& term) {
-    using Triple = std::array<double, 3>;
-    return tbb::parallel_deterministic_reduce(
-        tbb::blocked_range<std::int64_t>(0, n, kGrain), Triple{0.0, 0.0, 0.0},
-        [&](const tbb::blocked_range<std::int64_t>& r, Triple acc) {
-            for (std::int64_t i = r.begin(); i != r.end(); ++i) {
-                const Triple t = term(i);
-                acc[0] += t[0];
-                acc[1] += t[1];
-                acc[2] += t[2];
-            }
-            return acc;
-        },
-        [](const Triple& a, const Triple& b) { return Triple{a[0] + b[0], a[1] + b[1], a[2] + b[2]}; }, tbb::simple_partitioner());
-}
-
-/// M sums at once over rows, each row adding its terms through add(i, acc): the fixed blocks
-/// and tree of deterministicSum, so the bits do not depend on the number of threads.
+/// M sums at once over rows, each row adding its terms through add(i, acc), with a fixed tree
+/// over fixed blocks: the same bits for any number of threads, and each of the M sums the
+/// bits it would have alone.
 template <std::size_t M, typename F>
 std::array<double, M> deterministicSums(std::int64_t n, F&& add) {
     using Sums = std::array<double, M>;
@@ -70,6 +40,19 @@ std::array<double, M> deterministicSums(std::int64_t n, F&& add) {
             return c;
         },
         tbb::simple_partitioner());
+}
+
+/// The sum of term(i) over rows, in deterministicSums' fixed order.
+template <typename F>
+double deterministicSum(std::int64_t n, F&& term) {
+    return deterministicSums<1>(n, [&](std::int64_t i, std::array<double, 1>& acc) { acc[0] += term(i); })[0];
+}
+
+/// Row r of A x (diagonal included).
+inline double rowProduct(const SparseMatrix& A, const std::vector<double>& x, std::size_t r) {
+    double s = A.diagonal[r] * x[r];
+    for (std::int64_t k = A.start[r]; k < A.start[r + 1]; ++k) s += A.value[std::size_t(k)] * x[std::size_t(A.column[std::size_t(k)])];
+    return s;
 }
 
 /// Row r of y_c = A_c x_c for three interleaved vectors, the diagonals interleaved too.
@@ -90,19 +73,15 @@ inline void rowProduct3(const SparseMatrix& A, const std::vector<double>& diagon
 }  // namespace
 
 std::array<double, 3> sum3(const std::vector<double>& v) {
-    return deterministicSum3(std::int64_t(v.size() / 3), [&](std::int64_t i) {
+    return deterministicSums<3>(std::int64_t(v.size() / 3), [&](std::int64_t i, std::array<double, 3>& acc) {
         const std::size_t k = 3 * std::size_t(i);
-        return std::array<double, 3>{v[k], v[k + 1], v[k + 2]};
+        for (std::size_t c = 0; c < 3; ++c) acc[c] += v[k + c];
     });
 }
 
 void SparseMatrix::multiply(const std::vector<double>& x, std::vector<double>& y) const {
     y.resize(static_cast<std::size_t>(rows));
-    forRows(rows, [&](std::int64_t i) {
-        double s = diagonal[std::size_t(i)] * x[std::size_t(i)];
-        for (std::int64_t k = start[std::size_t(i)]; k < start[std::size_t(i) + 1]; ++k) s += value[std::size_t(k)] * x[std::size_t(column[std::size_t(k)])];
-        y[std::size_t(i)] = s;
-    });
+    forRows(rows, [&](std::int64_t i) { y[std::size_t(i)] = rowProduct(*this, x, std::size_t(i)); });
 }
 
 SparseMatrix SparseMatrix::fromPattern(std::int32_t rows, const std::vector<std::pair<std::int32_t, std::int32_t>>& off) {
@@ -509,8 +488,9 @@ std::int64_t AmgPreconditioner::operatorComplexityCells() const {
 
 namespace {
 
-/// Row i of A x with the level's single-precision values (the pattern from A).
-inline float rowProduct(const SparseMatrix& A, const std::vector<float>& value, const std::vector<float>& x, std::size_t i) {
+/// The off-diagonal part of row i of A x, with a level's single-precision values (the
+/// pattern from A); the callers add the diagonal's term.
+inline float offDiagonalProduct(const SparseMatrix& A, const std::vector<float>& value, const std::vector<float>& x, std::size_t i) {
     float s = 0;
     for (std::int64_t k = A.start[i]; k < A.start[i + 1]; ++k) s += value[std::size_t(k)] * x[std::size_t(A.column[std::size_t(k)])];
     return s;
@@ -546,7 +526,7 @@ void AmgPreconditioner::cycle(std::size_t l, const std::vector<float>& b, std::v
     auto sweep = [&] {
         forRows(std::int64_t(n), [&](std::int64_t i) {
             const std::size_t r = std::size_t(i);
-            y[r] = x[r] + omega * L.invDiagonal[r] * (b[r] - L.diagonal[r] * x[r] - rowProduct(A, L.value, x, r));
+            y[r] = x[r] + omega * L.invDiagonal[r] * (b[r] - L.diagonal[r] * x[r] - offDiagonalProduct(A, L.value, x, r));
         });
         x.swap(y);
     };
@@ -560,7 +540,7 @@ void AmgPreconditioner::cycle(std::size_t l, const std::vector<float>& b, std::v
     r.resize(n);
     forRows(std::int64_t(n), [&](std::int64_t i) {
         const std::size_t k = std::size_t(i);
-        r[k] = b[k] - L.diagonal[k] * x[k] - rowProduct(A, L.value, x, k);
+        r[k] = b[k] - L.diagonal[k] * x[k] - offDiagonalProduct(A, L.value, x, k);
     });
     const Level& C = *levels_[l + 1];
     C.b.resize(std::size_t(L.coarseRows));
@@ -587,7 +567,7 @@ void AmgPreconditioner::cycle(std::size_t l, const std::vector<float>& b, std::v
         // v = A c for the first visit's c, with c.v and c.b.
         const std::array<double, 2> first = deterministicSums<2>(rows, [&](std::int64_t i, std::array<double, 2>& acc) {
             const std::size_t k = std::size_t(i);
-            const float v = C.diagonal[k] * C.x[k] + rowProduct(C.A, C.value, C.x, k);
+            const float v = C.diagonal[k] * C.x[k] + offDiagonalProduct(C.A, C.value, C.x, k);
             C.v[k] = v;
             acc[0] += double(C.x[k]) * v;
             acc[1] += double(C.x[k]) * C.b[k];
@@ -596,7 +576,9 @@ void AmgPreconditioner::cycle(std::size_t l, const std::vector<float>& b, std::v
         // or a second visit nearly parallel to the first falls back to the scaled first visit,
         // and a non-finite step leaves the first visit as it is.
         const double a1 = first[0] > 0 ? first[1] / first[0] : 0.0;
+        double cc = 1, cd = 0;  // C.x = cc c + cd d
         if (first[0] > 0 && std::isfinite(a1)) {
+            cc = a1;
             const double rho1 = first[0];
             const std::array<double, 2> norms = deterministicSums<2>(rows, [&](std::int64_t i, std::array<double, 2>& acc) {
                 const std::size_t k = std::size_t(i);
@@ -606,28 +588,24 @@ void AmgPreconditioner::cycle(std::size_t l, const std::vector<float>& b, std::v
                 acc[1] += double(C.b[k]) * C.b[k];
             });
             const double t = 0.25;
-            if (norms[0] <= t * t * norms[1]) {
-                forRows(rows, [&](std::int64_t i) { C.x[std::size_t(i)] *= float(a1); });
-            } else {
+            if (norms[0] > t * t * norms[1]) {
                 cycle(l + 1, C.secondRhs, C.e);
                 const std::array<double, 3> second = deterministicSums<3>(rows, [&](std::int64_t i, std::array<double, 3>& acc) {
                     const std::size_t k = std::size_t(i);
-                    const float w = C.diagonal[k] * C.e[k] + rowProduct(C.A, C.value, C.e, k);
+                    const float w = C.diagonal[k] * C.e[k] + offDiagonalProduct(C.A, C.value, C.e, k);
                     acc[0] += double(C.e[k]) * C.v[k];            // gamma
                     acc[1] += double(C.e[k]) * w;                 // beta
                     acc[2] += double(C.e[k]) * C.secondRhs[k];    // alpha2
                 });
                 const double gamma = second[0], beta = second[1], alpha2 = second[2];
                 const double rho2 = beta - gamma * gamma / rho1;
-                const double cc = a1 - gamma * alpha2 / (rho1 * rho2), cd = alpha2 / rho2;
-                if (rho2 > 1e-5 * beta && std::isfinite(cc) && std::isfinite(cd)) {
-                    const float fc = float(cc), fd = float(cd);
-                    forRows(rows, [&](std::int64_t i) { C.x[std::size_t(i)] = fc * C.x[std::size_t(i)] + fd * C.e[std::size_t(i)]; });
-                } else {
-                    forRows(rows, [&](std::int64_t i) { C.x[std::size_t(i)] *= float(a1); });
-                }
+                const double withC = a1 - gamma * alpha2 / (rho1 * rho2), withD = alpha2 / rho2;
+                if (rho2 > 1e-5 * beta && std::isfinite(withC) && std::isfinite(withD)) cc = withC, cd = withD;
             }
         }
+        const float fc = float(cc), fd = float(cd);
+        if (fd != 0) forRows(rows, [&](std::int64_t i) { C.x[std::size_t(i)] = fc * C.x[std::size_t(i)] + fd * C.e[std::size_t(i)]; });
+        else if (fc != 1) forRows(rows, [&](std::int64_t i) { C.x[std::size_t(i)] *= fc; });
     }
     // Unsmoothed aggregation under-corrects smooth errors; a scaled correction helps.
     const float scale = 1.5f;
@@ -691,8 +669,7 @@ SolveStats solveCg(const SparseMatrix& A, const AmgPreconditioner& M, const std:
         // Ap and p.Ap in one pass; x, r and r.r in another.
         const double pAp = deterministicSums<1>(rows, [&](std::int64_t i, std::array<double, 1>& acc) {
             const std::size_t k = std::size_t(i);
-            double s = A.diagonal[k] * p[k];
-            for (std::int64_t e = A.start[k]; e < A.start[k + 1]; ++e) s += A.value[std::size_t(e)] * p[std::size_t(A.column[std::size_t(e)])];
+            const double s = rowProduct(A, p, k);
             Ap[k] = s;
             acc[0] += p[k] * s;
         })[0];

@@ -385,10 +385,10 @@ inline CylinderForces schaeferTurek(const CylinderRun& run) {
     out.cells = solver.mesh().cellCount;
     out.closure = wallCellClosure(solver.mesh(), "wall");
     const double q = 0.5 * Ubar * Ubar * D * dz;
-    // Δp between the front and rear points, each by a linear least-squares fit of the fluid
-    // cells within three finest cells of it (the points lie on the wall).
+    // The pressure at a point on the wall by a linear least-squares fit of the fluid cells
+    // within three finest cells of it (dpFit; dp itself takes the wall faces' pressure below).
     const std::vector<double> p = solver.pressure();
-    auto wallPressure = [&](double x, double y) {
+    auto fittedPressure = [&](double x, double y) {
         const FvMesh& m = solver.mesh();
         double a[3][3] = {}, b[3] = {};
         for (std::int32_t c = 0; c < m.cellCount; ++c) {
@@ -492,8 +492,8 @@ inline CylinderForces schaeferTurek(const CylinderRun& run) {
     }
     out.cD = F.x / q;
     out.cL = F.y / q;
-    out.pFrontFit = wallPressure(centre.x - D / 2, centre.y);
-    out.pRearFit = wallPressure(centre.x + D / 2, centre.y);
+    out.pFrontFit = fittedPressure(centre.x - D / 2, centre.y);
+    out.pRearFit = fittedPressure(centre.x + D / 2, centre.y);
     out.dpFit = out.pFrontFit - out.pRearFit;
     // The wall faces' own pressure at the two points.
     auto surfacePressure = [&](double degrees) {

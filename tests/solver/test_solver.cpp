@@ -597,6 +597,21 @@ TEST_CASE("an interrupted iteration leaves the fields as they were and is not co
 
 namespace {
 
+/// The pattern of the 7-point stencil on an nx x ny x nz lattice (each neighbour pair both
+/// ways), rows numbered x fastest.
+std::vector<std::pair<std::int32_t, std::int32_t>> latticePattern(int nx, int ny, int nz) {
+    auto at = [&](int i, int j, int k) { return std::int32_t((k * ny + j) * nx + i); };
+    std::vector<std::pair<std::int32_t, std::int32_t>> pattern;
+    for (int k = 0; k < nz; ++k)
+        for (int j = 0; j < ny; ++j)
+            for (int i = 0; i < nx; ++i) {
+                if (i + 1 < nx) pattern.push_back({at(i, j, k), at(i + 1, j, k)}), pattern.push_back({at(i + 1, j, k), at(i, j, k)});
+                if (j + 1 < ny) pattern.push_back({at(i, j, k), at(i, j + 1, k)}), pattern.push_back({at(i, j + 1, k), at(i, j, k)});
+                if (k + 1 < nz) pattern.push_back({at(i, j, k), at(i, j, k + 1)}), pattern.push_back({at(i, j, k + 1), at(i, j, k)});
+            }
+    return pattern;
+}
+
 /// Textbook Jacobi-preconditioned BiCGStab on one system (van der Vorst 1992), with the
 /// library's fixed-order dot products: what each of solveBiCGStab3's systems must reproduce.
 SolveStats referenceBiCGStab(const SparseMatrix& A, const std::vector<double>& b, std::vector<double>& x, double relTol, int maxIter) {
@@ -649,16 +664,7 @@ TEST_CASE("the momentum components solved in lock step give what each solve alon
     // different sizes, one of them zero (that system must not move).
     const int nx = 23, ny = 17, nz = 9;
     const std::int32_t n = nx * ny * nz;
-    auto at = [&](int i, int j, int k) { return std::int32_t((k * ny + j) * nx + i); };
-    std::vector<std::pair<std::int32_t, std::int32_t>> pattern;
-    for (int k = 0; k < nz; ++k)
-        for (int j = 0; j < ny; ++j)
-            for (int i = 0; i < nx; ++i) {
-                if (i + 1 < nx) pattern.push_back({at(i, j, k), at(i + 1, j, k)}), pattern.push_back({at(i + 1, j, k), at(i, j, k)});
-                if (j + 1 < ny) pattern.push_back({at(i, j, k), at(i, j + 1, k)}), pattern.push_back({at(i, j + 1, k), at(i, j, k)});
-                if (k + 1 < nz) pattern.push_back({at(i, j, k), at(i, j, k + 1)}), pattern.push_back({at(i, j, k + 1), at(i, j, k)});
-            }
-    SparseMatrix A = SparseMatrix::fromPattern(n, pattern);
+    SparseMatrix A = SparseMatrix::fromPattern(n, latticePattern(nx, ny, nz));
     std::vector<double> diagonal[3], b[3];
     for (int c = 0; c < 3; ++c) {
         diagonal[c].assign(std::size_t(n), 0.0);
@@ -759,16 +765,7 @@ namespace {
 /// The 7-point Laplacian on an nx x ny x nz lattice: with `closed`, zero-flux sides (singular:
 /// the constants are its null space), else fixed values beyond every side.
 SparseMatrix latticeLaplacian(int nx, int ny, int nz, bool closed) {
-    auto at = [&](int i, int j, int k) { return std::int32_t((k * ny + j) * nx + i); };
-    std::vector<std::pair<std::int32_t, std::int32_t>> pattern;
-    for (int k = 0; k < nz; ++k)
-        for (int j = 0; j < ny; ++j)
-            for (int i = 0; i < nx; ++i) {
-                if (i + 1 < nx) pattern.push_back({at(i, j, k), at(i + 1, j, k)}), pattern.push_back({at(i + 1, j, k), at(i, j, k)});
-                if (j + 1 < ny) pattern.push_back({at(i, j, k), at(i, j + 1, k)}), pattern.push_back({at(i, j + 1, k), at(i, j, k)});
-                if (k + 1 < nz) pattern.push_back({at(i, j, k), at(i, j, k + 1)}), pattern.push_back({at(i, j, k + 1), at(i, j, k)});
-            }
-    SparseMatrix A = SparseMatrix::fromPattern(nx * ny * nz, pattern);
+    SparseMatrix A = SparseMatrix::fromPattern(nx * ny * nz, latticePattern(nx, ny, nz));
     for (std::int32_t r = 0; r < A.rows; ++r) {
         const std::int64_t neighbours = A.start[std::size_t(r) + 1] - A.start[std::size_t(r)];
         for (std::int64_t e = A.start[std::size_t(r)]; e < A.start[std::size_t(r) + 1]; ++e) A.value[std::size_t(e)] = -1.0;
