@@ -156,6 +156,118 @@ FlowSolver::FlowSolver(FvMesh mesh, FlowSettings settings) : mesh_(std::move(mes
     netOutflow_.assign(n, 0.0);
     gradP_.assign(n, Vec3{});
     wallGradP_.assign(n, Vec3{});
+    buildWallShearShift();
+}
+
+void FlowSolver::buildWallShearShift() {
+    const std::size_t nb = mesh_.boundary.size();
+    WallShearShift& s = wallShearShift_;
+    s.start.assign(nb + 1, 0);
+    s.face.clear();
+    s.weight.clear();
+    struct Near {
+        std::int32_t cell;
+        Vec3 centre;  // as the wall face's cell sees it (through cyclic translations)
+    };
+    std::vector<Near> ring;
+    std::vector<std::int32_t> mark(std::size_t(mesh_.cellCount), -1);
+    std::vector<Vec3> offset;
+    std::vector<std::int32_t> neighbour;
+    std::vector<double> w;
+    for (std::size_t b = 0; b < nb; ++b) {
+        s.start[b] = std::int32_t(s.face.size());
+        const FvMesh::BoundaryFace& bf = mesh_.boundary[b];
+        if (boundaryType_[b] != BoundaryType::Wall) continue;
+        const std::size_t P = std::size_t(bf.owner);
+        const Vec3 foot = mesh_.centre[P] - bf.distance * bf.wallNormal;
+        const Vec3 along = tangential(bf.wallPoint - foot, bf.wallNormal);
+        if (!(length(along) > 1e-9 * std::cbrt(mesh_.volume[P]))) continue;
+        // The wall faces of the cells within two faces of P: the cut cells of a wall that
+        // runs diagonally to the grid touch only at their corners.
+        ring.assign(1, {std::int32_t(P), mesh_.centre[P]});
+        mark[P] = std::int32_t(b);
+        for (std::size_t first = 0, hop = 0; hop < 2; ++hop) {
+            const std::size_t last = ring.size();
+            for (std::size_t k = first; k < last; ++k) {
+                const std::size_t c = std::size_t(ring[k].cell);
+                for (std::int64_t e = stencil_.start[c]; e < stencil_.start[c + 1]; ++e) {
+                    const std::int32_t other = stencil_.other[std::size_t(e)];
+                    if (mark[std::size_t(other)] == std::int32_t(b)) continue;
+                    mark[std::size_t(other)] = std::int32_t(b);
+                    const std::int32_t entry = stencil_.face[std::size_t(e)];
+                    const Vec3& delta = mesh_.internal[CellStencil::faceIndex(entry)].delta;
+                    ring.push_back({other, ring[k].centre + (entry >= 0 ? delta : -1.0 * delta)});
+                }
+            }
+            first = last;
+        }
+        offset.clear();
+        neighbour.clear();
+        for (const Near& near : ring)
+            for (std::int32_t j = stencil_.boundaryStart[std::size_t(near.cell)]; j < stencil_.boundaryStart[std::size_t(near.cell) + 1]; ++j) {
+                const std::size_t o = std::size_t(stencil_.boundary[std::size_t(j)]);
+                const FvMesh::BoundaryFace& of = mesh_.boundary[o];
+                if (o == b || boundaryType_[o] != BoundaryType::Wall || of.patch != bf.patch) continue;
+                const Vec3 r = tangential(near.centre - of.distance * of.wallNormal - foot, bf.wallNormal);
+                if (!(length(r) > 1e-6 * length(along))) continue;
+                offset.push_back(r);
+                neighbour.push_back(std::int32_t(o));
+            }
+        if (offset.empty()) continue;
+        // Weighted least squares (w = 1 / |r|^2) for the gradient along the wall; the normal
+        // direction (and in a slab the depth) has no offsets: a small ridge keeps it zero.
+        double M[3][3] = {};
+        w.clear();
+        for (const Vec3& r : offset) {
+            w.push_back(1.0 / dot(r, r));
+            const double v[3] = {r.x, r.y, r.z};
+            for (int i = 0; i < 3; ++i)
+                for (int j = 0; j < 3; ++j) M[i][j] += w.back() * v[i] * v[j];
+        }
+        const double ridge = 1e-6 * (M[0][0] + M[1][1] + M[2][2]);
+        for (int i = 0; i < 3; ++i) M[i][i] += ridge;
+        const double inv[3][3] = {{M[1][1] * M[2][2] - M[1][2] * M[2][1], M[0][2] * M[2][1] - M[0][1] * M[2][2], M[0][1] * M[1][2] - M[0][2] * M[1][1]},
+                                  {M[1][2] * M[2][0] - M[1][0] * M[2][2], M[0][0] * M[2][2] - M[0][2] * M[2][0], M[0][2] * M[1][0] - M[0][0] * M[1][2]},
+                                  {M[1][0] * M[2][1] - M[1][1] * M[2][0], M[0][1] * M[2][0] - M[0][0] * M[2][1], M[0][0] * M[1][1] - M[0][1] * M[1][0]}};
+        const double det = M[0][0] * inv[0][0] + M[0][1] * inv[1][0] + M[0][2] * inv[2][0];
+        if (!(std::fabs(det) > 0)) continue;
+        // weight_k = w_k along . M^-1 r_k
+        const Vec3 g{(inv[0][0] * along.x + inv[1][0] * along.y + inv[2][0] * along.z) / det,
+                     (inv[0][1] * along.x + inv[1][1] * along.y + inv[2][1] * along.z) / det,
+                     (inv[0][2] * along.x + inv[1][2] * along.y + inv[2][2] * along.z) / det};
+        for (std::size_t k = 0; k < offset.size(); ++k) {
+            s.face.push_back(neighbour[k]);
+            s.weight.push_back(w[k] * dot(g, offset[k]));
+        }
+    }
+    s.start[nb] = std::int32_t(s.face.size());
+}
+
+void FlowSolver::footTractions(std::vector<Vec3>& out) const {
+    const double nu = settings_.viscosity;
+    out.assign(mesh_.boundary.size(), Vec3{0, 0, 0});
+    for (std::size_t b = 0; b < mesh_.boundary.size(); ++b) {
+        if (boundaryType_[b] != BoundaryType::Wall) continue;
+        const FvMesh::BoundaryFace& bf = mesh_.boundary[b];
+        const std::size_t P = std::size_t(bf.owner);
+        const double d = std::max(bf.distance, 1e-30);
+        out[b] = nu / d * tangential(U_[P] - boundaryValue_[b], bf.wallNormal) - wallShearCurvature(bf, gradP_[P]) / std::max(bf.shearArea, 1e-300);
+    }
+}
+
+Vec3 FlowSolver::tractionShift(std::size_t b, const std::vector<Vec3>& footTraction) const {
+    // Each neighbour's traction is turned with its wall's normal onto b's (the rotation taking
+    // n_o to n_b): along a curved wall a uniform shear would otherwise change direction from
+    // face to face and show a gradient.
+    const Vec3& nb = mesh_.boundary[b].wallNormal;
+    Vec3 shift{0, 0, 0};
+    for (std::int32_t k = wallShearShift_.start[b]; k < wallShearShift_.start[b + 1]; ++k) {
+        const std::size_t o = std::size_t(wallShearShift_.face[std::size_t(k)]);
+        const Vec3& no = mesh_.boundary[o].wallNormal;
+        const Vec3 turned = footTraction[o] - (dot(nb, footTraction[o]) / std::max(1 + dot(no, nb), 1e-12)) * (no + nb);
+        shift += wallShearShift_.weight[std::size_t(k)] * (turned - footTraction[b]);
+    }
+    return tangential(shift, nb);
 }
 
 FlowSolver::~FlowSolver() = default;
@@ -324,6 +436,7 @@ bool FlowSolver::assembleMomentum() {
         for (int k = 0; k < 3; ++k) source_[k][c] = src[k];
     });
     // Boundary faces.
+    footTractions(footTraction_);
     for (std::size_t b = 0; b < mesh_.boundary.size(); ++b) {
         const auto& bf = mesh_.boundary[b];
         const std::size_t P = std::size_t(bf.owner);
@@ -339,8 +452,9 @@ bool FlowSolver::assembleMomentum() {
             A_.diagonal[P] += c;
             const Vec3 slip = U_[P] - boundaryValue_[b];
             const Vec3 keep = boundaryValue_[b] + dot(slip, bf.wallNormal) * bf.wallNormal;
-            const Vec3 curvature = wallShearCurvature(bf, gradP_[P]);
-            for (int k = 0; k < 3; ++k) source_[k][P] += c * component(keep, k) + component(curvature, k);
+            // Less the shear's change from the foot to the face's centroid (explicit).
+            const Vec3 wallward = wallShearCurvature(bf, gradP_[P]) - bf.shearArea * tractionShift(b, footTraction_);
+            for (int k = 0; k < 3; ++k) source_[k][P] += c * component(keep, k) + component(wallward, k);
             break;
         }
         case BoundaryType::VelocityInlet: {
@@ -591,7 +705,7 @@ SolverStatus FlowSolver::solve(const std::function<bool(int, const Residuals&)>&
 }
 
 std::vector<WallFaceForce> FlowSolver::wallFaceForces() const {
-    const double rho = settings_.density, nu = settings_.viscosity;
+    const double rho = settings_.density;
     // The pressure force on a wall is what the momentum equation has the wall exert on each
     // wall cell (wallPressureForce), shared among the cell's wall faces by area. Summing the
     // wall pressure extrapolated to the castellated faces instead gave forces the flow did not
@@ -604,6 +718,8 @@ std::vector<WallFaceForce> FlowSolver::wallFaceForces() const {
     std::vector<Vec3> cellWallForce(std::size_t(mesh_.cellCount), Vec3{0, 0, 0});
     for (std::size_t c = 0; c < wallArea.size(); ++c)
         if (wallArea[c] > 0) cellWallForce[c] = wallPressureForce(c);
+    std::vector<Vec3> traction;
+    footTractions(traction);
     std::vector<WallFaceForce> out;
     for (std::size_t b = 0; b < mesh_.boundary.size(); ++b) {
         if (boundaryType_[b] != BoundaryType::Wall) continue;
@@ -612,9 +728,9 @@ std::vector<WallFaceForce> FlowSolver::wallFaceForces() const {
         WallFaceForce w;
         w.face = std::int32_t(b);
         if (wallArea[P] > 0) w.pressure = rho * (length(bf.area) / wallArea[P]) * cellWallForce[P];
-        // Shear: the tangential slip over the wall distance, less the profile's curvature.
-        const Vec3 du = tangential(U_[P] - boundaryValue_[b], bf.wallNormal);
-        w.viscous = rho * (nu * bf.shearArea / std::max(bf.distance, 1e-30) * du - wallShearCurvature(bf, gradP_[P]));
+        // Shear: the tangential slip over the wall distance, less the profile's curvature, at
+        // the face's centroid.
+        w.viscous = rho * bf.shearArea * (traction[b] + tractionShift(b, traction));
         out.push_back(w);
     }
     return out;

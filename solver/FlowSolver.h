@@ -2,9 +2,9 @@
 // cell-centred collocated finite volumes, SIMPLEC pressure–velocity coupling with Rhie–Chow
 // face fluxes, bounded second-order convection (linear upwind clipped to the neighbour range,
 // as a deferred correction), second-order diffusion with over-relaxed non-orthogonal
-// correction, pressure by AMG-preconditioned conjugate gradients. Immersed walls use the true
-// wall distance from the level set on their castellated faces (a ghost-cell-like linear
-// reconstruction), which gives the wall shear its second-order position.
+// correction, pressure by AMG-preconditioned conjugate gradients. Immersed walls are cut cells
+// (ImmersedWall.h): the shear comes from the cell's profile at the true wall distance and is
+// moved along the wall to its face's centroid, where the midpoint rule integrates it.
 #pragma once
 
 #include "solver/FvMesh.h"
@@ -151,6 +151,23 @@ private:
     Vec3 faceVelocity(std::size_t fi) const;
     std::vector<double> fluidVolume_;  ///< per cell: the fluid part of its volume (FvMesh::fluidVolume), at least a tenth
     std::vector<Vec3> wallGradP_;  ///< gradP_ of the last completed iteration: its tangential part sets the wall values
+    /// Per wall face whose centroid lies along the wall from the foot of the normal through
+    /// its cell centre (immersed walls): weights that move the shear from the foot, where the
+    /// cell's profile gives it, to the centroid, where it acts on the face (midpoint rule), by
+    /// a least-squares gradient along the wall of the shear at the nearby wall faces' feet:
+    /// shift of b = sum over k in [start[b], start[b+1]) of weight[k] (tau[face[k]] - tau[b]).
+    struct WallShearShift {
+        std::vector<std::int32_t> start, face;
+        std::vector<double> weight;
+    };
+    WallShearShift wallShearShift_;
+    void buildWallShearShift();
+    /// The wall shear at each wall face's foot (kinematic traction: per unit of shear area),
+    /// from the current velocity and pressure gradient; zero on other faces.
+    void footTractions(std::vector<Vec3>& out) const;
+    /// The tangential traction moved from the foot of wall face b to its centroid, less the foot's.
+    Vec3 tractionShift(std::size_t b, const std::vector<Vec3>& footTraction) const;
+    std::vector<Vec3> footTraction_;  ///< work array of the assembly
     SparseMatrix P_;               ///< pressure correction pattern
     /// Rows of A_ and P_: one entry per internal face of the cell, in the stencil's order (so
     /// the gather loops write their entries in order), and the gradients' weights.

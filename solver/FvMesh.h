@@ -31,7 +31,7 @@ struct FvMesh {
         double distance; ///< centre-to-wall distance along wallNormal (the face's own distance by default)
         Vec3 wallNormal; ///< unit normal of the wall, into the fluid (-S/|S| by default; the surface's for immersed walls)
         double shearArea; ///< area over which wall shear acts: |S| by default; an immersed wall's |S| / (1 - kappa d / 2) (curvature)
-        Vec3 wallPoint;   ///< where wall pressure is taken: the face centre by default, an immersed wall's foot of the normal from the cell centre
+        Vec3 wallPoint;   ///< where the wall's force acts: the face centre by default, an immersed wall's centroid of its piece of the surface
         std::int64_t meshFace;  ///< index in the VolumeMesh
     };
     struct Patch {

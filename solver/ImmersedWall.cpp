@@ -559,6 +559,24 @@ void mergeRemovedBoxes(FvMesh& mesh, int immersedPatch, const std::vector<WallFa
     }
     for (std::size_t b = 0; b < mesh.boundary.size(); ++b)
         if (!removed[b] && surfaceOf[std::size_t(mesh.boundary[b].owner)] >= 0) closure[std::size_t(mesh.boundary[b].owner)] += mesh.boundary[b].area;
+    // The wall piece's centroid from the closed cell's first moments: the faces of a cell of
+    // fluid volume V satisfy the sum of (c_f - x_P) (S_f . m) = V m for any m, plane faces at
+    // their centroids c_f exactly, so the wall's own term with m = S_w gives its centroid.
+    // The shear acts there, not at the foot of the normal from the cell centre: for a corner
+    // cut or a merged cell the two are up to a cell apart along the wall.
+    std::vector<Vec3> wallMoment(surfaceOf.size(), Vec3{0, 0, 0});
+    auto addMoment = [&](std::size_t c, const Vec3& centre, const Vec3& outward) {
+        wallMoment[c] += dot(outward, closure[c]) * (centre - mesh.centre[c]);
+    };
+    for (const auto& f : mesh.internal) {
+        const std::size_t o = std::size_t(f.owner), n = std::size_t(f.neighbour);
+        if (surfaceOf[o] >= 0) addMoment(o, f.centre, f.area);
+        // The neighbour sees the face through the cyclic translation (zero where none).
+        if (surfaceOf[n] >= 0) addMoment(n, f.centre + (mesh.centre[n] - mesh.centre[o] - f.delta), -1.0 * f.area);
+    }
+    for (std::size_t b = 0; b < mesh.boundary.size(); ++b)
+        if (!removed[b] && surfaceOf[std::size_t(mesh.boundary[b].owner)] >= 0)
+            addMoment(std::size_t(mesh.boundary[b].owner), mesh.boundary[b].centre, mesh.boundary[b].area);
     std::vector<FvMesh::BoundaryFace> boundary;
     boundary.reserve(mesh.boundary.size());
     for (std::size_t b = 0; b < mesh.boundary.size(); ++b)
@@ -573,7 +591,22 @@ void mergeRemovedBoxes(FvMesh& mesh, int immersedPatch, const std::vector<WallFa
         bf.area = -1.0 * closure[c];
         bf.wallNormal = n;
         bf.distance = std::clamp(w.cellDistance, 0.02 * half, 2.0 * half);
-        bf.centre = bf.wallPoint = mesh.centre[c] - bf.distance * n;
+        // With m = S_w = -closure: (x_w - x_P) |S_w|^2 = V S_w + wallMoment. The offset along
+        // the wall from the foot of the normal is kept (the height is the distance's); a
+        // centroid more than a cell off (an inconsistent volume) falls back to the foot.
+        const double areaSquared = dot(closure[c], closure[c]);
+        const Vec3 foot = mesh.centre[c] - bf.distance * n;
+        Vec3 along{0, 0, 0};
+        if (areaSquared > 0) {
+            const Vec3 centroid = mesh.centre[c] + (wallMoment[c] - mesh.fluidVolume[c] * closure[c]) / areaSquared;
+            along = centroid - foot;
+            along = along - dot(along, n) * n;
+            if (!(length(along) <= std::max({extents[c].x, extents[c].y, extents[c].z}))) along = Vec3{0, 0, 0};
+        }
+        // Onto the curved surface (its distance's Hessian at the foot): off the tangent plane
+        // the wall value would sit in the fluid (a cylinder) or in the solid (a pipe).
+        const double drop = 0.5 * dot(along, times(w.surface.hessian, along));
+        bf.centre = bf.wallPoint = foot + along - drop * n;
         // The profile through the cell is curved by the wall's own curvature too: at a no-slip
         // wall nu u'' = dp/ds - nu kappa u' (kappa = div n, 1/R outside a cylinder), so the
         // slope from the centre's velocity is u_P / (d (1 - kappa d / 2)) less the pressure

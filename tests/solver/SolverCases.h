@@ -252,27 +252,45 @@ struct CouetteResult {
 /// A R^2 / nu = 1) with the torque 4 pi mu A R^2 per unit length and no pressure torque. A
 /// unit box slab, uniform at `level` (16 * 2^level cells a side), whose sides carry the exact
 /// velocity.
-inline CouetteResult fixedCylinderCouette(int level, double shift) {
+/// A unit square slab (one cell deep, symmetry front and back) on a uniform grid of 16 << level
+/// cells a side around a cylinder of radius 0.1 near its middle (moved by `shift` cells along
+/// x), its wall cut into cells ("wall").
+struct CylinderSlabMesh {
+    solver::FvMesh mesh;
+    Vec3 centre;
+    double radius = 0.1, depth = 0.0625, h = 0;
+};
+
+inline CylinderSlabMesh cylinderSlabMesh(int level, double shift) {
     using namespace solver;
-    const double R = 0.1, A = 1.0, nu = 0.01, dz = 0.0625;
-    const double h = 1.0 / 16 / (1 << level);
-    const Vec3 centre{0.5 + shift * h, 0.5, dz / 2};
-    auto exact = [=](const Vec3& x) {
-        const double rx = x.x - centre.x, ry = x.y - centre.y, r = std::max(std::hypot(rx, ry), 1e-30);
-        const double speed = A * (r - R * R / r);
-        return Vec3{-speed * ry / r, speed * rx / r, 0};
-    };
-    const LevelSet geometry = LevelSet::fromTool(slabCylinder(centre, R, dz), h / 2);
+    CylinderSlabMesh out;
+    out.h = 1.0 / 16 / (1 << level);
+    out.centre = {0.5 + shift * out.h, 0.5, out.depth / 2};
+    const LevelSet geometry = LevelSet::fromTool(slabCylinder(out.centre, out.radius, out.depth), out.h / 2);
     MesherSettings ms;
-    ms.domain = Aabb{{0, 0, 0}, {1, 1, dz}};
+    ms.domain = Aabb{{0, 0, 0}, {1, 1, out.depth}};
     ms.cells = {16, 16, 1};
     ms.levels = level;
     ms.planarAxis = 2;
     ms.refine.push_back({ms.domain, level});  // uniform: only the cut cells differ from a plain grid
     ms.patchNames = {"left", "right", "bottom", "top", "front", "back"};
     ms.patchTypes = {"patch", "patch", "patch", "patch", "symmetry", "symmetry"};
-    FvMesh mesh = buildFvMesh(fluidRegion(buildOctreeMesh(geometry, ms)));
-    if (applyImmersedWallDistances(mesh, "wall", geometry) == 0) throw std::runtime_error("fixedCylinderCouette: no immersed wall faces");
+    out.mesh = buildFvMesh(fluidRegion(buildOctreeMesh(geometry, ms)));
+    if (applyImmersedWallDistances(out.mesh, "wall", geometry) == 0) throw std::runtime_error("cylinderSlabMesh: no immersed wall faces");
+    return out;
+}
+
+inline CouetteResult fixedCylinderCouette(int level, double shift) {
+    using namespace solver;
+    CylinderSlabMesh slab = cylinderSlabMesh(level, shift);
+    const double R = slab.radius, A = 1.0, nu = 0.01, dz = slab.depth;
+    const Vec3 centre = slab.centre;
+    auto exact = [=](const Vec3& x) {
+        const double rx = x.x - centre.x, ry = x.y - centre.y, r = std::max(std::hypot(rx, ry), 1e-30);
+        const double speed = A * (r - R * R / r);
+        return Vec3{-speed * ry / r, speed * rx / r, 0};
+    };
+    FvMesh mesh = std::move(slab.mesh);
     CouetteResult out;
     out.closure = wallCellClosure(mesh, "wall");
     FlowSettings fs;

@@ -303,6 +303,100 @@ TEST_CASE("immersed wall geometry: a round pipe's fluid volume and cross-section
     CHECK(std::fabs(sectionError[2]) < 2e-4);
 }
 
+TEST_CASE("immersed wall geometry: each wall face sits at the centroid of its piece of the surface", "[solver][immersed]") {
+    // The wall cells' pieces of a cylinder tile its circle. A wall face of area |S| (a chord
+    // times the slab's depth) at angle theta covers theta +- |S| / (2 R depth), so the pieces
+    // must meet end to end. Measured (largest gap or overlap between neighbours): 0.0122 h and
+    // 0.0029 h at levels 1 and 2 (second order); the foot of the normal from each cell centre,
+    // where the shear was taken before, gave 0.41 h and 0.45 h. The chords fall short of the
+    // arcs by theta^2 / 24: 0.45 % and 0.12 %.
+    std::vector<double> gaps;
+    for (int level : {1, 2}) {
+        const test::CylinderSlabMesh slab = test::cylinderSlabMesh(level, 0.3);
+        const FvMesh& m = slab.mesh;
+        const int wall = m.findPatch("wall");
+        struct Piece {
+            double angle, halfArc;
+        };
+        std::vector<Piece> pieces;
+        double offTangentPlane = 0;
+        for (const auto& bf : m.boundary) {
+            if (bf.patch != wall) continue;
+            const Vec3 r = bf.wallPoint - slab.centre;
+            pieces.push_back({std::atan2(r.y, r.x), 0.5 * length(bf.area) / (slab.depth * slab.radius)});
+            // On the tangent plane at the foot of the normal: off the circle by at most chord^2 / 8R.
+            offTangentPlane = std::max(offTangentPlane, std::fabs(std::hypot(r.x, r.y) - slab.radius) / slab.h);
+        }
+        REQUIRE(pieces.size() > 8);
+        std::sort(pieces.begin(), pieces.end(), [](const Piece& a, const Piece& b) { return a.angle < b.angle; });
+        double worstGap = 0, covered = 0;
+        for (std::size_t k = 0; k < pieces.size(); ++k) {
+            const Piece& a = pieces[k];
+            const Piece& b = pieces[(k + 1) % pieces.size()];
+            const double next = b.angle + (k + 1 == pieces.size() ? 2 * test::kPi : 0);
+            worstGap = std::max(worstGap, std::fabs((next - b.halfArc) - (a.angle + a.halfArc)) * slab.radius / slab.h);
+            covered += 2 * a.halfArc;
+        }
+        INFO("level " << level << ": " << pieces.size() << " wall faces, largest gap " << worstGap << " h, off the circle " << offTangentPlane
+                      << " h, chords cover " << covered / (2 * test::kPi) << " of the circle");
+        CHECK(worstGap < 0.02);
+        CHECK(offTangentPlane < 0.1);
+        CHECK_THAT(covered / (2 * test::kPi), test::NearRel(1.0, 0.01));
+        gaps.push_back(worstGap);
+    }
+    CHECK(gaps[1] < gaps[0] / 3);
+}
+
+TEST_CASE("wall shear acts at each wall face's centroid: exact for shear varying linearly along an inclined wall", "[solver][immersed]") {
+    // A plane wall at 25 degrees to the grid (a rotated level-set box below it) under the
+    // velocity u = a(s) eta t: eta the height above the wall, s the position along its tangent
+    // t in the slab's plane, a(s) = 1 + 2 s. The profile is linear in eta, so each cell's
+    // shear is exact at the foot of its normal, nu a(s_foot), but a face's shear must be the
+    // value at its centroid, where the midpoint rule integrates it exactly. Measured: the
+    // total exact to the printed 6 digits, each face within 9e-5 of nu a at its centroid;
+    // with each face's shear taken at its foot (as before) the total was 1.3 % high.
+    const double angle = 25 * test::kPi / 180, nu = 0.01;
+    const Vec3 n{-std::sin(angle), std::cos(angle), 0}, t{std::cos(angle), std::sin(angle), 0}, origin{0.5, 0.47, 0};
+    Tool box;
+    box.shape = ToolShape::Box;
+    box.center = origin - 1.0 * n;
+    box.radius = 2;
+    box.length = 2;
+    box.angles = {0, 0, 25};
+    const int cells = 32;
+    const double h = 1.0 / cells;
+    const LevelSet geometry = LevelSet::fromTool(box, h / 2);
+    FvMesh mesh = buildFvMesh(fluidRegion(buildOctreeMesh(geometry, test::slab(0, 1, 0, 1, cells, cells, {"left", "right", "bottom", "top"}))));
+    REQUIRE(applyImmersedWallDistances(mesh, "wall", geometry) > 0);
+    const double depth = h;
+    auto a = [&](const Vec3& x) { return 1 + 2 * dot(x - origin, t); };
+    std::vector<Vec3> velocity(std::size_t(mesh.cellCount));
+    for (std::size_t c = 0; c < velocity.size(); ++c) velocity[c] = a(mesh.centre[c]) * dot(mesh.centre[c] - origin, n) * t;
+    FlowSettings fs;
+    fs.viscosity = nu;
+    FlowSolver solver(std::move(mesh), fs);
+    solver.setFields(velocity, std::vector<double>(velocity.size(), 0.0));
+    const FvMesh& m = solver.mesh();
+    const int wall = m.findPatch("wall");
+    double worst = 0, total = 0;
+    int faces = 0;
+    for (const WallFaceForce& w : solver.wallFaceForces()) {
+        const auto& bf = m.boundary[std::size_t(w.face)];
+        if (bf.patch != wall) continue;
+        ++faces;
+        const double expected = nu * a(bf.wallPoint);  // the fluid's shear on the wall acts along +t
+        worst = std::max(worst, length(w.viscous / bf.shearArea - expected * t) / expected);
+        total += dot(w.viscous, t);
+    }
+    // The wall inside the unit square: eta = 0 from x = 0 to x = 1 (it leaves through the sides).
+    const double s0 = dot(Vec3{0, origin.y - origin.x * std::tan(angle), 0} - origin, t), s1 = dot(Vec3{1, origin.y + (1 - origin.x) * std::tan(angle), 0} - origin, t);
+    const double exactTotal = nu * depth * ((s1 + s1 * s1) - (s0 + s0 * s0));
+    INFO(faces << " wall faces: largest error " << worst << " of the shear, total " << total << " against " << exactTotal);
+    REQUIRE(faces > 20);
+    CHECK(worst < 1e-3);
+    CHECK_THAT(total, test::NearRel(exactTotal, 1e-5));
+}
+
 TEST_CASE("Hagen–Poiseuille flow in an immersed round pipe: second order on three grids", "[solver][poiseuille][immersed]") {
     // 3.3, 6.7 and 13 cells per radius: a curved wall cutting the cells every way.
     const PipeResult coarse = immersedPipe(8), medium = immersedPipe(16), fine = immersedPipe(32);
@@ -314,12 +408,15 @@ TEST_CASE("Hagen–Poiseuille flow in an immersed round pipe: second order on th
     const double fineOrder = std::log2(medium.velocityError / fine.velocityError);
     const double shearOrder = 0.5 * std::log2(coarse.shearError / fine.shearError);
     INFO("observed orders: velocity " << order << " over the three grids, " << fineOrder << " over the two finer; wall shear " << shearOrder);
-    // With the removed cut cells merged into the wall cells (their faces close around the
-    // fluid), the faces' centres at their fluid's centroid and the mass flux taken there:
-    // velocity errors 4.1e-3, 5.1e-4, 9.1e-5 (order 2.7, 2.5 over the two finer), dp/dz
-    // 0.87 %, 0.022 %, 0.012 %, wall shear over the middle third -0.81 %, +0.034 %, +0.013 %
-    // (order 3.0), over the whole length 0.28 %, 0.30 %, 0.10 % (the outlet's cells take the
-    // cell value, not the face centroid's, for the momentum leaving). Before, with the
+    // With the wall faces at their pieces' centroids and the shear moved there: velocity
+    // errors 3.3e-3, 5.5e-4, 1.1e-4 (order 2.5, 2.3 over the two finer), dp/dz 0.73 %,
+    // 0.059 %, 0.017 %, wall shear over the middle third 0.68 %, 0.070 %, 0.018 % (order
+    // 2.6), over the whole length 0.12 %, 0.35 %, 0.11 %. With the shear at the foot of each
+    // cell's normal: velocity 4.1e-3, 5.1e-4, 9.1e-5, dp/dz 0.87 %, 0.022 %, 0.012 %, shear
+    // -0.81 %, +0.034 %, +0.013 % (whole length 0.28 %, 0.30 %, 0.10 %: the outlet's cells take
+    // the cell value, not the face centroid's, for the momentum leaving). That is, with the
+    // removed cut cells merged into the wall cells (their faces close around the fluid), the
+    // faces' centres at their fluid's centroid and the mass flux taken there. Before, with the
     // removed boxes shared between the wall faces that reach them and the apertures' strips:
     // velocity 8.8e-3, 4.4e-3, 1.2e-3, dp/dz 2.0 %, 0.009 %, 0.015 %, middle-third shear
     // -1.9 %, +0.007 %, +0.017 % (whole length 1.6 %, 0.08 %, 0.03 %).
@@ -356,13 +453,13 @@ TEST_CASE("Schäfer–Turek 2D-1 (Re = 20): drag, lift and pressure drop on the 
     INFO("cD " << f.cD << " (ref " << cD << "), cL " << f.cL << " (ref " << cL << "), dp " << f.dp << " (ref " << dp << ")");
     CHECK_THAT(f.cD, test::NearRel(cD, 0.02));
     CHECK_THAT(f.dp, test::NearRel(dp, 0.02));
-    // The issue asks for 2 % here; the iteration-converged lift is 2.8 % low (0.010326), and
-    // over four sub-cell positions of the cylinder it spreads from -2.8 % to +1.5 % (before
-    // the cut cells closed: -2.6 % to +6.0 %). It converges on refinement that keeps this
-    // grid's 0.375 D layer of finest cells (level 6 with 48 cells: -1.1 %; bench_solver
-    // cylinder 6), so this grid's error is its resolution's. Checked at what it does, 3 %
-    // (issue 5 stays open for the 2 %).
-    CHECK_THAT(f.cL, test::NearRel(cL, 0.03));
+    // The lift is 1.3 % low (0.010480). With each wall face's shear taken at the foot of its
+    // cell's normal rather than at the face's centroid it was 2.8 % low (0.010326): on a
+    // curved wall the two are up to a cell apart, and the lift is the small difference of
+    // shear distributions. Moved across the stream by 1/4, 1/2, 3/4 of a cell, the lift sits
+    // +2.2, -1.0, +2.0 % of its value off the line through the whole-cell moves (at the foot:
+    // up to 4.9 %).
+    CHECK_THAT(f.cL, test::NearRel(cL, 0.02));
     INFO("recirculation length " << f.recirculation << " (bounds' middle " << recirculation << ")");
     REQUIRE(recirculation > 0);
     CHECK_THAT(f.recirculation, test::NearRel(recirculation, 0.02));
@@ -372,8 +469,7 @@ TEST_CASE("Schäfer–Turek 2D-1 (Re = 20): drag, lift and pressure drop on the 
     INFO("cD from the channel's momentum balance " << f.cDBalance);
     CHECK_THAT(f.cD, test::NearRel(f.cDBalance, 0.003));
     // And with the flow through a box around the cylinder, which does not look at the cut
-    // cells (level 5: cD 5.5789 and cL 0.00998 against the walls' 5.5763 and 0.01033): the
-    // lift's error is the flow's, not the wall force's.
+    // cells (level 5: cD 5.5785 and cL 0.01014 against the walls' 5.5759 and 0.01048).
     INFO("through a box around the cylinder: cD " << f.cDBox << ", cL " << f.cLBox);
     CHECK_THAT(f.cD, test::NearRel(f.cDBox, 0.002));
     CHECK_THAT(f.cL, test::NearRel(f.cLBox, 0.06));
@@ -406,12 +502,15 @@ TEST_CASE("a fixed cylinder in exact Couette flow: torque and velocity along an 
     // u_theta = A (r - R^2 / r) around a cylinder at rest is exact at any Reynolds number, with
     // torque 4 pi mu A R^2 and no pressure torque; the flow runs along the immersed wall in
     // the mesh's plane, which the pipe's axial flow never tests. Levels 2 and 3 (6.4 and 12.8
-    // cells per radius) measured: torque -0.090 % and -0.073 %, the pressure's share of it
-    // +0.175 % and +0.057 %, velocity RMS error 0.062 % and 0.014 % (order 2.1), and the wall
+    // cells per radius) measured: torque -0.161 % and -0.106 %, the pressure's share of it
+    // +0.010 % and -0.057 %, velocity RMS error 0.061 % and 0.014 % (order 2.1), and the wall
     // cells' faces close around their fluid to 2.2 and 1.2 degrees rms (the closure against
     // the level set's normal: first order). Before the removed cut cells were merged into the
     // wall cells (shared boxes, castellated wall faces): torque +0.64 % and +0.61 %, pressure
-    // share +7.0 % and +8.1 %, velocity 0.125 % and 0.086 %, closure 20 and 22 degrees.
+    // share +7.0 % and +8.1 %, velocity 0.125 % and 0.086 %, closure 20 and 22 degrees. With
+    // the shear at the foot of each cell's normal (on the circle): torque -0.090 % and
+    // -0.073 %; with the centroids left on the tangent plane there, the arm was long by
+    // about delta^2 / 2R and the torque read -0.078 % and -0.083 %.
     std::vector<test::CouetteResult> runs;
     for (int level : {2, 3}) {
         runs.push_back(test::fixedCylinderCouette(level, 0.0));
@@ -432,8 +531,9 @@ TEST_CASE("a fixed cylinder in exact Couette flow: torque and velocity along an 
 
 TEST_CASE("cylinder drag on three successive refinements", "[solver][cylinder][order]") {
     // Levels 3, 4, 5 with the finest layer 0.375 D thick on each (6, 12, 24 cells: the grids
-    // refine each other near the cylinder). The drag converges from below: -0.20 %, -0.12 %,
-    // -0.06 % at the residual tolerance of 1e-6 (orders 0.7 and 1.0). With 24 cells at every
+    // refine each other near the cylinder). The drag converges from below: -0.30 %, -0.14 %,
+    // -0.066 % at the residual tolerance of 1e-6 (orders 1.1 and 1.1; with the shear at the
+    // foot of each cell's normal: -0.20 %, -0.12 %, -0.06 %). With 24 cells at every
     // level (the layer halving per level) it was -0.148 %, -0.091 %, -0.059 %; with the
     // removed boxes shared and the faces not closed -0.65 %, -0.14 %, -0.08 %; a drag summed
     // from the castellated faces' extrapolated pressure stayed 0.6 % high on every grid.
