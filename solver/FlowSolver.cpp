@@ -214,30 +214,43 @@ void FlowSolver::buildWallShearShift() {
                 neighbour.push_back(std::int32_t(o));
             }
         if (offset.empty()) continue;
-        // Weighted least squares (w = 1 / |r|^2) for the gradient along the wall; the normal
-        // direction (and in a slab the depth) has no offsets: a small ridge keeps it zero.
-        double M[3][3] = {};
+        // Weighted least squares (w = 1 / |r|^2) for the gradient along the wall, in a basis
+        // of its tangent plane. In a slab the depth has no offsets, and neighbours nearly in a
+        // line leave the direction across them poorly fixed: the pseudo-inverse drops
+        // directions whose eigenvalue is under 1 % of the largest (no gradient along them).
+        const Vec3 seed = std::fabs(bf.wallNormal.x) < 0.9 ? Vec3{1, 0, 0} : Vec3{0, 1, 0};
+        const Vec3 e1 = normalized(tangential(seed, bf.wallNormal)), e2 = cross(bf.wallNormal, e1);
+        double a = 0, c = 0, m = 0;  // [[a, m], [m, c]]
         w.clear();
         for (const Vec3& r : offset) {
             w.push_back(1.0 / dot(r, r));
-            const double v[3] = {r.x, r.y, r.z};
-            for (int i = 0; i < 3; ++i)
-                for (int j = 0; j < 3; ++j) M[i][j] += w.back() * v[i] * v[j];
+            const double x = dot(r, e1), y = dot(r, e2);
+            a += w.back() * x * x, c += w.back() * y * y, m += w.back() * x * y;
         }
-        const double ridge = 1e-6 * (M[0][0] + M[1][1] + M[2][2]);
-        for (int i = 0; i < 3; ++i) M[i][i] += ridge;
-        const double inv[3][3] = {{M[1][1] * M[2][2] - M[1][2] * M[2][1], M[0][2] * M[2][1] - M[0][1] * M[2][2], M[0][1] * M[1][2] - M[0][2] * M[1][1]},
-                                  {M[1][2] * M[2][0] - M[1][0] * M[2][2], M[0][0] * M[2][2] - M[0][2] * M[2][0], M[0][2] * M[1][0] - M[0][0] * M[1][2]},
-                                  {M[1][0] * M[2][1] - M[1][1] * M[2][0], M[0][1] * M[2][0] - M[0][0] * M[2][1], M[0][0] * M[1][1] - M[0][1] * M[1][0]}};
-        const double det = M[0][0] * inv[0][0] + M[0][1] * inv[1][0] + M[0][2] * inv[2][0];
-        if (!(std::fabs(det) > 0)) continue;
-        // weight_k = w_k along . M^-1 r_k
-        const Vec3 g{(inv[0][0] * along.x + inv[1][0] * along.y + inv[2][0] * along.z) / det,
-                     (inv[0][1] * along.x + inv[1][1] * along.y + inv[2][1] * along.z) / det,
-                     (inv[0][2] * along.x + inv[1][2] * along.y + inv[2][2] * along.z) / det};
+        const double mean = 0.5 * (a + c), spread = std::hypot(0.5 * (a - c), m);
+        const double lambda[2] = {mean + spread, mean - spread};
+        if (!(lambda[0] > 0)) continue;
+        double v[2][2];  // unit eigenvectors
+        if (std::fabs(m) > 1e-14 * lambda[0]) {
+            const double x = m, y = lambda[0] - a, len = std::hypot(x, y);
+            v[0][0] = x / len, v[0][1] = y / len;
+        } else if (a >= c) {
+            v[0][0] = 1, v[0][1] = 0;
+        } else {
+            v[0][0] = 0, v[0][1] = 1;
+        }
+        v[1][0] = -v[0][1], v[1][1] = v[0][0];
+        // g = M^+ along: weight_k = w_k g . r_k
+        const double ax = dot(along, e1), ay = dot(along, e2);
+        double gx = 0, gy = 0;
+        for (int i = 0; i < 2; ++i) {
+            if (!(lambda[i] > 1e-2 * lambda[0])) continue;
+            const double p = (v[i][0] * ax + v[i][1] * ay) / lambda[i];
+            gx += p * v[i][0], gy += p * v[i][1];
+        }
         for (std::size_t k = 0; k < offset.size(); ++k) {
             s.face.push_back(neighbour[k]);
-            s.weight.push_back(w[k] * dot(g, offset[k]));
+            s.weight.push_back(w[k] * (gx * dot(offset[k], e1) + gy * dot(offset[k], e2)));
         }
     }
     s.start[nb] = std::int32_t(s.face.size());
@@ -261,13 +274,20 @@ Vec3 FlowSolver::tractionShift(std::size_t b, const std::vector<Vec3>& footTract
     // face to face and show a gradient.
     const Vec3& nb = mesh_.boundary[b].wallNormal;
     Vec3 shift{0, 0, 0};
+    double largest = 0;
     for (std::int32_t k = wallShearShift_.start[b]; k < wallShearShift_.start[b + 1]; ++k) {
         const std::size_t o = std::size_t(wallShearShift_.face[std::size_t(k)]);
         const Vec3& no = mesh_.boundary[o].wallNormal;
         const Vec3 turned = footTraction[o] - (dot(nb, footTraction[o]) / std::max(1 + dot(no, nb), 1e-12)) * (no + nb);
-        shift += wallShearShift_.weight[std::size_t(k)] * (turned - footTraction[b]);
+        const Vec3 change = turned - footTraction[b];
+        shift += wallShearShift_.weight[std::size_t(k)] * change;
+        largest = std::max(largest, length(change));
     }
-    return tangential(shift, nb);
+    // The centroid lies within the neighbours' reach: no more change than they show (bounded,
+    // so the explicit term cannot feed on itself).
+    shift = tangential(shift, nb);
+    const double size = length(shift);
+    return size > largest ? (largest / size) * shift : shift;
 }
 
 FlowSolver::~FlowSolver() = default;

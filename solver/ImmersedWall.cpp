@@ -285,8 +285,8 @@ double rectangleFluidFraction(const Vec3& centre, const Vec3& db, const Vec3& dc
 ///   plane (with its fluid area), and a box's side on the domain's boundary adds its fluid area
 ///   to the claimant's face of that patch on the same side;
 /// - the claimant's fluid volume takes the box's fluid;
-/// - each wall cell's immersed faces become one wall face at the surface (the foot of the
-///   normal from the cell centre) whose area vector closes the cell: minus the sum of all its
+/// - each wall cell's immersed faces become one wall face at the surface (at the centroid of
+///   the cell's piece of it) whose area vector closes the cell: minus the sum of all its
 ///   other faces. So a uniform flow along the wall carries no net flux through a wall cell,
 ///   which the castellated faces with shared boxes did not give (their closure was 16-19 degrees
 ///   off the surface normal).

@@ -23,8 +23,9 @@ namespace flowsculpt::solver {
 /// cells' fluid merged into the wall cell whose face into it is the most open (new faces where
 /// a merged cell meets another cell), mesh.fluidVolume for the wall cells, and per wall cell
 /// one wall face: its area vector minus the sum of the cell's other faces, its normal the
-/// surface's at the cell centre, its distance the cell centre's from the surface, and a shear
-/// area of that face's size divided by 1 - kappa d / 2 for the wall's curvature kappa.
+/// surface's at the cell centre, its distance the cell centre's from the surface, its centre
+/// and wall point the centroid of the cell's piece of the surface, and a shear area of that
+/// face's size divided by 1 - kappa d / 2 for the wall's curvature kappa.
 /// The mesh's face lists and least-squares matrices are rebuilt.
 /// @param periodicShifts translations to the geometry's periodic images (the wall is the
 ///        nearest of the geometry and its images, as the mesher has it)

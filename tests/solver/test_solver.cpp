@@ -353,7 +353,7 @@ TEST_CASE("wall shear acts at each wall face's centroid: exact for shear varying
     // t in the slab's plane, a(s) = 1 + 2 s. The profile is linear in eta, so each cell's
     // shear is exact at the foot of its normal, nu a(s_foot), but a face's shear must be the
     // value at its centroid, where the midpoint rule integrates it exactly. Measured: the
-    // total exact to the printed 6 digits, each face within 9e-5 of nu a at its centroid;
+    // total exact to the printed 6 digits, each face within 4e-7 of nu a at its centroid;
     // with each face's shear taken at its foot (as before) the total was 1.3 % high.
     const double angle = 25 * test::kPi / 180, nu = 0.01;
     const Vec3 n{-std::sin(angle), std::cos(angle), 0}, t{std::cos(angle), std::sin(angle), 0}, origin{0.5, 0.47, 0};
@@ -393,7 +393,7 @@ TEST_CASE("wall shear acts at each wall face's centroid: exact for shear varying
     const double exactTotal = nu * depth * ((s1 + s1 * s1) - (s0 + s0 * s0));
     INFO(faces << " wall faces: largest error " << worst << " of the shear, total " << total << " against " << exactTotal);
     REQUIRE(faces > 20);
-    CHECK(worst < 1e-3);
+    CHECK(worst < 1e-5);
     CHECK_THAT(total, test::NearRel(exactTotal, 1e-5));
 }
 
