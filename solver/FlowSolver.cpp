@@ -4,6 +4,7 @@
 #include "solver/LinearAlgebra.h"
 
 #include <tbb/blocked_range.h>
+#include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_reduce.h>
 
@@ -156,101 +157,125 @@ FlowSolver::FlowSolver(FvMesh mesh, FlowSettings settings) : mesh_(std::move(mes
     netOutflow_.assign(n, 0.0);
     gradP_.assign(n, Vec3{});
     wallGradP_.assign(n, Vec3{});
-    buildWallShearShift();
+    buildWallGradient();
+    wallPressureRise_.assign(nb, 0.0);
 }
 
-void FlowSolver::buildWallShearShift() {
+void FlowSolver::buildWallGradient() {
     const std::size_t nb = mesh_.boundary.size();
-    WallShearShift& s = wallShearShift_;
-    s.start.assign(nb + 1, 0);
-    s.face.clear();
-    s.weight.clear();
+    const bool cutCells = mesh_.fluidVolume.size() == std::size_t(mesh_.cellCount);
     struct Near {
         std::int32_t cell;
         Vec3 centre;  // as the wall face's cell sees it (through cyclic translations)
     };
-    std::vector<Near> ring;
-    std::vector<std::int32_t> mark(std::size_t(mesh_.cellCount), -1);
-    std::vector<Vec3> offset;
-    std::vector<std::int32_t> neighbour;
-    std::vector<double> w;
+    struct Scratch {
+        std::vector<Near> ring;
+        std::vector<std::int32_t> mark;  // per cell: the last face whose neighbourhood took it
+        std::vector<Vec3> offset;
+        std::vector<std::int32_t> neighbour;
+        std::vector<double> w;
+    };
+    // Each face's entries on its own (in parallel; the same on any number of threads), then
+    // one list in face order.
+    std::vector<std::vector<std::pair<std::int32_t, Vec3>>> entries(nb);
+    tbb::enumerable_thread_specific<Scratch> scratch;
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nb, 512), [&](const tbb::blocked_range<std::size_t>& range) {
+        Scratch& t = scratch.local();
+        if (t.mark.empty()) t.mark.assign(std::size_t(mesh_.cellCount), -1);
+        std::vector<Near>& ring = t.ring;
+        std::vector<std::int32_t>& mark = t.mark;
+        std::vector<Vec3>& offset = t.offset;
+        std::vector<std::int32_t>& neighbour = t.neighbour;
+        std::vector<double>& w = t.w;
+        for (std::size_t b = range.begin(); b != range.end(); ++b) {
+            const FvMesh::BoundaryFace& bf = mesh_.boundary[b];
+            if (boundaryType_[b] != BoundaryType::Wall) continue;
+            const std::size_t P = std::size_t(bf.owner);
+            const Vec3 foot = mesh_.centre[P] - bf.distance * bf.wallNormal;
+            const Vec3 along = tangential(bf.wallPoint - foot, bf.wallNormal);
+            const bool immersed = length(along) > 1e-9 * std::cbrt(mesh_.volume[P]) || (cutCells && mesh_.fluidVolume[P] != mesh_.volume[P]);
+            if (!immersed) continue;
+            // The wall faces of the cells within two faces of P: the cut cells of a wall that
+            // runs diagonally to the grid touch only at their corners.
+            ring.assign(1, {std::int32_t(P), mesh_.centre[P]});
+            mark[P] = std::int32_t(b);
+            for (std::size_t first = 0, hop = 0; hop < 2; ++hop) {
+                const std::size_t last = ring.size();
+                for (std::size_t k = first; k < last; ++k) {
+                    const std::size_t c = std::size_t(ring[k].cell);
+                    for (std::int64_t e = stencil_.start[c]; e < stencil_.start[c + 1]; ++e) {
+                        const std::int32_t other = stencil_.other[std::size_t(e)];
+                        if (mark[std::size_t(other)] == std::int32_t(b)) continue;
+                        mark[std::size_t(other)] = std::int32_t(b);
+                        const std::int32_t entry = stencil_.face[std::size_t(e)];
+                        const Vec3& delta = mesh_.internal[CellStencil::faceIndex(entry)].delta;
+                        ring.push_back({other, ring[k].centre + (entry >= 0 ? delta : -1.0 * delta)});
+                    }
+                }
+                first = last;
+            }
+            offset.clear();
+            neighbour.clear();
+            for (const Near& near : ring)
+                for (std::int32_t j = stencil_.boundaryStart[std::size_t(near.cell)]; j < stencil_.boundaryStart[std::size_t(near.cell) + 1]; ++j) {
+                    const std::size_t o = std::size_t(stencil_.boundary[std::size_t(j)]);
+                    const FvMesh::BoundaryFace& of = mesh_.boundary[o];
+                    // Not across an edge (normals 45 degrees apart or more): the wall is not smooth there.
+                    if (o == b || boundaryType_[o] != BoundaryType::Wall || of.patch != bf.patch || dot(of.wallNormal, bf.wallNormal) < 0.7) continue;
+                    const Vec3 r = tangential(near.centre - of.distance * of.wallNormal - foot, bf.wallNormal);
+                    if (!(length(r) > 1e-6 * std::cbrt(mesh_.volume[P]))) continue;
+                    offset.push_back(r);
+                    neighbour.push_back(std::int32_t(o));
+                }
+            if (offset.empty()) continue;
+            // Weighted least squares (w = 1 / |r|^2) for the gradient along the wall, in a basis
+            // of its tangent plane. In a slab the depth has no offsets, and neighbours nearly in a
+            // line leave the direction across them poorly fixed: the pseudo-inverse drops
+            // directions whose eigenvalue is under 1 % of the largest (no gradient along them).
+            const Vec3 seed = std::fabs(bf.wallNormal.x) < 0.9 ? Vec3{1, 0, 0} : Vec3{0, 1, 0};
+            const Vec3 e1 = normalized(tangential(seed, bf.wallNormal)), e2 = cross(bf.wallNormal, e1);
+            double a = 0, c = 0, m = 0;  // [[a, m], [m, c]]
+            w.clear();
+            for (const Vec3& r : offset) {
+                w.push_back(1.0 / dot(r, r));
+                const double x = dot(r, e1), y = dot(r, e2);
+                a += w.back() * x * x, c += w.back() * y * y, m += w.back() * x * y;
+            }
+            const double mean = 0.5 * (a + c), spread = std::hypot(0.5 * (a - c), m);
+            const double lambda[2] = {mean + spread, mean - spread};
+            if (!(lambda[0] > 0)) continue;
+            double v[2][2];  // unit eigenvectors
+            if (std::fabs(m) > 1e-14 * lambda[0]) {
+                const double x = m, y = lambda[0] - a, len = std::hypot(x, y);
+                v[0][0] = x / len, v[0][1] = y / len;
+            } else if (a >= c) {
+                v[0][0] = 1, v[0][1] = 0;
+            } else {
+                v[0][0] = 0, v[0][1] = 1;
+            }
+            v[1][0] = -v[0][1], v[1][1] = v[0][0];
+            // gradient_k = w_k M^+ r_k
+            double inverse[2][2] = {{0, 0}, {0, 0}};
+            for (int i = 0; i < 2; ++i) {
+                if (!(lambda[i] > 1e-2 * lambda[0])) continue;
+                for (int r = 0; r < 2; ++r)
+                    for (int q = 0; q < 2; ++q) inverse[r][q] += v[i][r] * v[i][q] / lambda[i];
+            }
+            for (std::size_t k = 0; k < offset.size(); ++k) {
+                const double x = dot(offset[k], e1), y = dot(offset[k], e2);
+                entries[b].push_back({neighbour[k], w[k] * ((inverse[0][0] * x + inverse[0][1] * y) * e1 + (inverse[1][0] * x + inverse[1][1] * y) * e2)});
+            }
+        }
+    });
+    WallGradient& s = wallGradient_;
+    s.start.assign(nb + 1, 0);
+    s.face.clear();
+    s.gradient.clear();
     for (std::size_t b = 0; b < nb; ++b) {
         s.start[b] = std::int32_t(s.face.size());
-        const FvMesh::BoundaryFace& bf = mesh_.boundary[b];
-        if (boundaryType_[b] != BoundaryType::Wall) continue;
-        const std::size_t P = std::size_t(bf.owner);
-        const Vec3 foot = mesh_.centre[P] - bf.distance * bf.wallNormal;
-        const Vec3 along = tangential(bf.wallPoint - foot, bf.wallNormal);
-        if (!(length(along) > 1e-9 * std::cbrt(mesh_.volume[P]))) continue;
-        // The wall faces of the cells within two faces of P: the cut cells of a wall that
-        // runs diagonally to the grid touch only at their corners.
-        ring.assign(1, {std::int32_t(P), mesh_.centre[P]});
-        mark[P] = std::int32_t(b);
-        for (std::size_t first = 0, hop = 0; hop < 2; ++hop) {
-            const std::size_t last = ring.size();
-            for (std::size_t k = first; k < last; ++k) {
-                const std::size_t c = std::size_t(ring[k].cell);
-                for (std::int64_t e = stencil_.start[c]; e < stencil_.start[c + 1]; ++e) {
-                    const std::int32_t other = stencil_.other[std::size_t(e)];
-                    if (mark[std::size_t(other)] == std::int32_t(b)) continue;
-                    mark[std::size_t(other)] = std::int32_t(b);
-                    const std::int32_t entry = stencil_.face[std::size_t(e)];
-                    const Vec3& delta = mesh_.internal[CellStencil::faceIndex(entry)].delta;
-                    ring.push_back({other, ring[k].centre + (entry >= 0 ? delta : -1.0 * delta)});
-                }
-            }
-            first = last;
-        }
-        offset.clear();
-        neighbour.clear();
-        for (const Near& near : ring)
-            for (std::int32_t j = stencil_.boundaryStart[std::size_t(near.cell)]; j < stencil_.boundaryStart[std::size_t(near.cell) + 1]; ++j) {
-                const std::size_t o = std::size_t(stencil_.boundary[std::size_t(j)]);
-                const FvMesh::BoundaryFace& of = mesh_.boundary[o];
-                if (o == b || boundaryType_[o] != BoundaryType::Wall || of.patch != bf.patch) continue;
-                const Vec3 r = tangential(near.centre - of.distance * of.wallNormal - foot, bf.wallNormal);
-                if (!(length(r) > 1e-6 * length(along))) continue;
-                offset.push_back(r);
-                neighbour.push_back(std::int32_t(o));
-            }
-        if (offset.empty()) continue;
-        // Weighted least squares (w = 1 / |r|^2) for the gradient along the wall, in a basis
-        // of its tangent plane. In a slab the depth has no offsets, and neighbours nearly in a
-        // line leave the direction across them poorly fixed: the pseudo-inverse drops
-        // directions whose eigenvalue is under 1 % of the largest (no gradient along them).
-        const Vec3 seed = std::fabs(bf.wallNormal.x) < 0.9 ? Vec3{1, 0, 0} : Vec3{0, 1, 0};
-        const Vec3 e1 = normalized(tangential(seed, bf.wallNormal)), e2 = cross(bf.wallNormal, e1);
-        double a = 0, c = 0, m = 0;  // [[a, m], [m, c]]
-        w.clear();
-        for (const Vec3& r : offset) {
-            w.push_back(1.0 / dot(r, r));
-            const double x = dot(r, e1), y = dot(r, e2);
-            a += w.back() * x * x, c += w.back() * y * y, m += w.back() * x * y;
-        }
-        const double mean = 0.5 * (a + c), spread = std::hypot(0.5 * (a - c), m);
-        const double lambda[2] = {mean + spread, mean - spread};
-        if (!(lambda[0] > 0)) continue;
-        double v[2][2];  // unit eigenvectors
-        if (std::fabs(m) > 1e-14 * lambda[0]) {
-            const double x = m, y = lambda[0] - a, len = std::hypot(x, y);
-            v[0][0] = x / len, v[0][1] = y / len;
-        } else if (a >= c) {
-            v[0][0] = 1, v[0][1] = 0;
-        } else {
-            v[0][0] = 0, v[0][1] = 1;
-        }
-        v[1][0] = -v[0][1], v[1][1] = v[0][0];
-        // g = M^+ along: weight_k = w_k g . r_k
-        const double ax = dot(along, e1), ay = dot(along, e2);
-        double gx = 0, gy = 0;
-        for (int i = 0; i < 2; ++i) {
-            if (!(lambda[i] > 1e-2 * lambda[0])) continue;
-            const double p = (v[i][0] * ax + v[i][1] * ay) / lambda[i];
-            gx += p * v[i][0], gy += p * v[i][1];
-        }
-        for (std::size_t k = 0; k < offset.size(); ++k) {
-            s.face.push_back(neighbour[k]);
-            s.weight.push_back(w[k] * (gx * dot(offset[k], e1) + gy * dot(offset[k], e2)));
+        for (const auto& [face, gradient] : entries[b]) {
+            s.face.push_back(face);
+            s.gradient.push_back(gradient);
         }
     }
     s.start[nb] = std::int32_t(s.face.size());
@@ -258,36 +283,42 @@ void FlowSolver::buildWallShearShift() {
 
 void FlowSolver::footTractions(std::vector<Vec3>& out) const {
     const double nu = settings_.viscosity;
-    out.assign(mesh_.boundary.size(), Vec3{0, 0, 0});
-    for (std::size_t b = 0; b < mesh_.boundary.size(); ++b) {
-        if (boundaryType_[b] != BoundaryType::Wall) continue;
+    out.resize(mesh_.boundary.size());
+    forFaces(mesh_.boundary.size(), [&](std::size_t b) {
+        out[b] = Vec3{0, 0, 0};
+        if (boundaryType_[b] != BoundaryType::Wall) return;
         const FvMesh::BoundaryFace& bf = mesh_.boundary[b];
         const std::size_t P = std::size_t(bf.owner);
         const double d = std::max(bf.distance, 1e-30);
         out[b] = nu / d * tangential(U_[P] - boundaryValue_[b], bf.wallNormal) - wallShearCurvature(bf, gradP_[P]) / std::max(bf.shearArea, 1e-300);
-    }
+    });
 }
 
-Vec3 FlowSolver::tractionShift(std::size_t b, const std::vector<Vec3>& footTraction) const {
+FlowSolver::TractionChange FlowSolver::tractionChange(std::size_t b, const std::vector<Vec3>& footTraction) const {
     // Each neighbour's traction is turned with its wall's normal onto b's (the rotation taking
     // n_o to n_b): along a curved wall a uniform shear would otherwise change direction from
     // face to face and show a gradient.
-    const Vec3& nb = mesh_.boundary[b].wallNormal;
-    Vec3 shift{0, 0, 0};
+    const FvMesh::BoundaryFace& bf = mesh_.boundary[b];
+    const Vec3& nb = bf.wallNormal;
+    const Vec3 along = tangential(bf.wallPoint + bf.distance * nb - mesh_.centre[std::size_t(bf.owner)], nb);
+    TractionChange out{Vec3{0, 0, 0}, 0.0};
     double largest = 0;
-    for (std::int32_t k = wallShearShift_.start[b]; k < wallShearShift_.start[b + 1]; ++k) {
-        const std::size_t o = std::size_t(wallShearShift_.face[std::size_t(k)]);
+    for (std::int32_t k = wallGradient_.start[b]; k < wallGradient_.start[b + 1]; ++k) {
+        const std::size_t o = std::size_t(wallGradient_.face[std::size_t(k)]);
         const Vec3& no = mesh_.boundary[o].wallNormal;
         const Vec3 turned = footTraction[o] - (dot(nb, footTraction[o]) / std::max(1 + dot(no, nb), 1e-12)) * (no + nb);
         const Vec3 change = turned - footTraction[b];
-        shift += wallShearShift_.weight[std::size_t(k)] * change;
+        const Vec3& g = wallGradient_.gradient[std::size_t(k)];
+        out.shift += dot(g, along) * change;
+        out.divergence += dot(g, change);
         largest = std::max(largest, length(change));
     }
     // The centroid lies within the neighbours' reach: no more change than they show (bounded,
     // so the explicit term cannot feed on itself).
-    shift = tangential(shift, nb);
-    const double size = length(shift);
-    return size > largest ? (largest / size) * shift : shift;
+    out.shift = tangential(out.shift, nb);
+    const double size = length(out.shift);
+    if (size > largest) out.shift = (largest / size) * out.shift;
+    return out;
 }
 
 FlowSolver::~FlowSolver() = default;
@@ -394,16 +425,23 @@ bool FlowSolver::assembleMomentum() {
     boundaryVelocity_.resize(mesh_.boundary.size());
     for (std::size_t b = 0; b < boundaryVelocity_.size(); ++b) boundaryVelocity_[b] = boundaryVelocity(std::int32_t(b));
     stencilGradients<3>(stencil_, velocity, [&](std::int32_t b, int comp) { return component(boundaryVelocity_[std::size_t(b)], comp); }, gradU);
-    // Walls: zero gradient along the wall's own normal, which for an immersed wall is not the
-    // castellated face's: the face value follows the tangential part of the gradient of the
-    // last completed iteration (lagged; an interrupted iteration leaves it as it was).
+    // Walls: the face value follows the tangential part of the gradient of the last completed
+    // iteration (lagged; an interrupted iteration leaves it as it was) and, on immersed walls,
+    // the normal gradient the no-slip wall has: nu d2u_n/dn2 = -div_s(tau), by continuity.
+    // (Plain walls keep a zero normal gradient.)
+    footTractions(footTraction_);
+    forFaces(mesh_.boundary.size(), [&](std::size_t b) {
+        if (wallGradient_.start[b] == wallGradient_.start[b + 1]) return;
+        const FvMesh::BoundaryFace& bf = mesh_.boundary[b];
+        wallPressureRise_[b] = -dot(bf.centre - mesh_.centre[std::size_t(bf.owner)], bf.wallNormal) * tractionChange(b, footTraction_).divergence;
+    });
     stencilGradients<1>(stencil_, p_.data(), [&](std::int32_t b, int) {
         const FvMesh::BoundaryFace& bf = mesh_.boundary[std::size_t(b)];
         const std::size_t P = std::size_t(bf.owner);
         switch (boundaryType_[std::size_t(b)]) {
         case BoundaryType::PressureOutlet: return boundaryPressure_[std::size_t(b)];
         case BoundaryType::Wall: {
-            return p_[P] + dot(tangential(wallGradP_[P], bf.wallNormal), bf.centre - mesh_.centre[P]);
+            return p_[P] + dot(tangential(wallGradP_[P], bf.wallNormal), bf.centre - mesh_.centre[P]) + wallPressureRise_[std::size_t(b)];
         }
         default: return p_[P];
         }
@@ -473,7 +511,7 @@ bool FlowSolver::assembleMomentum() {
             const Vec3 slip = U_[P] - boundaryValue_[b];
             const Vec3 keep = boundaryValue_[b] + dot(slip, bf.wallNormal) * bf.wallNormal;
             // Less the shear's change from the foot to the face's centroid (explicit).
-            const Vec3 wallward = wallShearCurvature(bf, gradP_[P]) - bf.shearArea * tractionShift(b, footTraction_);
+            const Vec3 wallward = wallShearCurvature(bf, gradP_[P]) - bf.shearArea * tractionChange(b, footTraction_).shift;
             for (int k = 0; k < 3; ++k) source_[k][P] += c * component(keep, k) + component(wallward, k);
             break;
         }
@@ -750,7 +788,7 @@ std::vector<WallFaceForce> FlowSolver::wallFaceForces() const {
         if (wallArea[P] > 0) w.pressure = rho * (length(bf.area) / wallArea[P]) * cellWallForce[P];
         // Shear: the tangential slip over the wall distance, less the profile's curvature, at
         // the face's centroid.
-        w.viscous = rho * bf.shearArea * (traction[b] + tractionShift(b, traction));
+        w.viscous = rho * bf.shearArea * (traction[b] + tractionChange(b, traction).shift);
         out.push_back(w);
     }
     return out;

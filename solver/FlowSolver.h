@@ -4,7 +4,8 @@
 // as a deferred correction), second-order diffusion with over-relaxed non-orthogonal
 // correction, pressure by AMG-preconditioned conjugate gradients. Immersed walls are cut cells
 // (ImmersedWall.h): the shear comes from the cell's profile at the true wall distance and is
-// moved along the wall to its face's centroid, where the midpoint rule integrates it.
+// moved along the wall to its face's centroid, where the midpoint rule integrates it; the wall
+// pressure has the no-slip wall's normal gradient, dp/dn = -div_s(tau).
 #pragma once
 
 #include "solver/FvMesh.h"
@@ -151,23 +152,27 @@ private:
     Vec3 faceVelocity(std::size_t fi) const;
     std::vector<double> fluidVolume_;  ///< per cell: the fluid part of its volume (FvMesh::fluidVolume), at least a tenth
     std::vector<Vec3> wallGradP_;  ///< gradP_ of the last completed iteration: its tangential part sets the wall values
-    /// Per wall face whose centroid lies along the wall from the foot of the normal through
-    /// its cell centre (immersed walls): weights that move the shear from the foot, where the
-    /// cell's profile gives it, to the centroid, where it acts on the face (midpoint rule), by
-    /// a least-squares gradient along the wall of the shear at the nearby wall faces' feet:
-    /// shift of b = sum over k in [start[b], start[b+1]) of weight[k] (tau[face[k]] - tau[b]).
-    struct WallShearShift {
+    /// Per immersed wall face: a least-squares gradient along the wall of what the nearby wall
+    /// faces have at their feet, grad f(b) = sum over k in [start[b], start[b+1]) of
+    /// gradient[k] (f[face[k]] - f[b]). It moves the shear from the foot, where the cell's
+    /// profile gives it, to the face's centroid, where it acts (midpoint rule), and gives the
+    /// shear's divergence along the wall, which is the wall's normal pressure gradient.
+    struct WallGradient {
         std::vector<std::int32_t> start, face;
-        std::vector<double> weight;
+        std::vector<Vec3> gradient;
     };
-    WallShearShift wallShearShift_;
-    void buildWallShearShift();
+    WallGradient wallGradient_;
+    void buildWallGradient();
     /// The wall shear at each wall face's foot (kinematic traction: per unit of shear area),
     /// from the current velocity and pressure gradient; zero on other faces.
     void footTractions(std::vector<Vec3>& out) const;
-    /// The tangential traction moved from the foot of wall face b to its centroid, less the foot's.
-    Vec3 tractionShift(std::size_t b, const std::vector<Vec3>& footTraction) const;
+    struct TractionChange {
+        Vec3 shift;         ///< the tangential traction at the centroid less the foot's
+        double divergence;  ///< of the traction along the wall: -dp/dn at the wall (kinematic)
+    };
+    TractionChange tractionChange(std::size_t b, const std::vector<Vec3>& footTraction) const;
     std::vector<Vec3> footTraction_;  ///< work array of the assembly
+    std::vector<double> wallPressureRise_;  ///< per boundary face: p at the wall less its tangential extrapolation from the cell
     SparseMatrix P_;               ///< pressure correction pattern
     /// Rows of A_ and P_: one entry per internal face of the cell, in the stencil's order (so
     /// the gather loops write their entries in order), and the gradients' weights.

@@ -306,10 +306,11 @@ TEST_CASE("immersed wall geometry: a round pipe's fluid volume and cross-section
 TEST_CASE("immersed wall geometry: each wall face sits at the centroid of its piece of the surface", "[solver][immersed]") {
     // The wall cells' pieces of a cylinder tile its circle. A wall face of area |S| (a chord
     // times the slab's depth) at angle theta covers theta +- |S| / (2 R depth), so the pieces
-    // must meet end to end. Measured (largest gap or overlap between neighbours): 0.0122 h and
-    // 0.0029 h at levels 1 and 2 (second order); the foot of the normal from each cell centre,
-    // where the shear was taken before, gave 0.41 h and 0.45 h. The chords fall short of the
-    // arcs by theta^2 / 24: 0.45 % and 0.12 %.
+    // must meet end to end. Measured (largest gap or overlap between neighbours): 0.0084 h and
+    // 0.0021 h at levels 1 and 2 (second order; 0.0122 h and 0.0029 h with the centroids left
+    // on the tangent plane at the foot, 0.03 h off the circle); the foot of the normal from each
+    // cell centre, where the shear was taken before, gave 0.41 h and 0.45 h. The chords fall
+    // short of the arcs by theta^2 / 24: 0.45 % and 0.12 %.
     std::vector<double> gaps;
     for (int level : {1, 2}) {
         const test::CylinderSlabMesh slab = test::cylinderSlabMesh(level, 0.3);
@@ -319,13 +320,13 @@ TEST_CASE("immersed wall geometry: each wall face sits at the centroid of its pi
             double angle, halfArc;
         };
         std::vector<Piece> pieces;
-        double offTangentPlane = 0;
+        double offCircle = 0;
         for (const auto& bf : m.boundary) {
             if (bf.patch != wall) continue;
             const Vec3 r = bf.wallPoint - slab.centre;
             pieces.push_back({std::atan2(r.y, r.x), 0.5 * length(bf.area) / (slab.depth * slab.radius)});
-            // On the tangent plane at the foot of the normal: off the circle by at most chord^2 / 8R.
-            offTangentPlane = std::max(offTangentPlane, std::fabs(std::hypot(r.x, r.y) - slab.radius) / slab.h);
+            // On the circle (the surface's curvature at the foot): measured within 0.0013 h.
+            offCircle = std::max(offCircle, std::fabs(std::hypot(r.x, r.y) - slab.radius) / slab.h);
         }
         REQUIRE(pieces.size() > 8);
         std::sort(pieces.begin(), pieces.end(), [](const Piece& a, const Piece& b) { return a.angle < b.angle; });
@@ -337,14 +338,177 @@ TEST_CASE("immersed wall geometry: each wall face sits at the centroid of its pi
             worstGap = std::max(worstGap, std::fabs((next - b.halfArc) - (a.angle + a.halfArc)) * slab.radius / slab.h);
             covered += 2 * a.halfArc;
         }
-        INFO("level " << level << ": " << pieces.size() << " wall faces, largest gap " << worstGap << " h, off the circle " << offTangentPlane
+        INFO("level " << level << ": " << pieces.size() << " wall faces, largest gap " << worstGap << " h, off the circle " << offCircle
                       << " h, chords cover " << covered / (2 * test::kPi) << " of the circle");
         CHECK(worstGap < 0.02);
-        CHECK(offTangentPlane < 0.1);
+        CHECK(offCircle < 0.01);
         CHECK_THAT(covered / (2 * test::kPi), test::NearRel(1.0, 0.01));
         gaps.push_back(worstGap);
     }
     CHECK(gaps[1] < gaps[0] / 3);
+}
+
+namespace {
+
+/// The unit square slab above a plane immersed wall through `origin` at `degrees` to the x
+/// axis (a rotated level-set box below it), its wall cut into cells ("wall").
+struct InclinedWall {
+    FvMesh mesh;
+    Vec3 origin, normal, tangent;  ///< normal into the fluid; tangent in the slab's plane
+};
+
+InclinedWall inclinedWallMesh(int cells, const Vec3& origin, double degrees) {
+    const double angle = degrees * test::kPi / 180;
+    InclinedWall out;
+    out.origin = origin;
+    out.normal = {-std::sin(angle), std::cos(angle), 0};
+    out.tangent = {std::cos(angle), std::sin(angle), 0};
+    Tool box;
+    box.shape = ToolShape::Box;
+    box.center = origin - 1.0 * out.normal;
+    box.radius = 2;
+    box.length = 2;
+    box.angles = {0, 0, degrees};
+    const double h = 1.0 / cells;
+    const LevelSet geometry = LevelSet::fromTool(box, h / 2);
+    out.mesh = buildFvMesh(fluidRegion(buildOctreeMesh(geometry, test::slab(0, 1, 0, 1, cells, cells, {"left", "right", "bottom", "top"}))));
+    REQUIRE(applyImmersedWallDistances(out.mesh, "wall", geometry) > 0);
+    return out;
+}
+
+/// Hiemenz's plane stagnation-point flow (an exact Navier–Stokes solution), strain rate a:
+/// along the wall u = a s F'(z), towards it v = -sqrt(a nu) F(z), z = y sqrt(a / nu), with
+/// F''' + F F'' + 1 - F'^2 = 0, F(0) = F'(0) = 0, F'(inf) = 1 (so F''(0) = 1.2325877);
+/// kinematic pressure p = -a^2 s^2 / 2 - a nu (F^2 / 2 + F') (Schlichting, Boundary-Layer
+/// Theory, ch. 5). F by RK4 on a fine table, linear in between; F' = 1 beyond it.
+class Hiemenz {
+public:
+    Hiemenz() {
+        double y[3] = {0, 0, 1.2325877};
+        table_.push_back({y[0], y[1]});
+        auto rhs = [](const double* v, double* d) { d[0] = v[1], d[1] = v[2], d[2] = -v[0] * v[2] - 1 + v[1] * v[1]; };
+        for (int i = 0; i < int(kEnd / kStep); ++i) {
+            double k[4][3], v[3];
+            rhs(y, k[0]);
+            for (int j = 0; j < 3; ++j) v[j] = y[j] + 0.5 * kStep * k[0][j];
+            rhs(v, k[1]);
+            for (int j = 0; j < 3; ++j) v[j] = y[j] + 0.5 * kStep * k[1][j];
+            rhs(v, k[2]);
+            for (int j = 0; j < 3; ++j) v[j] = y[j] + kStep * k[2][j];
+            rhs(v, k[3]);
+            for (int j = 0; j < 3; ++j) y[j] += kStep / 6 * (k[0][j] + 2 * k[1][j] + 2 * k[2][j] + k[3][j]);
+            table_.push_back({y[0], y[1]});
+        }
+    }
+    /// F and F' at z >= 0.
+    std::array<double, 2> at(double z) const {
+        const double i = std::max(z, 0.0) / kStep;
+        if (i >= double(table_.size() - 1)) return {table_.back()[0] + (z - kEnd), 1.0};
+        const std::size_t k = std::size_t(i);
+        const double w = i - double(k);
+        return {(1 - w) * table_[k][0] + w * table_[k + 1][0], (1 - w) * table_[k][1] + w * table_[k + 1][1]};
+    }
+    static constexpr double kStep = 1e-3, kEnd = 6.0;
+
+private:
+    std::vector<std::array<double, 2>> table_;
+};
+
+}  // namespace
+
+TEST_CASE("stagnation-point flow on an inclined immersed wall: the wall's normal pressure gradient", "[solver][immersed][hiemenz]") {
+    // Hiemenz flow onto a wall at 25 degrees to the grid, the exact velocity on the square's
+    // sides. The wall shear grows along the wall from the stagnation point, so the no-slip
+    // wall has a normal pressure gradient, dp/dn = nu d2u_n/dn2 = -div_s(tau) (continuity),
+    // -a^(3/2) nu^(1/2) F''(0) here; the wall pressure takes it. Measured at 32 and 64 cells
+    // a side: the wall face's pressure less its cell's off the exact difference by 0.150 and
+    // 0.128 of dp/dn h (RMS; with a zero normal gradient at the wall, 0.454 and 0.428: the
+    // whole d dp/dn missing); velocity RMS error 4.4e-3 and 1.2e-3 (order 1.9; 4.6e-3 and
+    // 1.2e-3 with a zero gradient); the wall pressure along the wall, less its mean, 0.73 %
+    // and 0.45 % of its range (0.65 % and 0.35 %: the divergence's estimate is a little noisy).
+    const double a = 1.0, nu = 0.01;
+    const Hiemenz hiemenz;
+    std::vector<double> velocityErrors, pressureErrors;
+    for (int cells : {32, 64}) {
+        InclinedWall inclined = inclinedWallMesh(cells, {0.5, 0.3, 0}, 25);
+        const Vec3 n = inclined.normal, t = inclined.tangent, origin = inclined.origin;
+        auto velocity = [&](const Vec3& x) {
+            const double s = dot(x - origin, t), z = std::max(dot(x - origin, n), 0.0) * std::sqrt(a / nu);
+            const std::array<double, 2> F = hiemenz.at(z);
+            return a * s * F[1] * t - std::sqrt(a * nu) * F[0] * n;
+        };
+        auto pressure = [&](const Vec3& x) {
+            const double s = dot(x - origin, t), z = std::max(dot(x - origin, n), 0.0) * std::sqrt(a / nu);
+            const std::array<double, 2> F = hiemenz.at(z);
+            return -0.5 * a * a * s * s - a * nu * (0.5 * F[0] * F[0] + F[1]);
+        };
+        FlowSettings fs;
+        fs.viscosity = nu;
+        fs.maxIterations = 5000;
+        fs.tolerance = 1e-8;
+        // The sides' face-centre fluxes do not quite balance (the midpoint rule): the top takes
+        // the difference as a uniform normal velocity, or the closed domain's continuity
+        // residual stalls at 4e-5.
+        double net = 0, topArea = 0;
+        const FvMesh& mesh = inclined.mesh;
+        for (const auto& bf : mesh.boundary) {
+            const std::string& name = mesh.patches[std::size_t(bf.patch)].name;
+            if (name == "left" || name == "right" || name == "bottom" || name == "top") net += dot(velocity(bf.centre), bf.area);
+            if (name == "top") topArea += length(bf.area);
+        }
+        BoundaryCondition sides;
+        sides.type = BoundaryType::VelocityInlet;
+        sides.velocity = velocity;
+        for (const char* side : {"left", "right", "bottom"}) fs.boundary[side] = sides;
+        sides.velocity = [&, balance = net / topArea](const Vec3& x) { return velocity(x) - Vec3{0, balance, 0}; };
+        fs.boundary["top"] = sides;
+        FlowSolver solver(std::move(inclined.mesh), fs);
+        const SolverStatus st = solver.solve();
+        INFO(cells << " cells a side: " << solver.message() << " after " << solver.iteration() << " iterations, residuals " << solver.residuals().ux << " " << solver.residuals().uy << " " << solver.residuals().continuity);
+        REQUIRE(st == SolverStatus::Converged);
+        const FvMesh& m = solver.mesh();
+        double e2 = 0, u2 = 0;
+        for (std::int32_t c = 0; c < m.cellCount; ++c) {
+            const Vec3 x = m.centre[std::size_t(c)], u = velocity(x), d = solver.velocity()[std::size_t(c)] - u;
+            e2 += dot(d, d) * m.volume[std::size_t(c)];
+            u2 += dot(u, u) * m.volume[std::size_t(c)];
+        }
+        // The wall pressure against the exact one, each less its mean (a closed domain's
+        // pressure has no level), over the wall's middle (away from the sides' corners).
+        // The wall face's pressure is the one its force implies, F . S / |S|^2.
+        const int wall = m.findPatch("wall");
+        std::vector<std::array<double, 2>> wallPressure;  // computed, exact
+        double lowest = 1e300, highest = -1e300, rise2 = 0;
+        int rises = 0;
+        const std::vector<double> cellPressure = solver.pressure();
+        for (const WallFaceForce& w : solver.wallFaceForces()) {
+            const auto& bf = m.boundary[std::size_t(w.face)];
+            if (bf.patch != wall || std::fabs(dot(bf.wallPoint - origin, t)) > 0.35) continue;
+            wallPressure.push_back({dot(w.pressure, bf.area) / dot(bf.area, bf.area), pressure(bf.wallPoint)});
+            const std::size_t P = std::size_t(bf.owner);
+            const double rise = wallPressure.back()[0] - cellPressure[P], exactRise = wallPressure.back()[1] - pressure(m.centre[P]);
+            rise2 += (rise - exactRise) * (rise - exactRise), ++rises;
+            lowest = std::min(lowest, wallPressure.back()[1]);
+            highest = std::max(highest, wallPressure.back()[1]);
+        }
+        REQUIRE(wallPressure.size() > 10);
+        double mean[2] = {0, 0};
+        for (const auto& w : wallPressure) mean[0] += w[0] / double(wallPressure.size()), mean[1] += w[1] / double(wallPressure.size());
+        double p2 = 0;
+        for (const auto& w : wallPressure) p2 += std::pow((w[0] - mean[0]) - (w[1] - mean[1]), 2) / double(wallPressure.size());
+        velocityErrors.push_back(std::sqrt(e2 / u2));
+        pressureErrors.push_back(std::sqrt(p2) / (highest - lowest));
+        const double normalGradient = std::pow(a, 1.5) * std::sqrt(nu) * 1.2325877;
+        const double riseError = std::sqrt(rise2 / rises) / (normalGradient / cells);
+        INFO("velocity RMS error " << velocityErrors.back() << ", wall pressure RMS error " << pressureErrors.back() << " of its range, "
+             << "wall less cell pressure RMS error " << riseError << " of dp/dn h");
+        CHECK(velocityErrors.back() < 0.01);
+        CHECK(pressureErrors.back() < 0.02);
+        CHECK(riseError < 0.25);
+    }
+    INFO("velocity errors " << velocityErrors[0] << ", " << velocityErrors[1] << "; wall pressure " << pressureErrors[0] << ", " << pressureErrors[1]);
+    CHECK(velocityErrors[1] < velocityErrors[0] / 3);
+    CHECK(pressureErrors[1] < pressureErrors[0]);
 }
 
 TEST_CASE("wall shear acts at each wall face's centroid: exact for shear varying linearly along an inclined wall", "[solver][immersed]") {
@@ -355,20 +519,13 @@ TEST_CASE("wall shear acts at each wall face's centroid: exact for shear varying
     // value at its centroid, where the midpoint rule integrates it exactly. Measured: the
     // total exact to the printed 6 digits, each face within 4e-7 of nu a at its centroid;
     // with each face's shear taken at its foot (as before) the total was 1.3 % high.
-    const double angle = 25 * test::kPi / 180, nu = 0.01;
-    const Vec3 n{-std::sin(angle), std::cos(angle), 0}, t{std::cos(angle), std::sin(angle), 0}, origin{0.5, 0.47, 0};
-    Tool box;
-    box.shape = ToolShape::Box;
-    box.center = origin - 1.0 * n;
-    box.radius = 2;
-    box.length = 2;
-    box.angles = {0, 0, 25};
+    const double nu = 0.01;
     const int cells = 32;
-    const double h = 1.0 / cells;
-    const LevelSet geometry = LevelSet::fromTool(box, h / 2);
-    FvMesh mesh = buildFvMesh(fluidRegion(buildOctreeMesh(geometry, test::slab(0, 1, 0, 1, cells, cells, {"left", "right", "bottom", "top"}))));
-    REQUIRE(applyImmersedWallDistances(mesh, "wall", geometry) > 0);
-    const double depth = h;
+    const double h = 1.0 / cells, depth = h;
+    InclinedWall inclined = inclinedWallMesh(cells, {0.5, 0.47, 0}, 25);
+    FvMesh mesh = std::move(inclined.mesh);
+    const Vec3 n = inclined.normal, t = inclined.tangent, origin = inclined.origin;
+    const double angle = 25 * test::kPi / 180;
     auto a = [&](const Vec3& x) { return 1 + 2 * dot(x - origin, t); };
     std::vector<Vec3> velocity(std::size_t(mesh.cellCount));
     for (std::size_t c = 0; c < velocity.size(); ++c) velocity[c] = a(mesh.centre[c]) * dot(mesh.centre[c] - origin, n) * t;
@@ -408,10 +565,11 @@ TEST_CASE("Hagen–Poiseuille flow in an immersed round pipe: second order on th
     const double fineOrder = std::log2(medium.velocityError / fine.velocityError);
     const double shearOrder = 0.5 * std::log2(coarse.shearError / fine.shearError);
     INFO("observed orders: velocity " << order << " over the three grids, " << fineOrder << " over the two finer; wall shear " << shearOrder);
-    // With the wall faces at their pieces' centroids and the shear moved there: velocity
-    // errors 3.3e-3, 5.5e-4, 1.1e-4 (order 2.5, 2.3 over the two finer), dp/dz 0.73 %,
-    // 0.059 %, 0.017 %, wall shear over the middle third 0.68 %, 0.070 %, 0.018 % (order
-    // 2.6), over the whole length 0.12 %, 0.35 %, 0.11 %. With the shear at the foot of each
+    // With the wall faces at their pieces' centroids, the shear moved there and the wall's
+    // normal pressure gradient: velocity errors 3.2e-3, 5.5e-4, 1.1e-4 (order 2.4, 2.3 over
+    // the two finer), dp/dz 0.81 %, 0.058 %, 0.017 %, wall shear over the middle third 0.74 %,
+    // 0.070 %, 0.018 % (order 2.7), over the whole length 0.19 %, 0.34 %, 0.11 %. With the
+    // shear at the foot of each
     // cell's normal: velocity 4.1e-3, 5.1e-4, 9.1e-5, dp/dz 0.87 %, 0.022 %, 0.012 %, shear
     // -0.81 %, +0.034 %, +0.013 % (whole length 0.28 %, 0.30 %, 0.10 %: the outlet's cells take
     // the cell value, not the face centroid's, for the momentum leaving). That is, with the
@@ -453,12 +611,13 @@ TEST_CASE("Schäfer–Turek 2D-1 (Re = 20): drag, lift and pressure drop on the 
     INFO("cD " << f.cD << " (ref " << cD << "), cL " << f.cL << " (ref " << cL << "), dp " << f.dp << " (ref " << dp << ")");
     CHECK_THAT(f.cD, test::NearRel(cD, 0.02));
     CHECK_THAT(f.dp, test::NearRel(dp, 0.02));
-    // The lift is 1.3 % low (0.010480). With each wall face's shear taken at the foot of its
-    // cell's normal rather than at the face's centroid it was 2.8 % low (0.010326): on a
-    // curved wall the two are up to a cell apart, and the lift is the small difference of
-    // shear distributions. Moved across the stream by 1/4, 1/2, 3/4 of a cell, the lift sits
-    // +2.2, -1.0, +2.0 % of its value off the line through the whole-cell moves (at the foot:
-    // up to 4.9 %).
+    // The lift is 0.5 % low (0.010564). With each wall face's shear taken at the foot of its
+    // cell's normal rather than at the face's centroid, and no normal pressure gradient at the
+    // wall, it was 2.8 % low (0.010326): on a curved wall the foot and the centroid are up to
+    // a cell apart, and the lift is the small difference of two distributions; with the
+    // centroid alone, 1.3 % low. Moved across the stream by 1/4, 1/2, 3/4 of a cell, the lift
+    // sits +0.8, -0.7, +0.8 % of its value off the line through the whole-cell moves (with the
+    // centroid alone: +2.2, -1.0, +2.0 %; at the foot: up to 4.9 %).
     CHECK_THAT(f.cL, test::NearRel(cL, 0.02));
     INFO("recirculation length " << f.recirculation << " (bounds' middle " << recirculation << ")");
     REQUIRE(recirculation > 0);
@@ -469,7 +628,7 @@ TEST_CASE("Schäfer–Turek 2D-1 (Re = 20): drag, lift and pressure drop on the 
     INFO("cD from the channel's momentum balance " << f.cDBalance);
     CHECK_THAT(f.cD, test::NearRel(f.cDBalance, 0.003));
     // And with the flow through a box around the cylinder, which does not look at the cut
-    // cells (level 5: cD 5.5785 and cL 0.01014 against the walls' 5.5759 and 0.01048).
+    // cells (level 5: cD 5.5783 and cL 0.01022 against the walls' 5.5757 and 0.01056).
     INFO("through a box around the cylinder: cD " << f.cDBox << ", cL " << f.cLBox);
     CHECK_THAT(f.cD, test::NearRel(f.cDBox, 0.002));
     CHECK_THAT(f.cL, test::NearRel(f.cLBox, 0.06));
@@ -502,8 +661,8 @@ TEST_CASE("a fixed cylinder in exact Couette flow: torque and velocity along an 
     // u_theta = A (r - R^2 / r) around a cylinder at rest is exact at any Reynolds number, with
     // torque 4 pi mu A R^2 and no pressure torque; the flow runs along the immersed wall in
     // the mesh's plane, which the pipe's axial flow never tests. Levels 2 and 3 (6.4 and 12.8
-    // cells per radius) measured: torque -0.161 % and -0.106 %, the pressure's share of it
-    // +0.010 % and -0.057 %, velocity RMS error 0.061 % and 0.014 % (order 2.1), and the wall
+    // cells per radius) measured: torque -0.153 % and -0.106 %, the pressure's share of it
+    // +0.008 % and -0.070 %, velocity RMS error 0.061 % and 0.014 % (order 2.1), and the wall
     // cells' faces close around their fluid to 2.2 and 1.2 degrees rms (the closure against
     // the level set's normal: first order). Before the removed cut cells were merged into the
     // wall cells (shared boxes, castellated wall faces): torque +0.64 % and +0.61 %, pressure
@@ -531,9 +690,10 @@ TEST_CASE("a fixed cylinder in exact Couette flow: torque and velocity along an 
 
 TEST_CASE("cylinder drag on three successive refinements", "[solver][cylinder][order]") {
     // Levels 3, 4, 5 with the finest layer 0.375 D thick on each (6, 12, 24 cells: the grids
-    // refine each other near the cylinder). The drag converges from below: -0.30 %, -0.14 %,
-    // -0.066 % at the residual tolerance of 1e-6 (orders 1.1 and 1.1; with the shear at the
-    // foot of each cell's normal: -0.20 %, -0.12 %, -0.06 %). With 24 cells at every
+    // refine each other near the cylinder). The drag converges from below: -0.36 %, -0.16 %,
+    // -0.069 % at the residual tolerance of 1e-6 (orders 1.2 and 1.2; with the shear at the
+    // foot of each cell's normal and no normal pressure gradient at the wall: -0.20 %,
+    // -0.12 %, -0.06 %). With 24 cells at every
     // level (the layer halving per level) it was -0.148 %, -0.091 %, -0.059 %; with the
     // removed boxes shared and the faces not closed -0.65 %, -0.14 %, -0.08 %; a drag summed
     // from the castellated faces' extrapolated pressure stayed 0.6 % high on every grid.
