@@ -1,7 +1,8 @@
 // Edit latency without a window (prints figures, asserts nothing): the demo cascade in the
 // background flow worker, as the application runs it; then a few edits (a sphere added ahead
 // of the leading edge, moved a little each time, as a designer nudges a tool), and for each the
-// seconds from the edit to the first updated field, split by stage; after the last one, to
+// seconds from the edit to the first updated field, split by stage, with the page faults of the
+// process meanwhile (fresh memory) and its heap; after the last one, to
 // convergence again (the others follow 3 s apart, while the flow settles).
 //   usage: bench_edit_latency [EDITS] [CASE.toml]
 //          bench_edit_latency --pipeline N [CASE.toml]   the remesh -> first iteration pipeline run
@@ -19,12 +20,21 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <malloc.h>
+#include <sys/resource.h>
 #include <string>
 #include <thread>
 
 using namespace flowsculpt;
 
 namespace {
+
+/// Page faults of the whole process so far (fresh memory the kernel had to zero and map).
+long pageFaults() {
+    rusage u{};
+    getrusage(RUSAGE_SELF, &u);
+    return u.ru_minflt + u.ru_majflt;
+}
 
 std::shared_ptr<const gui::FlowSnapshot> waitFor(const gui::FlowWorker& worker, std::uint64_t version, bool converged, double timeout) {
     const auto start = std::chrono::steady_clock::now();
@@ -97,17 +107,19 @@ int main(int argc, char** argv) {
         sphere.center = {-0.012, 0.004 + 0.001 * e, 0.075};
         sphere.radius = 0.008;
         doc.push(sphere);
+        const long faultsBefore = pageFaults();
         worker.setGeometry(doc.geometry(), doc.version());
         auto s = waitFor(worker, doc.version(), false, 600);
         if (!s) return 1;
+        const long faults = pageFaults() - faultsBefore;
         const auto& st = s->stages;
         best = std::min(best, s->secondsSinceGeometry);
         std::printf("  edit %d: first field %.3f s (wait %.3f, octree mesh %.3f, fluid region %.3f, FV mesh %.3f, wall distances %.3f, "
                     "solver set-up %.3f, map %.3f, first iteration %.3f: gradients %.3f, assembly %.3f, momentum %.3f (%lld its), "
-                    "pressure %.3f (%lld its)), %d cells\n",
+                    "pressure %.3f (%lld its)), %d cells; %ld page faults, heap %.0f MB\n",
                     e + 1, s->secondsSinceGeometry, st.wait, st.mesh, st.region, st.fvMesh, st.wallDistances, st.setup, st.map, st.firstIteration,
                     st.gradients, st.assembly, st.momentum, static_cast<long long>(st.momentumIterations), st.pressure,
-                    static_cast<long long>(st.pressureIterations), s->cellCount);
+                    static_cast<long long>(st.pressureIterations), s->cellCount, faults, double(mallinfo2().arena + mallinfo2().hblkhd) / 1e6);
         if (e + 1 == edits) {
             auto done = waitFor(worker, doc.version(), true, 600);
             std::printf("          converged again after %.2f s (%d iterations)\n", done->secondsSinceGeometry, done->iteration);
