@@ -572,7 +572,7 @@ bool FlowSolver::solveMomentum() {
     for (double& m : mean) m /= double(std::max<std::size_t>(n, 1));
     std::vector<double>& Ax = momentumProduct_;
     const std::array<const std::vector<double>*, 3> diagonal{&diag_[0], &diag_[1], &diag_[2]}, b{&source_[0], &source_[1], &source_[2]};
-    const std::array<SolveStats, 3> solved = solveBiCGStab3(A_, diagonal, b, x, 0.05, 50, interrupt_, &Ax);
+    const std::array<SolveStats, 3> solved = solveBiCGStab3(A_, diagonal, b, x, 0.05, cappedIterations_ > 0 ? std::max(1, momentumCap_) : 50, interrupt_, &Ax);
     for (const SolveStats& s : solved) profile_.momentumIterations += s.iterations;
     if (solved[0].stopped) {
         clock.charge(profile_.momentum);
@@ -667,7 +667,7 @@ bool FlowSolver::pressureCorrection() {
     profile_.pressurePreconditioner += std::chrono::duration<double>(std::chrono::steady_clock::now() - amgStart).count();
     std::vector<double>& pc = pc_;
     pc.assign(n, 0.0);
-    const SolveStats pressureSolve = solveCg(P_, *amg_, rhs, pc, 0.02, 100, closed_, interrupt_);
+    const SolveStats pressureSolve = solveCg(P_, *amg_, rhs, pc, 0.02, cappedIterations_ > 0 ? std::max(1, pressureCap_) : 100, closed_, interrupt_);
     profile_.pressureIterations += pressureSolve.iterations;
     if (pressureSolve.stopped) {
         clock.charge(profile_.pressure);
@@ -723,6 +723,7 @@ bool FlowSolver::iterate() {
     }
     profile_.total += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     ++iteration_;
+    if (cappedIterations_ > 0) --cappedIterations_;
     history_.push_back(residuals_);
     wallGradP_ = gradP_;
     // Divergence guard: NaN anywhere, or speeds far beyond anything prescribed (a maximum:

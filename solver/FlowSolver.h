@@ -88,6 +88,14 @@ public:
     /// when a new geometry waits, so the edit need not wait for a whole iteration on the old mesh.
     void setInterrupt(std::function<bool()> requested) { interrupt_ = std::move(requested); }
     bool interrupted() const { return interrupted_; }
+    /// Caps the linear solves of the next `iterations` completed iterations at these numbers of
+    /// momentum (BiCGStab) and pressure (CG) iterations. The application's first field after an
+    /// edit is wanted soon rather than exact; the outer iterations after it converge as usual.
+    void capInnerSolves(int iterations, int momentumIterations, int pressureIterations) {
+        cappedIterations_ = iterations;
+        momentumCap_ = momentumIterations;
+        pressureCap_ = pressureIterations;
+    }
     /// Iterates until converged, diverged or maxIterations; `onIteration` may return false to stop.
     SolverStatus solve(const std::function<bool(int, const Residuals&)>& onIteration = {});
 
@@ -189,6 +197,7 @@ private:
     SolverProfile profile_;
     std::function<bool()> interrupt_;
     bool interrupted_ = false;
+    int cappedIterations_ = 0, momentumCap_ = 0, pressureCap_ = 0;  ///< capInnerSolves
     std::vector<Vec3> savedU_;  ///< the velocity before the momentum solve (restored on an interrupt)
     std::vector<double> savedFlux_, savedBoundaryFlux_;  ///< the face fluxes before the pressure correction (likewise)
 };

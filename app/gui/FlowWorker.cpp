@@ -238,6 +238,10 @@ void FlowWorker::loop() {
                 auto newCells = std::make_shared<CellLocator>(fv.centre);
                 auto next = std::make_unique<solver::FlowSolver>(std::move(fv), flow);
                 next->setInterrupt([this] { return geometryWaiting_.load(std::memory_order_relaxed); });
+                // The designer waits for the first field on the new geometry: its iteration's
+                // linear solves stop at a few iterations (a new tool can need 17 momentum and 5
+                // pressure iterations there, against 4-7 and 3-4 when it is only nudged).
+                next->capInnerSolves(1, 6, 3);
                 stages.setup = secondsSince(t);
                 t = Clock::now();
                 if (cells && !oldU.empty()) {

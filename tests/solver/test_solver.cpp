@@ -802,6 +802,53 @@ TEST_CASE("a cell that is its own periodic neighbour: Couette flow through a one
     CHECK(worst < 1e-8);
 }
 
+TEST_CASE("capped inner solves: the next iterations stop their linear solves early, the later ones do not", "[solver][cap]") {
+    // What the application does for the first field after an edit. A cavity from rest: its
+    // first iterations need more than one momentum and pressure iteration each.
+    MesherSettings s = test::slab(0, 1, 0, 1, 32, 32, {"left", "right", "bottom", "lid"});
+    FlowSettings fs;
+    fs.viscosity = 1.0 / 100;
+    fs.tolerance = 1e-7;
+    fs.maxIterations = 3000;
+    fs.boundary["lid"] = test::bc(BoundaryType::Wall, {1, 0, 0});
+    auto makeSolver = [&] { return FlowSolver(buildFvMesh(fluidRegion(buildOctreeMesh(test::emptyGeometry(), s))), fs); };
+    FlowSolver plain = makeSolver(), capped = makeSolver();
+    capped.capInnerSolves(2, 1, 1);
+    std::vector<std::array<std::int64_t, 2>> plainCounts, cappedCounts;  // per iteration: momentum, pressure
+    for (int i = 0; i < 3; ++i) {
+        const SolverProfile a = plain.profile(), b = capped.profile();
+        plain.iterate();
+        capped.iterate();
+        plainCounts.push_back({plain.profile().momentumIterations - a.momentumIterations, plain.profile().pressureIterations - a.pressureIterations});
+        cappedCounts.push_back({capped.profile().momentumIterations - b.momentumIterations, capped.profile().pressureIterations - b.pressureIterations});
+    }
+    std::ostringstream counts;
+    for (int i = 0; i < 3; ++i)
+        counts << "iteration " << i + 1 << ": momentum " << plainCounts[std::size_t(i)][0] << " / " << cappedCounts[std::size_t(i)][0] << ", pressure "
+               << plainCounts[std::size_t(i)][1] << " / " << cappedCounts[std::size_t(i)][1] << " (plain / capped); ";
+    INFO(counts.str());
+    // Measured (plain / capped): momentum 3 / 1 and 8 / 2 (summed over the components, which
+    // converge at different counts), pressure 5 / 1 and 4 / 1; the third iteration 9 / 8 and 4 / 4.
+    REQUIRE(plainCounts[1][0] > 3);  // the cap bites: more than one per component without it
+    for (int i = 0; i < 2; ++i) {
+        REQUIRE(plainCounts[std::size_t(i)][1] > 1);
+        CHECK(cappedCounts[std::size_t(i)][0] <= 3);  // at most one per component
+        CHECK(cappedCounts[std::size_t(i)][1] == 1);
+    }
+    CHECK(cappedCounts[2][0] > 3);  // the third iteration solves as usual
+    CHECK(cappedCounts[2][1] > 1);
+    // And both converge to the same flow.
+    REQUIRE(plain.solve() == SolverStatus::Converged);
+    REQUIRE(capped.solve() == SolverStatus::Converged);
+    double largest = 0, difference = 0;
+    for (std::size_t c = 0; c < plain.velocity().size(); ++c) {
+        largest = std::max(largest, length(plain.velocity()[c]));
+        difference = std::max(difference, length(plain.velocity()[c] - capped.velocity()[c]));
+    }
+    INFO("largest velocity difference " << difference << " of the largest speed " << largest);
+    CHECK(difference < 1e-4 * largest);
+}
+
 TEST_CASE("an interrupted iteration leaves the fields as they were and is not counted", "[solver][interrupt]") {
     MesherSettings s = test::slab(0, 1, 0, 1, 16, 16, {"left", "right", "bottom", "lid"});
     FlowSettings fs;
