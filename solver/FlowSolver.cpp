@@ -65,6 +65,10 @@ Vec3 wallShearCurvature(const FvMesh::BoundaryFace& bf, const Vec3& gradP) {
     return 0.5 * bf.distance * bf.shearArea * tangential(gradP, bf.wallNormal);
 }
 
+/// The foot of the normal from the cell centre to the wall, where the cell's profile gives
+/// the shear.
+Vec3 wallFoot(const FvMesh::BoundaryFace& bf, const Vec3& cellCentre) { return cellCentre - bf.distance * bf.wallNormal; }
+
 double component(const Vec3& v, int c) { return c == 0 ? v.x : (c == 1 ? v.y : v.z); }
 
 /// Adds the seconds since the last call (or construction) to a counter.
@@ -191,7 +195,7 @@ void FlowSolver::buildWallGradient() {
             const FvMesh::BoundaryFace& bf = mesh_.boundary[b];
             if (boundaryType_[b] != BoundaryType::Wall) continue;
             const std::size_t P = std::size_t(bf.owner);
-            const Vec3 foot = mesh_.centre[P] - bf.distance * bf.wallNormal;
+            const Vec3 foot = wallFoot(bf, mesh_.centre[P]);
             const Vec3 along = tangential(bf.wallPoint - foot, bf.wallNormal);
             const bool immersed = length(along) > 1e-9 * std::cbrt(mesh_.volume[P]) || (cutCells && mesh_.fluidVolume[P] != mesh_.volume[P]);
             if (!immersed) continue;
@@ -222,7 +226,7 @@ void FlowSolver::buildWallGradient() {
                     const FvMesh::BoundaryFace& of = mesh_.boundary[o];
                     // Not across an edge (normals 45 degrees apart or more): the wall is not smooth there.
                     if (o == b || boundaryType_[o] != BoundaryType::Wall || of.patch != bf.patch || dot(of.wallNormal, bf.wallNormal) < 0.7) continue;
-                    const Vec3 r = tangential(near.centre - of.distance * of.wallNormal - foot, bf.wallNormal);
+                    const Vec3 r = tangential(wallFoot(of, near.centre) - foot, bf.wallNormal);
                     if (!(length(r) > 1e-6 * std::cbrt(mesh_.volume[P]))) continue;
                     offset.push_back(r);
                     neighbour.push_back(std::int32_t(o));
@@ -300,7 +304,7 @@ FlowSolver::TractionChange FlowSolver::tractionChange(std::size_t b, const std::
     // face to face and show a gradient.
     const FvMesh::BoundaryFace& bf = mesh_.boundary[b];
     const Vec3& nb = bf.wallNormal;
-    const Vec3 along = tangential(bf.wallPoint + bf.distance * nb - mesh_.centre[std::size_t(bf.owner)], nb);
+    const Vec3 along = tangential(bf.wallPoint - wallFoot(bf, mesh_.centre[std::size_t(bf.owner)]), nb);
     TractionChange out{Vec3{0, 0, 0}, 0.0};
     double largest = 0;
     for (std::int32_t k = wallGradient_.start[b]; k < wallGradient_.start[b + 1]; ++k) {

@@ -112,6 +112,7 @@ int main(int argc, char** argv) {
         auto s = waitFor(worker, doc.version(), false, 600);
         if (!s) return 1;
         const long faults = pageFaults() - faultsBefore;
+        const struct mallinfo2 heap = mallinfo2();
         const auto& st = s->stages;
         best = std::min(best, s->secondsSinceGeometry);
         std::printf("  edit %d: first field %.3f s (wait %.3f, octree mesh %.3f, fluid region %.3f, FV mesh %.3f, wall distances %.3f, "
@@ -119,7 +120,7 @@ int main(int argc, char** argv) {
                     "pressure %.3f (%lld its)), %d cells; %ld page faults, heap %.0f MB\n",
                     e + 1, s->secondsSinceGeometry, st.wait, st.mesh, st.region, st.fvMesh, st.wallDistances, st.setup, st.map, st.firstIteration,
                     st.gradients, st.assembly, st.momentum, static_cast<long long>(st.momentumIterations), st.pressure,
-                    static_cast<long long>(st.pressureIterations), s->cellCount, faults, double(mallinfo2().arena + mallinfo2().hblkhd) / 1e6);
+                    static_cast<long long>(st.pressureIterations), s->cellCount, faults, double(heap.arena + heap.hblkhd) / 1e6);
         if (e + 1 == edits) {
             auto done = waitFor(worker, doc.version(), true, 600);
             std::printf("          converged again after %.2f s (%d iterations)\n", done->secondsSinceGeometry, done->iteration);

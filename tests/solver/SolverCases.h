@@ -212,7 +212,8 @@ struct CylinderForces {
     double pFront = 0, pRear = 0;          ///< the two points of dp
     /// dp, front and rear from a linear least-squares fit of the cell values within three
     /// finest cells of each point instead: the fit reaches the wall from one side through a
-    /// strongly curved field, and at the front stagnation point it reads 0.3 % high.
+    /// strongly curved field, and at the front stagnation point it strays (level 5: +0.3 %
+    /// with a zero normal pressure gradient at the wall, -0.8 % with the wall's own).
     double dpFit = 0, pFrontFit = 0, pRearFit = 0;
     double cDPressure = 0, cDViscous = 0;  ///< the drag's two parts
     double cLPressure = 0, cLViscous = 0;  ///< the lift's two parts
