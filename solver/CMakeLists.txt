@@ -13,6 +13,9 @@ add_library(solver STATIC
   coupling/PressureCorrection.cpp
   equations/MomentumEquation.cpp
   equations/PassiveScalar.cpp
+  equations/KOmegaSST.cpp
+  equations/SpalartAllmaras.cpp
+  equations/TurbulenceModel.cpp
   fv/FvMesh.cpp
   post/Forces.cpp
   walls/ImmersedWall.cpp

@@ -40,7 +40,8 @@ BoundaryFaces boundaryFaces(const FvMesh& mesh, const FlowSettings& settings) {
     return out;
 }
 
-FlowFields initialFields(const FvMesh& mesh, const BoundaryFaces& boundary, const Vec3& velocity) {
+FlowFields initialFields(const FvMesh& mesh, const BoundaryFaces& boundary, const Vec3& velocity,
+                         double nu) {
     const std::size_t n = std::size_t(mesh.cellCount), nf = mesh.internal.size(),
                       nb = mesh.boundary.size();
     FlowFields f;
@@ -52,6 +53,9 @@ FlowFields initialFields(const FvMesh& mesh, const BoundaryFaces& boundary, cons
     f.gradU.assign(3 * n, Vec3{0, 0, 0});
     f.gradP.assign(n, Vec3{});
     f.wallGradP.assign(n, Vec3{});
+    f.nut.assign(n, 0.0);
+    f.wallViscosity.assign(nb, nu);
+    f.frictionVelocity.assign(nb, 0.0);
     for (std::size_t i = 0; i < nf; ++i)
         f.flux[i] = f.interpolatedFlux[i] = dot(velocity, mesh.internal[i].area);
     for (std::size_t b = 0; b < nb; ++b) {

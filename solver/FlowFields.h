@@ -33,10 +33,18 @@ struct FlowFields {
     std::vector<Vec3> gradU;               ///< gradU[3 c + i]: of component i (last assembly)
     std::vector<Vec3> gradP;               ///< of the last momentum assembly
     std::vector<Vec3> wallGradP;  ///< gradP of the last completed iteration (the wall values)
+    /// Per cell: the turbulent viscosity (zero in laminar flow), which momentum's diffusion adds
+    /// to the molecular one.
+    std::vector<double> nut;
+    /// Per boundary face: the viscosity a wall's shear sees over its distance (the molecular
+    /// one in laminar flow; the law of the wall's u_tau^2 d / |u_P| in turbulent flow), and
+    /// the friction velocity sqrt(tau_w / rho) (0 off walls).
+    std::vector<double> wallViscosity, frictionVelocity;
 };
 
 /// Uniform `velocity`, zero pressure, the fluxes that go with them (prescribed at inlets and
-/// walls).
-FlowFields initialFields(const FvMesh& mesh, const BoundaryFaces& boundary, const Vec3& velocity);
+/// walls), no turbulent viscosity, the molecular viscosity `nu` at the walls.
+FlowFields initialFields(const FvMesh& mesh, const BoundaryFaces& boundary, const Vec3& velocity,
+                         double nu);
 
 }  // namespace flowsculpt::solver

@@ -14,11 +14,26 @@ namespace flowsculpt::solver {
 enum class BoundaryType { VelocityInlet, PressureOutlet, Wall, Symmetry };
 const char* toString(BoundaryType t);
 
+/// The Reynolds-averaged model, or none.
+enum class Turbulence { Laminar, SpalartAllmaras, KOmegaSST };
+/// "laminar", "sa" or "sst" (the case file's words).
+const char* toString(Turbulence m);
+
+/// What an inlet brings in of the turbulence: an intensity and a viscosity ratio, or the
+/// model's own variables where given (negative: not given).
+struct InletTurbulence {
+    double intensity = 0.01;     ///< u' / |U| (SST's k = 3/2 (I |U|)^2)
+    double viscosityRatio = 10;  ///< nu_t / nu (SA's nu~ from it; SST's omega = k / nu_t)
+    double nuTilda = -1, k = -1, omega = -1;
+    bool defaulted = true;  ///< nothing given: the defaults (the report says so)
+};
+
 struct BoundaryCondition {
     BoundaryType type = BoundaryType::Wall;
     /// Inlet velocity, or the wall's own velocity (a moving lid); empty = zero.
     std::function<Vec3(const Vec3& point)> velocity;
-    double pressure = 0;  ///< outlet, kinematic units × density
+    double pressure = 0;         ///< outlet, kinematic units × density
+    InletTurbulence turbulence;  ///< inlets of turbulent flows
 };
 
 struct FlowSettings {
@@ -27,7 +42,9 @@ struct FlowSettings {
     int maxIterations = 2000;
     double tolerance = 1e-6;  ///< on the normalised residuals
     double relaxVelocity = 0.9;
-    double relaxPressure = 1.0;  ///< SIMPLEC
+    double relaxPressure = 1.0;    ///< SIMPLEC
+    double relaxTurbulence = 0.7;  ///< the turbulence model's equations
+    Turbulence model = Turbulence::Laminar;
     bool secondOrder = true;
     Vec3 initialVelocity;
     /// By patch name; patches not listed are no-slip walls.
@@ -36,6 +53,7 @@ struct FlowSettings {
 
 struct Residuals {
     double ux = 1, uy = 1, uz = 1, continuity = 1;
+    double nuTilda = 0, k = 0, omega = 0;  ///< the turbulence model's equations (0: not solved)
     double max() const;
 };
 
@@ -59,7 +77,7 @@ const char* statusName(SolverStatus s);
 
 /// Where the time of the iterations so far went (seconds, and linear-solver iterations).
 struct SolverProfile {
-    double gradients = 0, assembly = 0, momentum = 0, pressure = 0, total = 0;
+    double gradients = 0, assembly = 0, momentum = 0, pressure = 0, turbulence = 0, total = 0;
     double pressurePreconditioner =
         0;  ///< of `pressure`: building (first iteration) or updating the AMG hierarchy
     std::int64_t momentumIterations = 0, pressureIterations = 0;

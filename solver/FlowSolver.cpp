@@ -34,7 +34,7 @@ const char* toString(BoundaryType t) {
     return "?";
 }
 
-double Residuals::max() const { return std::max({ux, uy, uz, continuity}); }
+double Residuals::max() const { return std::max({ux, uy, uz, continuity, nuTilda, k, omega}); }
 
 namespace {
 
@@ -70,11 +70,21 @@ FlowSolver::FlowSolver(FvMesh mesh, FlowSettings settings)
     : mesh_(std::move(mesh)), settings_(checked(std::move(settings))),
       boundary_(boundaryFaces(mesh_, settings_)), stencil_(buildCellStencil(mesh_)),
       fluidVolume_(fluidVolumes(mesh_)), offCentreFace_(offCentreFaces(mesh_)),
-      fields_(initialFields(mesh_, boundary_, settings_.initialVelocity)),
+      fields_(initialFields(mesh_, boundary_, settings_.initialVelocity, settings_.viscosity)),
       walls_(mesh_, stencil_, boundary_),
       momentum_(mesh_, stencil_, boundary_, walls_, fluidVolume_, settings_.viscosity,
-                settings_.secondOrder),
+                settings_.secondOrder, settings_.model != Turbulence::Laminar),
       pressure_(mesh_, stencil_, boundary_, offCentreFace_) {
+    if (settings_.model != Turbulence::Laminar) {
+        std::vector<char> wall(mesh_.boundary.size(), 0);
+        for (std::size_t b = 0; b < wall.size(); ++b) wall[b] = boundary_.is(b, BoundaryType::Wall);
+        wallDistance_ = solver::wallDistance(mesh_, stencil_, wall);
+        walls_.lawOfTheWall(settings_.viscosity, fields_.U, fields_.wallViscosity,
+                            fields_.frictionVelocity);
+        turbulence_ = makeTurbulenceModel(
+            TurbulenceSetup{mesh_, stencil_, boundary_, settings_, fluidVolume_, wallDistance_},
+            fields_);
+    }
     // Reference speed for the divergence guard: the largest prescribed or initial speed.
     referenceVelocity_ = std::max(length(settings_.initialVelocity), 1e-12);
     for (const Vec3& v : boundary_.velocity)
@@ -83,7 +93,8 @@ FlowSolver::FlowSolver(FvMesh mesh, FlowSettings settings)
 
 FlowSolver::~FlowSolver() = default;
 
-void FlowSolver::setFields(const std::vector<Vec3>& velocity, const std::vector<double>& pressure) {
+void FlowSolver::setFields(const std::vector<Vec3>& velocity, const std::vector<double>& pressure,
+                           const std::vector<std::vector<double>>& turbulence) {
     FlowFields& f = fields_;
     if (velocity.size() != f.U.size() || pressure.size() != f.p.size())
         throw Error("solver: initial fields do not match the mesh");
@@ -99,6 +110,10 @@ void FlowSolver::setFields(const std::vector<Vec3>& velocity, const std::vector<
         if (boundary_.is(b, BoundaryType::PressureOutlet))
             f.boundaryFlux[b] =
                 dot(f.U[std::size_t(mesh_.boundary[b].owner)], mesh_.boundary[b].area);
+    if (turbulence_) {
+        walls_.lawOfTheWall(settings_.viscosity, f.U, f.wallViscosity, f.frictionVelocity);
+        if (!turbulence.empty()) turbulence_->setVariables(turbulence, f);
+    }
 }
 
 std::vector<double> FlowSolver::pressure() const {
@@ -176,6 +191,15 @@ bool FlowSolver::iterate() {
         return interrupted_ = true;
     }
     residuals_.continuity = corrected.continuity;
+    // The turbulence on the new fluxes: the law of the wall from the corrected velocity, then
+    // the model's equations and the viscosity. This stage runs to its end once the pressure
+    // is corrected (its solves are short), so an interrupt waits for it.
+    if (turbulence_) {
+        walls_.lawOfTheWall(settings_.viscosity, fields_.U, fields_.wallViscosity,
+                            fields_.frictionVelocity);
+        turbulence_->correct(fields_, capped ? std::max(1, momentumCap_) : 50, {}, residuals_);
+        clock.charge(profile_.turbulence);
+    }
     profile_.total +=
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     ++iteration_;
@@ -198,11 +222,24 @@ bool FlowSolver::iterate() {
         [](double a, double b) { return std::max(a, b); });
     const bool finite = std::isfinite(maxSpeedSquared);
     const double maxSpeed = std::sqrt(maxSpeedSquared);
-    if (!finite || !std::isfinite(residuals_.max()) || maxSpeed > 1e4 * referenceVelocity_) {
+    const std::string turbulenceFailed = turbulence_ ? turbulence_->failedEquation() : "";
+    if (!finite || !std::isfinite(residuals_.max()) || maxSpeed > 1e4 * referenceVelocity_ ||
+        !turbulenceFailed.empty()) {
         status_ = SolverStatus::Diverged;
+        // The equation that failed: the turbulence model's own, else momentum (the velocity)
+        // or the pressure correction.
+        bool pressureFinite = true;
+        for (double p : fields_.p) pressureFinite = pressureFinite && std::isfinite(p);
+        const std::string equation = !turbulenceFailed.empty()   ? turbulenceFailed
+                                     : pressureFinite || !finite ? "momentum"
+                                                                 : "pressure";
         std::ostringstream m;
-        m << "solver diverged at iteration " << iteration_ << ": "
-          << (!finite ? "NaN in the fields" : "velocity " + std::to_string(maxSpeed) + " m/s")
+        m << "solver diverged at iteration " << iteration_ << " in the " << equation
+          << " equation: "
+          << (!turbulenceFailed.empty()          ? turbulenceFailed + " is not finite"
+              : !finite                          ? std::string("NaN in the fields")
+              : !std::isfinite(residuals_.max()) ? std::string("its residual is not finite")
+                                                 : "velocity " + std::to_string(maxSpeed) + " m/s")
           << " (try a smaller relaxation, a finer mesh or a lower Reynolds number)";
         message_ = m.str();
         return false;

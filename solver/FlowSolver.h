@@ -1,4 +1,5 @@
-// FlowSculpt solver — steady incompressible Navier–Stokes (laminar) on the octree VolumeMesh:
+// FlowSculpt solver — steady incompressible Navier–Stokes, laminar or Reynolds-averaged
+// (Spalart–Allmaras, k-omega SST, with the law of the wall at any y+), on the octree VolumeMesh:
 // cell-centred collocated finite volumes, SIMPLEC pressure–velocity coupling with Rhie–Chow
 // face fluxes, bounded second-order convection (linear upwind clipped to the neighbour range,
 // as a deferred correction), second-order diffusion with over-relaxed non-orthogonal
@@ -12,11 +13,14 @@
 #include "solver/FlowSettings.h"
 #include "solver/coupling/PressureCorrection.h"
 #include "solver/equations/MomentumEquation.h"
+#include "solver/equations/TurbulenceModel.h"
 #include "solver/fv/FvMesh.h"
 #include "solver/post/Forces.h"
+#include "solver/walls/WallDistance.h"
 #include "solver/walls/WallTreatment.h"
 
 #include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -33,8 +37,10 @@ public:
     FlowSolver(const FlowSolver&) = delete;
     FlowSolver& operator=(const FlowSolver&) = delete;
 
-    /// Sets the initial fields (e.g. mapped from a previous solution). Sizes must match.
-    void setFields(const std::vector<Vec3>& velocity, const std::vector<double>& pressure);
+    /// Sets the initial fields (e.g. mapped from a previous solution), and the turbulence
+    /// model's variables in the order of turbulenceVariables() where given. Sizes must match.
+    void setFields(const std::vector<Vec3>& velocity, const std::vector<double>& pressure,
+                   const std::vector<std::vector<double>>& turbulence = {});
     /// One SIMPLEC iteration. @return false once diverged (NaN or blow-up); see message().
     /// When the interrupt flag is raised between its stages, the iteration is abandoned with
     /// the fields as they were before it (not counted; interrupted() says so).
@@ -68,6 +74,16 @@ public:
     /// Pressure in Pa (density × kinematic pressure).
     std::vector<double> pressure() const;
     const FvMesh& mesh() const { return mesh_; }
+    /// The turbulent viscosity per cell (zeros in laminar flow).
+    const std::vector<double>& turbulentViscosity() const { return fields_.nut; }
+    /// The turbulence model's variables ("nuTilda"; "k", "omega"; none in laminar flow).
+    std::vector<NamedField> turbulenceVariables() const {
+        return turbulence_ ? turbulence_->variables() : std::vector<NamedField>{};
+    }
+    /// Per cell, the distance to the nearest wall (turbulent flow; empty in laminar flow).
+    const std::vector<double>& wallDistance() const { return wallDistance_; }
+    /// Per boundary face: sqrt(tau_w / rho) at walls (the law of the wall's in turbulent flow).
+    const std::vector<double>& frictionVelocity() const { return fields_.frictionVelocity; }
     const FlowSettings& settings() const { return settings_; }
     const SolverProfile& profile() const { return profile_; }
 
@@ -94,6 +110,8 @@ private:
     WallTreatment walls_;
     MomentumEquation momentum_;
     PressureCorrection pressure_;
+    std::vector<double> wallDistance_;  ///< per cell (turbulent flow)
+    std::unique_ptr<TurbulenceModel> turbulence_;
     int iteration_ = 0;
     Residuals residuals_;
     std::vector<Residuals> history_;

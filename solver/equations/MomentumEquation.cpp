@@ -27,9 +27,9 @@ const double* interleaved(const std::vector<Vec3>& U) {
 MomentumEquation::MomentumEquation(const FvMesh& mesh, const CellStencil& stencil,
                                    const BoundaryFaces& boundary, const WallTreatment& walls,
                                    const std::vector<double>& fluidVolume, double viscosity,
-                                   bool secondOrder)
+                                   bool secondOrder, bool turbulent)
     : mesh_(mesh), stencil_(stencil), boundary_(boundary), walls_(walls), fluidVolume_(fluidVolume),
-      nu_(viscosity), secondOrder_(secondOrder), equation_(mesh, stencil) {
+      nu_(viscosity), secondOrder_(secondOrder), turbulent_(turbulent), equation_(mesh, stencil) {
     const std::size_t n = std::size_t(mesh.cellCount), nb = mesh.boundary.size();
     condition_.resize(nb);
     for (std::size_t b = 0; b < nb; ++b) condition_[b] = conditionOf(boundary.type[b]);
@@ -67,7 +67,7 @@ void MomentumEquation::gradients(FlowFields& f) {
     // iteration (lagged; an interrupted iteration leaves it as it was) and, on immersed walls,
     // the normal gradient the no-slip wall has: nu d2u_n/dn2 = -div_s(tau), by continuity.
     // (Plain walls keep a zero normal gradient.)
-    walls_.footTractions(nu_, f.U, f.gradP, footTraction_);
+    walls_.footTractions(nu_, f.wallViscosity, f.U, f.gradP, footTraction_);
     forFaces(nb, [&](std::size_t b) {
         if (!walls_.movesAlongWall(b)) return;
         const FvMesh::BoundaryFace& bf = mesh_.boundary[b];
@@ -95,23 +95,32 @@ void MomentumEquation::gradients(FlowFields& f) {
 void MomentumEquation::assemble(const FlowFields& f, double alpha) {
     const double nu = nu_;
     const double* velocity = interleaved(f.U);
-    auto viscosity = [nu](std::size_t) { return nu; };
-    equation_.assembleInternalFaces(velocity, f.gradU, f.flux, viscosity, faceDiffusion_,
+    const bool turbulent = turbulent_;
+    if (turbulent) effectiveViscosities(f);
+    auto faceViscosity = [&](std::size_t fi) { return turbulent ? faceViscosity_[fi] : nu; };
+    auto boundaryViscosity = [&](std::size_t b) {
+        return turbulent ? nu + f.nut[std::size_t(mesh_.boundary[b].owner)] : nu;
+    };
+    equation_.assembleInternalFaces(velocity, f.gradU, f.flux, faceViscosity, faceDiffusion_,
                                     secondOrder_);
-    walls_.footTractions(nu, f.U, f.gradP, footTraction_);
+    if (turbulent) addTransposedStress(f);
+    walls_.footTractions(nu, f.wallViscosity, f.U, f.gradP, footTraction_);
     equation_.assembleBoundaryFaces(
-        condition_, f.boundaryFlux, velocity, viscosity,
+        condition_, f.boundaryFlux, velocity, boundaryViscosity,
         [&](std::size_t b, int k) { return component(boundary_.velocity[b], k); },
         [&](std::size_t b, std::size_t P) {
         // Shear on the wall's tangent plane: implicit on the whole vector, with the normal
         // part of the slip put back explicitly (the wall is impermeable through the flux),
-        // less the shear's change from the foot to the face's centroid (explicit).
+        // less the shear's change from the foot to the face's centroid (explicit). In
+        // turbulent flow the wall's viscosity is the law of the wall's, and the profile's
+        // curvature (a viscous sublayer's) fades with it.
         const FvMesh::BoundaryFace& bf = mesh_.boundary[b];
-        const double c = WallTreatment::coefficient(bf, nu);
+        const double nuWall = f.wallViscosity[b];
+        const double c = WallTreatment::coefficient(bf, nuWall);
         equation_.A.diagonal[P] += c;
         const Vec3 slip = f.U[P] - boundary_.velocity[b];
         const Vec3 keep = boundary_.velocity[b] + dot(slip, bf.wallNormal) * bf.wallNormal;
-        const Vec3 wallward = WallTreatment::shearCurvature(bf, f.gradP[P]) -
+        const Vec3 wallward = (nu / nuWall) * WallTreatment::shearCurvature(bf, f.gradP[P]) -
                               bf.shearArea * walls_.change(b, footTraction_).shift;
         for (int k = 0; k < 3; ++k)
             equation_.source[std::size_t(k)][P] += c * component(keep, k) + component(wallward, k);
@@ -128,6 +137,55 @@ void MomentumEquation::assemble(const FlowFields& f, double alpha) {
         rAU_[c] = V / std::max(aP - h1, 1e-12 * aP);
         rAUSimple_[c] = V / aP;
         });
+}
+
+void MomentumEquation::effectiveViscosities(const FlowFields& f) {
+    // The stress is nearly constant across the inner layer, where nu + nu_t grows linearly
+    // with the wall distance: the flux between two cells is then that of the logarithmic mean
+    // of their viscosities, (b - a) / ln(b / a), which reproduces the log law's velocity step
+    // (u_tau / kappa) ln(y2 / y1) exactly. The linear mean gave 2 (y2 - y1) / (y1 + y2)
+    // instead, 9 % short between the first two cells (y2 = 3 y1), and the plate's Cf came out
+    // 4-9 % high. Where the two are close (away from walls) it is the linear mean.
+    const std::size_t nf = mesh_.internal.size();
+    faceViscosity_.resize(nf);
+    forFaces(nf, [&](std::size_t fi) {
+        const auto& face = mesh_.internal[fi];
+        faceViscosity_[fi] = logarithmicMean(nu_ + f.nut[std::size_t(face.owner)],
+                                             nu_ + f.nut[std::size_t(face.neighbour)]);
+        faceDiffusion_[fi] = faceViscosity_[fi] * face.coefficient;
+    });
+}
+
+void MomentumEquation::addTransposedStress(const FlowFields& f) {
+    // The stress of a varying eddy viscosity is nu_t (grad U + grad U^T): the first part is in
+    // the diffusion, the second, div(nu_t grad U^T) (zero for a uniform viscosity in
+    // incompressible flow), goes in explicitly through the internal faces: component i of the
+    // flux is nu_t sum_j du_j/dx_i S_j, with the face's gradient interpolated.
+    const std::size_t nf = mesh_.internal.size();
+    transposedFlux_.resize(nf);
+    forFaces(nf, [&](std::size_t fi) {
+        const auto& face = mesh_.internal[fi];
+        const std::size_t P = std::size_t(face.owner), N = std::size_t(face.neighbour);
+        const double w = face.weight;
+        const double nut = faceViscosity_[fi] - nu_;
+        Vec3 flux{0, 0, 0};
+        for (int j = 0; j < 3; ++j) {
+            const Vec3 gj = w * f.gradU[3 * P + std::size_t(j)] +
+                            (1 - w) * f.gradU[3 * N + std::size_t(j)];  // grad u_j
+            flux += component(face.area, j) * gj;
+        }
+        transposedFlux_[fi] = nut * flux;
+    });
+    forCells(mesh_.cellCount, [&](std::int32_t i) {
+        const std::size_t c = std::size_t(i);
+        Vec3 sum{0, 0, 0};
+        for (std::int64_t k = stencil_.start[c]; k < stencil_.start[c + 1]; ++k) {
+            const std::int32_t e = stencil_.face[std::size_t(k)];
+            const Vec3& flux = transposedFlux_[CellStencil::faceIndex(e)];
+            sum += e >= 0 ? flux : -1.0 * flux;
+        }
+        for (int k = 0; k < 3; ++k) equation_.source[std::size_t(k)][c] += component(sum, k);
+    });
 }
 
 bool MomentumEquation::solve(FlowFields& f, int maxIterations, const std::function<bool()>& stop,

@@ -1,5 +1,6 @@
 // FlowSculpt solver — the momentum equation: the transport equation of the velocity (K = 3)
-// with the kinematic viscosity as its diffusivity, the pressure gradient as its source, the
+// with the kinematic viscosity as its diffusivity (plus the turbulent one, with the stress's
+// transposed part explicit), the pressure gradient as its source, the
 // wall treatment's shear at walls, and the SIMPLEC coefficients the pressure correction takes
 // from it (rAU = V / (a_P / alpha - H1), and V / (a_P / alpha) for the Rhie–Chow smoothing).
 #pragma once
@@ -19,9 +20,10 @@ class MomentumEquation {
 public:
     /// @param fluidVolume per cell: the fluid part of its volume (cut cells), on which the
     ///        pressure gradient acts
+    /// @param turbulent   FlowFields::nut adds to the viscosity
     MomentumEquation(const FvMesh& mesh, const CellStencil& stencil, const BoundaryFaces& boundary,
                      const WallTreatment& walls, const std::vector<double>& fluidVolume,
-                     double viscosity, bool secondOrder);
+                     double viscosity, bool secondOrder, bool turbulent);
 
     /// Gradients of U (deferred correction, non-orthogonal diffusion) and of p, whose wall
     /// values follow the tangential part of the last completed iteration's gradient and, on
@@ -46,6 +48,10 @@ public:
 
 private:
     Vec3 boundaryVelocity(const FlowFields& f, std::size_t b) const;
+    /// nu + nu_t on the internal faces (linear between the cells) and their diffusion.
+    void effectiveViscosities(const FlowFields& f);
+    /// div(nu_t grad U^T) into the sources.
+    void addTransposedStress(const FlowFields& f);
 
     const FvMesh& mesh_;
     const CellStencil& stencil_;
@@ -53,10 +59,12 @@ private:
     const WallTreatment& walls_;
     const std::vector<double>& fluidVolume_;
     const double nu_;
-    const bool secondOrder_;
+    const bool secondOrder_, turbulent_;
     TransportEquation<3> equation_;
     std::vector<FaceCondition> condition_;  ///< per boundary face
     std::vector<double> faceDiffusion_;     ///< per internal face: nu |S|^2 / (d . S)
+    std::vector<double> faceViscosity_;     ///< per internal face: nu + nu_t (turbulent flow)
+    std::vector<Vec3> transposedFlux_;      ///< per internal face (work)
     std::vector<double> rAU_, rAUSimple_;
     std::vector<Vec3> boundaryVelocity_;  ///< per boundary face, for the velocity gradient (work)
     std::vector<Vec3> footTraction_;      ///< the walls' shear at their feet (work)

@@ -8,6 +8,7 @@
 #include <tbb/parallel_for.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdint>
 
 namespace flowsculpt::solver {
@@ -32,6 +33,15 @@ void forFaces(std::size_t n, F&& f) {
 
 /// The part of v tangential to the unit normal n.
 inline Vec3 tangential(const Vec3& v, const Vec3& n) { return v - dot(v, n) * n; }
+
+/// The logarithmic mean (b - a) / ln(b / a) of two positive numbers: the face value of a
+/// diffusivity that varies linearly between two cells, for a flux that is the same along the
+/// way (the linear mean where they are within 0.1 % of each other).
+inline double logarithmicMean(double a, double b) {
+    const double ratio = b / a;
+    return std::fabs(ratio - 1) < 1e-3 ? 0.5 * (a + b) * (1 - (ratio - 1) * (ratio - 1) / 12)
+                                       : (b - a) / std::log(ratio);
+}
 
 /// Component c (0, 1, 2) of v.
 inline double component(const Vec3& v, int c) { return c == 0 ? v.x : (c == 1 ? v.y : v.z); }

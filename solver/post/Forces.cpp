@@ -50,7 +50,8 @@ std::vector<WallFaceForce> wallFaceForces(const FlowView& v) {
     for (std::size_t c = 0; c < wallArea.size(); ++c)
         if (wallArea[c] > 0) cellWallForce[c] = wallPressureForce(v, c);
     std::vector<Vec3> traction;
-    v.walls.footTractions(v.viscosity, v.fields.U, v.fields.gradP, traction);
+    v.walls.footTractions(v.viscosity, v.fields.wallViscosity, v.fields.U, v.fields.gradP,
+                          traction);
     std::vector<WallFaceForce> out;
     for (std::size_t b = 0; b < v.mesh.boundary.size(); ++b) {
         if (v.boundary.type[b] != BoundaryType::Wall) continue;

@@ -4,6 +4,7 @@
 
 #include <tbb/enumerable_thread_specific.h>
 
+#include <algorithm>
 #include <cmath>
 #include <utility>
 
@@ -140,17 +141,105 @@ WallTreatment::WallTreatment(const FvMesh& mesh, const CellStencil& stencil,
     s.start[nb] = std::int32_t(s.face.size());
 }
 
-void WallTreatment::footTractions(double nu, const std::vector<Vec3>& U,
-                                  const std::vector<Vec3>& gradP, std::vector<Vec3>& out) const {
+void WallTreatment::footTractions(double nu, const std::vector<double>& wallViscosity,
+                                  const std::vector<Vec3>& U, const std::vector<Vec3>& gradP,
+                                  std::vector<Vec3>& out) const {
     out.resize(mesh_.boundary.size());
     forFaces(mesh_.boundary.size(), [&](std::size_t b) {
         out[b] = Vec3{0, 0, 0};
         if (boundary_.type[b] != BoundaryType::Wall) return;
         const FvMesh::BoundaryFace& bf = mesh_.boundary[b];
         const std::size_t P = std::size_t(bf.owner);
+        const double d = std::max(bf.distance, 1e-30), nuWall = wallViscosity[b];
+        out[b] = nuWall / d * tangential(U[P] - boundary_.velocity[b], bf.wallNormal) -
+                 (nu / nuWall) * shearCurvature(bf, gradP[P]) / std::max(bf.shearArea, 1e-300);
+    });
+}
+
+namespace {
+
+/// u+ at y+ = 10^(kFirst + i / kPerDecade), i = 0 .. kPoints - 1: the inner layer's velocity
+/// by Simpson's rule on each interval (the integrand is smooth in y+).
+struct LawOfTheWall {
+    static constexpr double kFirst = -3, kPerDecade = 400;
+    static constexpr int kPoints = 4001;  // to y+ = 1e7
+    std::vector<double> uPlus;
+
+    static double slope(double y) {  // du+/dy+
+        const double chi = WallTreatment::kKarman * y, cv1 = 7.1;
+        const double c3 = chi * chi * chi;
+        return 1 / (1 + chi * c3 / (c3 + cv1 * cv1 * cv1));
+    }
+    static double yPlusAt(double i) { return std::pow(10.0, kFirst + i / kPerDecade); }
+
+    LawOfTheWall() : uPlus(kPoints) {
+        uPlus[0] = yPlusAt(0);  // u+ = y+ (nu_t+ ~ y+^4 / 359 there)
+        for (int i = 1; i < kPoints; ++i) {
+            const double a = yPlusAt(i - 1), b = yPlusAt(i);
+            uPlus[std::size_t(i)] = uPlus[std::size_t(i - 1)] +
+                                    (b - a) / 6 * (slope(a) + 4 * slope(0.5 * (a + b)) + slope(b));
+        }
+    }
+    /// u+ at y+ in [yPlusAt(0), yPlusAt(kPoints - 1)], linear in ln y+ between the points.
+    double at(double yPlus) const {
+        const double t = (std::log10(yPlus) - kFirst) * kPerDecade;
+        const int i = std::clamp(int(t), 0, kPoints - 2);
+        const double w = t - i;
+        return (1 - w) * uPlus[std::size_t(i)] + w * uPlus[std::size_t(i + 1)];
+    }
+};
+
+const LawOfTheWall& lawOfTheWallTable() {
+    static const LawOfTheWall table;
+    return table;
+}
+
+}  // namespace
+
+double WallTreatment::uPlus(double reynolds) {
+    // Re = u+ y+ grows with y+: bisection on ln y+ over the table, then u+ = Re / y+.
+    if (!(reynolds > 0)) return 0;
+    const LawOfTheWall& law = lawOfTheWallTable();
+    const double first = LawOfTheWall::yPlusAt(0);
+    if (reynolds <= first * first) return std::sqrt(reynolds);  // u+ = y+
+    const double lastY = LawOfTheWall::yPlusAt(LawOfTheWall::kPoints - 1);
+    const double lastU = law.uPlus.back();
+    if (reynolds >= lastY * lastU) {
+        // Beyond the table: the log law through its last point, u+ = lastU + ln(y+ / lastY) / kappa.
+        double u = lastU;
+        for (int i = 0; i < 50; ++i) u = lastU + std::log(reynolds / u / lastY) / kKarman;
+        return u;
+    }
+    double lo = std::log(first), hi = std::log(lastY);
+    for (int i = 0; i < 60; ++i) {
+        const double mid = 0.5 * (lo + hi), y = std::exp(mid);
+        if (y * law.at(y) < reynolds)
+            lo = mid;
+        else
+            hi = mid;
+    }
+    return reynolds / std::exp(0.5 * (lo + hi));
+}
+
+void WallTreatment::lawOfTheWall(double nu, const std::vector<Vec3>& U,
+                                 std::vector<double>& wallViscosity,
+                                 std::vector<double>& frictionVelocity) const {
+    const std::size_t nb = mesh_.boundary.size();
+    wallViscosity.resize(nb);
+    frictionVelocity.resize(nb);
+    forFaces(nb, [&](std::size_t b) {
+        wallViscosity[b] = nu;
+        frictionVelocity[b] = 0;
+        if (boundary_.type[b] != BoundaryType::Wall) return;
+        const FvMesh::BoundaryFace& bf = mesh_.boundary[b];
         const double d = std::max(bf.distance, 1e-30);
-        out[b] = nu / d * tangential(U[P] - boundary_.velocity[b], bf.wallNormal) -
-                 shearCurvature(bf, gradP[P]) / std::max(bf.shearArea, 1e-300);
+        const double slip =
+            length(tangential(U[std::size_t(bf.owner)] - boundary_.velocity[b], bf.wallNormal));
+        const double reynolds = slip * d / nu;
+        if (!(reynolds > 1e-12)) return;
+        const double uPlus = WallTreatment::uPlus(reynolds);
+        frictionVelocity[b] = slip / uPlus;
+        wallViscosity[b] = nu * reynolds / (uPlus * uPlus);
     });
 }
 

@@ -5,8 +5,10 @@
 // tangential pressure gradient; without it exact Poiseuille flow is not a discrete solution),
 // found at the foot of the cell's normal and moved along the wall to the face's centroid,
 // where the midpoint rule integrates it; its divergence along the wall is the no-slip wall's
-// normal pressure gradient, dp/dn = -div_s(tau). Wall functions will change the diffusivity a
-// wall face sees (the law of the wall at any y+); the rest stays.
+// normal pressure gradient, dp/dn = -div_s(tau). In turbulent flow the shear comes from the law
+// of the wall at the cell's distance (valid at any y+; uPlus) as the viscosity the wall
+// face sees, u_tau^2 d / |u_P|: the molecular one in the viscous sublayer, so the laminar wall
+// is its limit and nothing switches as the first cell's y+ passes the buffer layer.
 #pragma once
 
 #include "solver/FlowFields.h"
@@ -55,9 +57,32 @@ public:
     }
 
     /// The wall shear at each wall face's foot (kinematic traction: per unit of shear area),
-    /// from the velocity and the pressure gradient; zero on other faces.
-    void footTractions(double nu, const std::vector<Vec3>& U, const std::vector<Vec3>& gradP,
+    /// from the velocity and the pressure gradient; zero on other faces. The profile's
+    /// curvature term is the viscous sublayer's: it fades as nu / wallViscosity where the wall
+    /// function takes over.
+    /// @param wallViscosity per boundary face (FlowFields::wallViscosity)
+    void footTractions(double nu, const std::vector<double>& wallViscosity,
+                       const std::vector<Vec3>& U, const std::vector<Vec3>& gradP,
                        std::vector<Vec3>& out) const;
+
+    /// The law of the wall at any y+: the inner layer's velocity when the total stress is the
+    /// wall's and the eddy viscosity that of the Spalart–Allmaras inner-layer solution,
+    /// nu_t+ = kappa y+ fv1(kappa y+) (nu~+ = kappa y+ exactly there; kappa = 0.41, cv1 = 7.1):
+    ///     u+(y+) = integral from 0 to y+ of dy / (1 + nu_t+(y)),
+    /// u+ = y+ in the viscous sublayer, through the buffer layer, to ln(y+) / 0.41 + 5.03
+    /// (within 0.1 of it from y+ = 30). It is the model's own law (Kalitzin, Medic, Iaccarino
+    /// and Durbin, J. Comput. Phys. 204 (2005) 265–291, build wall functions so), and SST's
+    /// inner layer comes close to it. Spalding's formula (1961), tried first, lies up to 0.5
+    /// below it for 30 < y+ < 100: the plate's Cf came out 3-7 % high on those first cells.
+    /// @return u+ for the local Reynolds number speed y / nu (= u+ y+)
+    static double uPlus(double reynolds);
+    static constexpr double kKarman = 0.41;
+
+    /// Per wall face: the friction velocity from the cell's tangential slip at its distance
+    /// (uPlus), and the viscosity the wall's shear sees, u_tau^2 d / |slip| (the molecular
+    /// one without slip). Other faces: nu and zero.
+    void lawOfTheWall(double nu, const std::vector<Vec3>& U, std::vector<double>& wallViscosity,
+                      std::vector<double>& frictionVelocity) const;
 
     struct TractionChange {
         Vec3 shift;         ///< the tangential traction at the centroid less the foot's

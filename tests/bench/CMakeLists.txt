@@ -29,3 +29,6 @@ add_custom_target(bench
   DEPENDS bench_engine bench_solver flowsculpt $<$<BOOL:${FLOWSCULPT_BUILD_GUI}>:bench_viewer> $<$<BOOL:${FLOWSCULPT_BUILD_GUI}>:bench_edit_latency>
   WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
   USES_TERMINAL)
+add_executable(bench_turbulence bench_turbulence.cpp)
+target_include_directories(bench_turbulence PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_link_libraries(bench_turbulence PRIVATE solver engine flowsculpt_warnings)

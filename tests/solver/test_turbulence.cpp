@@ -2,7 +2,7 @@
 // the NASA Turbulence Modeling Resource's cases on CI-sized grids (finer ones in tests/bench).
 #include "support/TestSupport.h"
 
-#include "solver/SolverCases.h"
+#include "solver/TurbulenceCases.h"
 
 #include "solver/walls/ImmersedWall.h"
 #include "solver/walls/WallDistance.h"
@@ -84,4 +84,42 @@ TEST_CASE("wall distance: exact between two plane walls, and near a cylinder's i
             wallDistance(m, buildCellStencil(m), std::vector<char>(m.boundary.size(), 0));
         for (double v : d) CHECK(v > 1.0);
     }
+}
+
+TEST_CASE("TMR flat plate, SA: Cf at x = 0.97 and the log law on a wall-function grid",
+          "[turbulence][flat_plate][sa]") {
+    // Reference: NASA TMR 2DZP, SA, Cf(0.97008) = 0.0027056 (CFL3D 545 x 385; FUN3D
+    // incompressible 0.0027291), tests/data/validation/tmr_2dzp_flatplate_verification.csv.
+    test::FlatPlateRun run;
+    run.model = Turbulence::SpalartAllmaras;
+    const test::FlatPlateResult r = test::tmrFlatPlate(run);
+    INFO(r.message << "; " << r.cells << " cells, " << r.iterations << " iterations; Cf " << r.cf
+                   << " (" << 100 * (r.cf / 0.0027056 - 1) << " %), y+ " << r.yPlus << " there, "
+                   << r.yPlusMin << " to " << r.yPlusMax << " on the plate; log law within "
+                   << 100 * r.logLawError << " % at " << r.logLawPoints << " cells");
+    REQUIRE(r.status == SolverStatus::Converged);
+    CHECK(r.yPlus > 30);
+    CHECK(r.yPlus < 150);
+    CHECK_THAT(r.cf, test::NearRel(0.0027056, 0.03));
+    CHECK(r.logLawPoints >= 3);
+    CHECK(r.logLawError < 0.03);
+}
+
+TEST_CASE("TMR flat plate, SST-V: Cf at x = 0.97 and the log law on a wall-function grid",
+          "[turbulence][flat_plate][sst]") {
+    // Reference: NASA TMR 2DZP, SST-V, Cf(0.97008) = 0.0026909 (CFL3D 545 x 385),
+    // tests/data/validation/tmr_2dzp_flatplate_verification.csv.
+    test::FlatPlateRun run;
+    run.model = Turbulence::KOmegaSST;
+    const test::FlatPlateResult r = test::tmrFlatPlate(run);
+    INFO(r.message << "; " << r.cells << " cells, " << r.iterations << " iterations; Cf " << r.cf
+                   << " (" << 100 * (r.cf / 0.0026909 - 1) << " %), y+ " << r.yPlus << " there, "
+                   << r.yPlusMin << " to " << r.yPlusMax << " on the plate; log law within "
+                   << 100 * r.logLawError << " % at " << r.logLawPoints << " cells");
+    REQUIRE(r.status == SolverStatus::Converged);
+    CHECK(r.yPlus > 30);
+    CHECK(r.yPlus < 150);
+    CHECK_THAT(r.cf, test::NearRel(0.0026909, 0.03));
+    CHECK(r.logLawPoints >= 3);
+    CHECK(r.logLawError < 0.03);
 }
