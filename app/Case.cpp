@@ -7,6 +7,7 @@
 #include "engine/geometry/Document.h"
 #include "engine/io/ToolFile.h"
 
+#include <cmath>
 #include <filesystem>
 #include <memory>
 
@@ -298,14 +299,55 @@ void readDomain(const TableReader& top, CaseFile& c) {
 
 // ---- [flow] and [solver] ------------------------------------------------------------------------
 
-solver::BoundaryCondition readBoundaryCondition(const TableReader& b) {
-    b.allowOnly({"type", "value", "velocity"});
+const std::vector<std::string> kTurbulenceKeys = {"turbulence_intensity", "viscosity_ratio",
+                                                  "nu_tilda", "k", "omega"};
+
+/// An inlet's turbulence: intensity and viscosity ratio, or the model's own variables. Which keys
+/// apply depends on the model, so the keys are checked against it here.
+solver::InletTurbulence readInletTurbulence(const TableReader& b, solver::Turbulence model) {
+    solver::InletTurbulence t;
+    for (const std::string& key : kTurbulenceKeys) {
+        if (!b.has(key)) continue;
+        t.defaulted = false;
+        if (model == solver::Turbulence::Laminar)
+            b.fail(key, "is a turbulence key, but the flow is laminar (set [flow] model = \"sa\" "
+                        "or \"sst\")");
+        if (model == solver::Turbulence::SpalartAllmaras && (key == "k" || key == "omega"))
+            b.fail(key, "is a k-omega SST variable; the model is sa (give nu_tilda)");
+        if (model == solver::Turbulence::KOmegaSST && key == "nu_tilda")
+            b.fail(key, "is a Spalart-Allmaras variable; the model is sst (give k and omega)");
+    }
+    auto positive = [&](const std::string& key, double& into, bool allowZero) {
+        if (auto v = b.number(key)) {
+            if (!(allowZero ? *v >= 0 : *v > 0) || !std::isfinite(*v))
+                b.fail(key, allowZero ? "must be zero or positive" : "must be positive");
+            into = *v;
+        }
+    };
+    positive("turbulence_intensity", t.intensity, true);
+    if (t.intensity > 1) b.fail("turbulence_intensity", "is a fraction (0.01 for 1 %), at most 1");
+    positive("viscosity_ratio", t.viscosityRatio, true);
+    positive("nu_tilda", t.nuTilda, true);
+    positive("k", t.k, true);
+    positive("omega", t.omega, false);
+    if (b.has("k") != b.has("omega"))
+        b.fail(b.has("k") ? "k" : "omega", "needs its partner: give both k and omega");
+    return t;
+}
+
+solver::BoundaryCondition readBoundaryCondition(const TableReader& b, solver::Turbulence model) {
+    b.allowOnly({"type", "value", "velocity", "turbulence_intensity", "viscosity_ratio", "nu_tilda",
+                 "k", "omega"});
     const std::string type = b.string("type").value_or("");
     solver::BoundaryCondition bc;
+    if (type != "velocity")
+        for (const std::string& key : kTurbulenceKeys)
+            if (b.has(key)) b.fail(key, "applies to velocity inlets only");
     if (type == "velocity") {
         bc.type = solver::BoundaryType::VelocityInlet;
         if (!b.has("value")) b.fail("value", "is required for a velocity inlet");
         bc.velocity = velocityFunction(b, "value");
+        bc.turbulence = readInletTurbulence(b, model);
     } else if (type == "pressure") {
         bc.type = solver::BoundaryType::PressureOutlet;
         bc.pressure = b.number("value", 0.0);
@@ -327,11 +369,15 @@ void readFlow(const TableReader& top, CaseFile& c) {
     const TableReader f(*flow, c.path, "flow");
     f.allowOnly({"model", "density", "viscosity", "reynolds", "boundary", "initial_velocity"});
     c.model = f.string("model").value_or("laminar");
-    if (c.model != "laminar") {
-        if (c.model == "sa" || c.model == "sst")
-            f.fail("model", "'" + c.model + "' is not available yet (laminar only)");
-        f.fail("model", "is '" + c.model + "'; expected laminar");
-    }
+    if (c.model == "laminar")
+        c.flow.model = solver::Turbulence::Laminar;
+    else if (c.model == "sa")
+        c.flow.model = solver::Turbulence::SpalartAllmaras;
+    else if (c.model == "sst")
+        c.flow.model = solver::Turbulence::KOmegaSST;
+    else
+        f.fail("model", "is '" + c.model +
+                            "'; expected laminar, sa (Spalart-Allmaras) or sst (k-omega SST)");
     c.flow.density = f.number("density", 1.0);
     if (!(c.flow.density > 0)) f.fail("density", "must be positive");
     c.flow.viscosity = f.number("viscosity", 1e-3);
@@ -345,8 +391,8 @@ void readFlow(const TableReader& top, CaseFile& c) {
                 throw InputError(c.path, lineRef(toml_support::lineOf(&node)),
                                  "'flow.boundary." + key + "' must be a table",
                                  "flow.boundary." + key);
-            c.flow.boundary[key] =
-                readBoundaryCondition(TableReader(*t, c.path, "flow.boundary." + key));
+            c.flow.boundary[key] = readBoundaryCondition(
+                TableReader(*t, c.path, "flow.boundary." + key), c.flow.model);
         }
     }
     // The Reynolds number instead of the viscosity would need a reference speed and length
@@ -358,7 +404,8 @@ void readSolver(const TableReader& top, CaseFile& c) {
     const toml::table* st = subTable(top, "solver");
     if (!st) return;
     const TableReader r(*st, c.path, "solver");
-    r.allowOnly({"max_iterations", "tolerance", "relax_u", "relax_p", "second_order"});
+    r.allowOnly(
+        {"max_iterations", "tolerance", "relax_u", "relax_p", "relax_turbulence", "second_order"});
     if (auto n = r.integer("max_iterations")) {
         if (*n < 1 || *n > 10000000) r.fail("max_iterations", "must be between 1 and 10000000");
         c.flow.maxIterations = int(*n);
@@ -374,6 +421,10 @@ void readSolver(const TableReader& top, CaseFile& c) {
     if (auto a = r.number("relax_p")) {
         if (!(*a > 0 && *a <= 1)) r.fail("relax_p", "must be in (0, 1]");
         c.flow.relaxPressure = *a;
+    }
+    if (auto a = r.number("relax_turbulence")) {
+        if (!(*a > 0 && *a <= 1)) r.fail("relax_turbulence", "must be in (0, 1]");
+        c.flow.relaxTurbulence = *a;
     }
     if (auto b = r.boolean("second_order")) c.flow.secondOrder = *b;
 }

@@ -6,11 +6,13 @@
 #include "engine/core/Progress.h"
 #include "engine/geometry/Document.h"
 #include "engine/io/MeshIO.h"
+#include "engine/io/PolyDataIO.h"
 #include "solver/walls/ImmersedWall.h"
 
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <map>
 
 namespace flowsculpt::app {
 
@@ -22,6 +24,36 @@ double secondsSince(Clock::time_point t) {
     return std::chrono::duration<double>(Clock::now() - t).count();
 }
 nlohmann::json toJson(const Vec3& v) { return {v.x, v.y, v.z}; }
+
+bool turbulent(const solver::FlowSolver& flow) {
+    return flow.settings().model != solver::Turbulence::Laminar;
+}
+
+/// The turbulence residuals by the names of the model's variables (none in laminar flow).
+std::vector<std::pair<std::string, double>> turbulenceResiduals(const solver::FlowSolver& flow,
+                                                                const solver::Residuals& r) {
+    switch (flow.settings().model) {
+    case solver::Turbulence::SpalartAllmaras: return {{"nuTilda", r.nuTilda}};
+    case solver::Turbulence::KOmegaSST: return {{"k", r.k}, {"omega", r.omega}};
+    case solver::Turbulence::Laminar: break;
+    }
+    return {};
+}
+
+/// The wall patches of the finite-volume mesh, in patch order (walls.vtp's patch indices).
+std::vector<int> wallPatches(const solver::FlowSolver& flow) {
+    std::vector<int> out;
+    const solver::FvMesh& fv = flow.mesh();
+    for (std::size_t p = 0; p < fv.patches.size(); ++p) {
+        const auto& faces = fv.patches[p].faces;
+        const auto it = flow.settings().boundary.find(fv.patches[p].name);
+        const bool wall = it != flow.settings().boundary.end()
+                              ? it->second.type == solver::BoundaryType::Wall
+                              : fv.patches[p].type == "wall";
+        if (wall && !faces.empty()) out.push_back(int(p));
+    }
+    return out;
+}
 }  // namespace
 
 std::shared_ptr<Document> buildCaseGeometry(const CaseFile& c, Progress* progress) {
@@ -77,10 +109,16 @@ solver::SolverStatus solveToConvergence(solver::FlowSolver& flow, bool quiet, Pr
         if (!quiet && (now - lastPrint > std::chrono::milliseconds(250) || it == 1)) {
             lastPrint = now;
             const double rate = it / std::max(1e-9, secondsSince(solveStart));
+            std::string turbulence;
+            for (const auto& [name, value] : turbulenceResiduals(flow, r)) {
+                char part[48];
+                std::snprintf(part, sizeof part, "  %s %.2e", name.c_str(), value);
+                turbulence += part;
+            }
             std::fprintf(stderr,
-                         "\riteration %6d  Ux %.2e  Uy %.2e  Uz %.2e  continuity %.2e  (%.1f "
+                         "\riteration %6d  Ux %.2e  Uy %.2e  Uz %.2e  continuity %.2e%s  (%.1f "
                          "it/s)   ",
-                         it, r.ux, r.uy, r.uz, r.continuity, rate);
+                         it, r.ux, r.uy, r.uz, r.continuity, turbulence.c_str(), rate);
             std::fflush(stderr);
         }
         progress::update(progress, double(it) / double(maxIterations));
@@ -119,7 +157,14 @@ void writeFlowFiles(const fs::path& dir, const FlowMesh& mesh, const solver::Flo
     for (double v : flow.pressure()) p.values.push_back(v);
     fields.push_back(U);
     fields.push_back(p);
+    if (turbulent(flow)) {
+        fields.push_back({"nut", 1, flow.turbulentViscosity()});
+        for (const solver::NamedField& v : flow.turbulenceVariables())
+            fields.push_back({v.name, 1, *v.values});
+        fields.push_back({"wall_distance", 1, flow.wallDistance()});
+    }
     writeVtu((dir / "fields.vtu").string(), mesh.fluid, fields);
+    writeWallFiles(dir, mesh, flow);
     writeFileAtomically(
         (dir / "fields.pvd").string(),
         [&](std::ostream& s) {
@@ -132,13 +177,52 @@ void writeFlowFiles(const fs::path& dir, const FlowMesh& mesh, const solver::Flo
     writeFileAtomically(
         (dir / "residuals.csv").string(),
         [&](std::ostream& s) {
-        s << "iteration,Ux,Uy,Uz,continuity\n";
+        s << "iteration,Ux,Uy,Uz,continuity";
+        for (const auto& [name, value] : turbulenceResiduals(flow, {})) s << ',' << name;
+        s << '\n';
         s.precision(6);
         int i = 0;
-        for (const solver::Residuals& r : flow.history())
-            s << ++i << ',' << r.ux << ',' << r.uy << ',' << r.uz << ',' << r.continuity << '\n';
+        for (const solver::Residuals& r : flow.history()) {
+            s << ++i << ',' << r.ux << ',' << r.uy << ',' << r.uz << ',' << r.continuity;
+            for (const auto& [name, value] : turbulenceResiduals(flow, r)) s << ',' << value;
+            s << '\n';
+        }
         },
         false);
+}
+
+void writeWallFiles(const fs::path& dir, const FlowMesh& mesh, const solver::FlowSolver& flow) {
+    const solver::FvMesh& fv = flow.mesh();
+    const std::vector<int> walls = wallPatches(flow);
+    std::vector<int> wallIndex(fv.patches.size(), -1);
+    StringField names{"patch_names", {}};
+    for (std::size_t i = 0; i < walls.size(); ++i) {
+        wallIndex[std::size_t(walls[i])] = int(i);
+        names.values.push_back(fv.patches[std::size_t(walls[i])].name);
+    }
+    PolygonSet polygons;
+    std::vector<std::int32_t> pointIndex(mesh.fluid.points.size(), -1);
+    CellField shear{"wall_shear", 3, {}}, yPlus{"y_plus", 1, {}}, pressure{"p", 1, {}};
+    IntegerCellField patch{"patch", {}};
+    for (const solver::WallFaceState& w : flow.wallFaceStates()) {
+        const auto& bf = fv.boundary[std::size_t(w.face)];
+        if (bf.patch < 0 || wallIndex[std::size_t(bf.patch)] < 0) continue;
+        const std::int32_t* q = mesh.fluid.face(bf.meshFace);
+        for (int i = 0, n = mesh.fluid.facePointCount(bf.meshFace); i < n; ++i) {
+            std::int32_t& to = pointIndex[std::size_t(q[i])];
+            if (to < 0) {
+                to = std::int32_t(polygons.points.size());
+                polygons.points.push_back(mesh.fluid.points[std::size_t(q[i])]);
+            }
+            polygons.connectivity.push_back(to);
+        }
+        polygons.offsets.push_back(std::int64_t(polygons.connectivity.size()));
+        shear.values.insert(shear.values.end(), {w.shear.x, w.shear.y, w.shear.z});
+        yPlus.values.push_back(w.yPlus);
+        pressure.values.push_back(w.pressure);
+        patch.values.push_back(wallIndex[std::size_t(bf.patch)]);
+    }
+    writeVtp((dir / "walls.vtp").string(), polygons, {shear, yPlus, pressure}, {patch}, {names});
 }
 
 nlohmann::json flowReport(const solver::FlowSolver& flow, const FlowMesh& mesh,
@@ -150,6 +234,30 @@ nlohmann::json flowReport(const solver::FlowSolver& flow, const FlowMesh& mesh,
     if (!flow.message().empty()) report["message"] = flow.message();
     const solver::Residuals& r = flow.residuals();
     report["residuals"] = {{"Ux", r.ux}, {"Uy", r.uy}, {"Uz", r.uz}, {"continuity", r.continuity}};
+    for (const auto& [name, value] : turbulenceResiduals(flow, r))
+        report["residuals"][name] = value;
+    report["model"] = solver::toString(flow.settings().model);
+    if (turbulent(flow)) {
+        // What each inlet brings in, and whether it was the defaults.
+        nlohmann::json inlets = nlohmann::json::object();
+        for (const auto& [name, bc] : flow.settings().boundary) {
+            if (bc.type != solver::BoundaryType::VelocityInlet) continue;
+            const solver::InletTurbulence& t = bc.turbulence;
+            nlohmann::json j;
+            if (t.nuTilda >= 0) j["nu_tilda"] = t.nuTilda;
+            if (t.k >= 0) j["k"] = t.k;
+            if (t.omega >= 0) j["omega"] = t.omega;
+            if (t.nuTilda < 0 && t.k < 0)
+                j.update(
+                    {{"turbulence_intensity", t.intensity}, {"viscosity_ratio", t.viscosityRatio}});
+            j["defaults"] = t.defaulted;
+            if (t.defaulted)
+                j["note"] = "no turbulence keys given: the defaults (1 % intensity, viscosity "
+                            "ratio 10) were used";
+            inlets[name] = j;
+        }
+        report["inlet_turbulence"] = inlets;
+    }
     nlohmann::json forces = nlohmann::json::object(), patches = nlohmann::json::object();
     Vec3 total;
     for (const solver::PatchFlow& pf : flow.patchFlows()) {
@@ -164,6 +272,29 @@ nlohmann::json flowReport(const solver::FlowSolver& flow, const FlowMesh& mesh,
     forces["total"] = toJson(total);
     report["forces"] = forces;
     report["patches"] = patches;
+    // y+ per wall patch (area-weighted mean), beside the forces.
+    {
+        const solver::FvMesh& fv = flow.mesh();
+        struct Range {
+            double min = 1e300, max = 0, sum = 0, area = 0;
+        };
+        std::map<int, Range> ranges;
+        for (const solver::WallFaceState& w : flow.wallFaceStates()) {
+            const auto& bf = fv.boundary[std::size_t(w.face)];
+            Range& range = ranges[bf.patch];
+            const double a = length(bf.area);
+            range.min = std::min(range.min, w.yPlus);
+            range.max = std::max(range.max, w.yPlus);
+            range.sum += a * w.yPlus;
+            range.area += a;
+        }
+        nlohmann::json yPlus = nlohmann::json::object();
+        for (const auto& [patch, range] : ranges)
+            if (patch >= 0 && range.area > 0)
+                yPlus[fv.patches[std::size_t(patch)].name] = {
+                    {"min", range.min}, {"mean", range.sum / range.area}, {"max", range.max}};
+        report["y_plus"] = yPlus;
+    }
     report["cells"] = mesh.fluid.cellCount;
     report["immersed_wall_faces"] = mesh.immersedWallFaces;
     report["seconds"] = seconds;

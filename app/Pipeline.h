@@ -75,9 +75,16 @@ void writeMeshFiles(const std::filesystem::path& dir, const std::vector<std::str
                     const OctreeMesh& octree, const VolumeMesh& region,
                     Progress* progress = nullptr);
 
-/// Exports of the flow: fields.vtu (the octree's cell data, U and p on the fluid cells),
-/// fields.pvd and residuals.csv.
+/// Exports of the flow: fields.vtu (the octree's cell data, U and p on the fluid cells; in
+/// turbulent flow also nut, the model's variables and wall_distance), walls.vtp, fields.pvd
+/// and residuals.csv (the turbulence equations' residuals as further columns).
 void writeFlowFiles(const std::filesystem::path& dir, const FlowMesh& mesh,
+                    const solver::FlowSolver& flow);
+
+/// walls.vtp: one polygon per wall face (box wall patches and the immersed walls' castellated
+/// faces) with cell data wall_shear (tau_w / rho, m^2/s^2), y_plus, p (Pa) and patch (an index
+/// into the field data patch_names).
+void writeWallFiles(const std::filesystem::path& dir, const FlowMesh& mesh,
                     const solver::FlowSolver& flow);
 
 /// report.json's flow part: iterations, status, residuals, forces and patches, cells, the

@@ -24,6 +24,7 @@ add_library(engine STATIC
   io/SurfaceIO.cpp
   io/ToolFile.cpp
   io/VtuIO.cpp
+  io/PolyDataIO.cpp
   linear/LinearAlgebra.cpp
 )
 target_include_directories(engine PUBLIC ${PROJECT_SOURCE_DIR})

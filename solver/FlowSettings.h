@@ -71,6 +71,14 @@ struct WallFaceForce {
     Vec3 pressure, viscous;
 };
 
+/// The flow at one wall face: what walls.vtp and the y+ figures show.
+struct WallFaceState {
+    std::int32_t face = -1;  ///< index into FvMesh::boundary
+    Vec3 shear;              ///< tau_w / rho on the wall, m^2/s^2 (the force's direction)
+    double yPlus = 0;        ///< the cell centre's u_tau d / nu, u_tau = sqrt(|tau_w| / rho)
+    double pressure = 0;     ///< Pa, at the wall
+};
+
 enum class SolverStatus { Running, Converged, MaxIterations, Diverged };
 /// "running", "converged", "max_iterations" or "diverged" (the report's words).
 const char* statusName(SolverStatus s);

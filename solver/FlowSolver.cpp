@@ -131,6 +131,10 @@ std::vector<WallFaceForce> FlowSolver::wallFaceForces() const {
     return solver::wallFaceForces(view());
 }
 
+std::vector<WallFaceState> FlowSolver::wallFaceStates() const {
+    return solver::wallFaceStates(view());
+}
+
 std::vector<PatchFlow> FlowSolver::patchFlows() const { return solver::patchFlows(view()); }
 
 Vec3 FlowSolver::force(const std::string& patch) const {

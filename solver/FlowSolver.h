@@ -90,6 +90,8 @@ public:
     std::vector<PatchFlow> patchFlows() const;
     /// The force on every wall face, in boundary-face order (patchFlows sums them per patch).
     std::vector<WallFaceForce> wallFaceForces() const;
+    /// The shear, y+ and pressure at every wall face, in boundary-face order.
+    std::vector<WallFaceState> wallFaceStates() const;
     /// Forces on all patches of wall type whose name is `patch` (pressure + viscous), N.
     Vec3 force(const std::string& patch) const;
 

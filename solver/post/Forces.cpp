@@ -1,5 +1,6 @@
 #include "solver/post/Forces.h"
 
+#include <cmath>
 #include <cstdint>
 
 namespace flowsculpt::solver {
@@ -63,6 +64,24 @@ std::vector<WallFaceForce> wallFaceForces(const FlowView& v) {
         // Shear: the tangential slip over the wall distance, less the profile's curvature, at
         // the face's centroid.
         w.viscous = rho * bf.shearArea * (traction[b] + v.walls.change(b, traction).shift);
+        out.push_back(w);
+    }
+    return out;
+}
+
+std::vector<WallFaceState> wallFaceStates(const FlowView& v) {
+    std::vector<Vec3> traction;
+    v.walls.footTractions(v.viscosity, v.fields.wallViscosity, v.fields.U, v.fields.gradP,
+                          traction);
+    std::vector<WallFaceState> out;
+    for (std::size_t b = 0; b < v.mesh.boundary.size(); ++b) {
+        if (v.boundary.type[b] != BoundaryType::Wall) continue;
+        WallFaceState w;
+        w.face = std::int32_t(b);
+        // The same shear as the wall's force (wallFaceForces), per unit of wall area.
+        w.shear = traction[b] + v.walls.change(b, traction).shift;
+        w.yPlus = std::sqrt(length(w.shear)) * v.mesh.boundary[b].distance / v.viscosity;
+        w.pressure = v.density * boundaryPressure(v, b);
         out.push_back(w);
     }
     return out;

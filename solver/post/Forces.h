@@ -34,6 +34,9 @@ Vec3 wallPressureForce(const FlowView& v, std::size_t c);
 /// The force on every wall face, in boundary-face order.
 std::vector<WallFaceForce> wallFaceForces(const FlowView& v);
 
+/// The shear, y+ and pressure at every wall face, in boundary-face order.
+std::vector<WallFaceState> wallFaceStates(const FlowView& v);
+
 /// Per patch: mass flow, mean pressure, area and the force (walls' from wallFaceForces).
 std::vector<PatchFlow> patchFlows(const FlowView& v);
 

@@ -77,6 +77,32 @@ void writeChannel(const test::TempDir& dir, const std::string& caseText,
     test::writeText(dir.file(name), caseText);
 }
 
+/// The TMR flat plate (tests/solver/TurbulenceCases.h) as a case file: a planar slab with the
+/// plate as a [[domain.patch]] of ymin, the wall refined to level `finest` in layers.
+std::string plateCase(const std::string& model, int finest, const std::string& inletKeys) {
+    std::ostringstream s;
+    s << "[domain]\nmin = [-0.3333333333333333, 0.0, 0.0]\nmax = [2.0, 1.0, "
+         "0.3333333333333333]\ncells = [7, 8, 1]\nlevels = 0\nplanar = \"z\"\n"
+         "seed = [1.0, 0.5, 0.1]\n\n[domain.patches]\nxmin = \"inlet\"\nxmax = \"outlet\"\n"
+         "ymin = \"ahead\"\nymax = \"top\"\nzmin = \"front\"\nzmax = \"back\"\n\n"
+         "[[domain.patch]]\nname = \"plate_wall\"\nface = \"ymin\"\nmin = [0.0, 0.0, -1.0]\n"
+         "max = [3.0, 0.0, 2.0]\n\n";
+    for (int level = finest; level >= 1; --level)
+        s << "[[refine]]\nmin = [-1.0, -1.0, -1.0]\nmax = [3.0, "
+          << 8 * 0.125 / (1 << finest) * (1 << (finest - level)) << ", 1.0]\nlevel = " << level
+          << "\n\n";
+    s << "[flow]\nmodel = \"" << model
+      << "\"\nviscosity = 2.0e-7\ninitial_velocity = [1.0, 0.0, 0.0]\n\n"
+         "[flow.boundary.inlet]\ntype = \"velocity\"\nvalue = [1.0, 0.0, 0.0]\n"
+      << inletKeys
+      << "\n[flow.boundary.outlet]\ntype = \"pressure\"\n\n"
+         "[flow.boundary.ahead]\ntype = \"symmetry\"\n[flow.boundary.top]\ntype = "
+         "\"symmetry\"\n[flow.boundary.front]\ntype = \"symmetry\"\n[flow.boundary.back]\n"
+         "type = \"symmetry\"\n[flow.boundary.plate_wall]\ntype = \"wall\"\n\n"
+         "[solver]\nmax_iterations = 3000\ntolerance = 1.0e-5\n";
+    return s.str();
+}
+
 std::vector<std::string> lines(const std::string& text) {
     std::vector<std::string> out;
     std::istringstream in(text);
@@ -133,6 +159,15 @@ TEST_CASE("solve: a channel with an obstacle writes fields, residuals and a repo
     CHECK(vtu.find("Name=\"U\"") != std::string::npos);
     CHECK(vtu.find("Name=\"p\"") != std::string::npos);
     CHECK(test::readText(out + "/fields.pvd").find("fields.vtu") != std::string::npos);
+    // Laminar flow: no turbulence fields, but walls.vtp and y+ for the immersed and box walls.
+    CHECK(vtu.find("Name=\"nut\"") == std::string::npos);
+    CHECK(report["model"] == "laminar");
+    for (const char* wall : {"wall", "bottom_wall", "top_wall"}) {
+        INFO(wall);
+        REQUIRE(report["y_plus"].contains(wall));
+        CHECK(report["y_plus"][wall]["max"].get<double>() > 0);
+    }
+    CHECK(test::readText(out + "/walls.vtp").find("Name=\"patch_names\"") != std::string::npos);
     if (test::haveTool("python3")) {
         // VTK reads it back with the same cell count (python3-vtk9 is installed by CI).
         const std::string py =
@@ -333,6 +368,37 @@ TEST_CASE("solve: bad flow input names the file, the key and the line; nothing i
                 "[flow.boundary.outlet]\ntype = \"pressure\"\nvalue = 0.0\nvalue = 1.0"),
         "", "");  // a duplicate key: the TOML parser's own error, with its line
     add(base.substr(0, base.size() / 2), "", "");  // truncated in the middle of a table
+    // Turbulence: keys the model cannot use, and values out of range.
+    const std::string inlet = "type = \"velocity\"\n";
+    add(replace(inlet, inlet + "turbulence_intensity = 0.05\n"),
+        "flow.boundary.inlet.turbulence_intensity", "turbulence_intensity");
+    auto turbulent = [&](const std::string& model, const std::string& keys) {
+        std::string s = replace(inlet, inlet + keys);
+        const std::string from = "model = \"laminar\"";
+        return s.replace(s.find(from), from.size(), "model = \"" + model + "\"");
+    };
+    add(turbulent("sa", "turbulence_intensity = -0.01\n"),
+        "flow.boundary.inlet.turbulence_intensity", "turbulence_intensity");
+    add(turbulent("sa", "turbulence_intensity = 5.0\n"), "flow.boundary.inlet.turbulence_intensity",
+        "turbulence_intensity");
+    add(turbulent("sst", "viscosity_ratio = -10.0\n"), "flow.boundary.inlet.viscosity_ratio",
+        "viscosity_ratio");
+    add(turbulent("sst", "viscosity_ratio = nan\n"), "flow.boundary.inlet.viscosity_ratio",
+        "viscosity_ratio");
+    add(turbulent("sst", "nu_tilda = 1.0e-4\n"), "flow.boundary.inlet.nu_tilda", "nu_tilda");
+    add(turbulent("sa", "k = 1.0e-4\nomega = 10.0\n"), "flow.boundary.inlet.k", "k = ");
+    add(turbulent("sst", "k = 1.0e-4\n"), "flow.boundary.inlet.k", "k = ");
+    add(turbulent("sst", "k = 1.0e-4\nomega = 0.0\n"), "flow.boundary.inlet.omega", "omega");
+    add(turbulent("sst", "k = \"much\"\nomega = 1.0\n"), "flow.boundary.inlet.k", "much");
+    {
+        std::string s = turbulent("sa", "");
+        const std::string outlet = "[flow.boundary.outlet]\ntype = \"pressure\"\n";
+        add(s.replace(s.find(outlet), outlet.size(), outlet + "viscosity_ratio = 3.0\n"),
+            "flow.boundary.outlet.viscosity_ratio", "viscosity_ratio");
+    }
+    add(replace("model = \"laminar\"", "model = \"SA\""), "flow.model", "SA");
+    add(replace("max_iterations = 150", "max_iterations = 150\nrelax_turbulence = 1.5"),
+        "solver.relax_turbulence", "relax_turbulence");
     for (std::size_t i = 0; i < cases.size(); ++i) {
         const std::string name = "bad" + std::to_string(i) + ".toml";
         writeChannel(dir, cases[i].text, name);
@@ -346,6 +412,89 @@ TEST_CASE("solve: bad flow input names the file, the key and the line; nothing i
         CHECK(log.find("line") != std::string::npos);
         CHECK_FALSE(fs::exists(out + "/report.json"));
         CHECK_FALSE(fs::exists(out + "/fields.vtu"));
+    }
+}
+
+TEST_CASE("solve: a turbulent plate writes nut, the model's variables, walls.vtp and y+",
+          "[cli][solve][turbulence]") {
+    struct Run {
+        std::string model, inletKeys;
+        std::vector<std::string> variables;
+        bool defaults;
+    };
+    const Run runs[] = {
+        {"sa", "", {"nuTilda"}, true},
+        {"sst", "turbulence_intensity = 0.005\nviscosity_ratio = 1.0\n", {"k", "omega"}, false}};
+    for (const Run& run : runs) {
+        DYNAMIC_SECTION(run.model) {
+            test::TempDir dir;
+            test::writeText(dir.file("plate.toml"), plateCase(run.model, 5, run.inletKeys));
+            const std::string out = dir.file("out");
+            std::string log;
+            const int status =
+                test::run(kExe + " solve " + dir.file("plate.toml") + " --out " + out, &log);
+            INFO(log);
+            REQUIRE(status == 0);
+            for (const std::string& v : run.variables)
+                CHECK(log.find(v + " ") != std::string::npos);
+            const auto report = nlohmann::json::parse(test::readText(out + "/report.json"));
+            CHECK(report["model"] == run.model);
+            CHECK(report["status"] == "converged");
+            for (const std::string& v : run.variables) {
+                REQUIRE(report["residuals"].contains(v));
+                CHECK(report["residuals"][v].get<double>() < 1e-5);
+            }
+            const auto& inlet = report["inlet_turbulence"]["inlet"];
+            CHECK(inlet["defaults"] == run.defaults);
+            CHECK(inlet.contains("note") == run.defaults);
+            CHECK(inlet["turbulence_intensity"].get<double>() == (run.defaults ? 0.01 : 0.005));
+            // y+ on the plate: finest cells of 0.125 / 32 at Re 5e6 sit in the log layer.
+            const auto& yPlus = report["y_plus"]["plate_wall"];
+            CHECK(yPlus["min"].get<double>() > 100);
+            CHECK(yPlus["min"].get<double>() < yPlus["mean"].get<double>());
+            CHECK(yPlus["mean"].get<double>() < yPlus["max"].get<double>());
+            CHECK(yPlus["max"].get<double>() < 1000);
+            const auto csv = lines(test::readText(out + "/residuals.csv"));
+            std::string header = "iteration,Ux,Uy,Uz,continuity";
+            for (const std::string& v : run.variables) header += "," + v;
+            CHECK(csv.at(0) == header);
+            const std::string vtu = test::readText(out + "/fields.vtu");
+            for (const std::string& v : run.variables)
+                CHECK(vtu.find("Name=\"" + v + "\"") != std::string::npos);
+            CHECK(vtu.find("Name=\"nut\"") != std::string::npos);
+            CHECK(vtu.find("Name=\"wall_distance\"") != std::string::npos);
+            // walls.vtp as VTK reads it: one polygon per plate face (2 / (1/3 / 32) = 192), the
+            // patch names, and the shear summed over the faces as the report's viscous force.
+            const std::string py =
+                "/usr/bin/python3 -c \"import vtk; r = vtk.vtkXMLPolyDataReader(); "
+                "r.SetFileName('" +
+                out +
+                "/walls.vtp'); r.Update(); o = r.GetOutput(); c = o.GetCellData(); "
+                "s = c.GetArray('wall_shear'); m = vtk.vtkMeshQuality(); m.SetInputData(o); "
+                "m.SetQuadQualityMeasureToArea(); m.Update(); "
+                "a = m.GetOutput().GetCellData().GetArray('Quality'); "
+                "print(o.GetNumberOfCells(), o.GetFieldData().GetAbstractArray('patch_names')"
+                ".GetValue(0), c.GetArray('patch').GetRange()[1], "
+                "c.GetArray('y_plus').GetRange()[0], "
+                "sum(s.GetTuple3(i)[0] * a.GetValue(i) for i in range(o.GetNumberOfCells())))\"";
+            std::string vtk;
+            if (test::run(py, &vtk) == 0) {
+                std::istringstream in(vtk);
+                int polygons = 0;
+                std::string name;
+                double maxPatch = -1, minYPlus = 0, shearForce = 0;
+                in >> polygons >> name >> maxPatch >> minYPlus >> shearForce;
+                CHECK(polygons == 192);
+                CHECK(name == "plate_wall");
+                CHECK(maxPatch == 0);
+                CHECK_THAT(minYPlus, test::NearRel(yPlus["min"].get<double>(), 1e-9));
+                const double viscous = report["forces"]["plate_wall"]["viscous"][0];
+                CHECK(viscous > 0);
+                CHECK_THAT(shearForce, test::NearRel(viscous, 1e-6));
+            } else if (test::inCi()) {
+                FAIL("python3-vtk9 cannot read walls.vtp: " << vtk);
+            }
+        }
     }
 }
 
