@@ -76,7 +76,7 @@ OctreeMesh meshDomain(const LevelSet& geometry, const MesherSettings& mesher, Pr
 }
 
 FlowMesh buildFlowMesh(const OctreeMesh& octree, const LevelSet& geometry,
-                       const MesherSettings& mesher, bool forExport) {
+                       const MesherSettings& mesher, solver::Turbulence model, bool forExport) {
     FlowMesh m;
     auto t = Clock::now();
     m.fluid = fluidRegion(octree, forExport ? &m.fluidFields : nullptr);
@@ -89,8 +89,10 @@ FlowMesh buildFlowMesh(const OctreeMesh& octree, const LevelSet& geometry,
     if (!forExport) m.fluid = VolumeMesh{};
     m.seconds.fvMesh = secondsSince(t);
     t = Clock::now();
-    m.immersedWallFaces =
-        solver::applyImmersedWallDistances(m.fv, "wall", geometry, periodicShifts(mesher));
+    m.immersedWallFaces = solver::applyImmersedWallDistances(
+        m.fv, "wall", geometry, periodicShifts(mesher),
+        model == solver::Turbulence::Laminar ? solver::kNearestLaminarWall
+                                             : solver::kNearestTurbulentWall);
     m.seconds.wallDistances = secondsSince(t);
     return m;
 }

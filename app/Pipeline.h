@@ -54,11 +54,14 @@ struct FlowMesh {
 
 /// Stage "walls": the fluid region, its finite-volume mesh and the immersed walls (the
 /// geometry and its periodic images, as the mesher has them).
+/// @param model       turbulent flow samples the immersed walls' law no closer than
+///        solver::kNearestTurbulentWall
 /// @param forExport keep the fluid zone and its cell data for the exports (the live flow
 ///        worker has no use for them)
 /// @throws ConfigError (key "domain") when the mesh has no fluid cells
 FlowMesh buildFlowMesh(const OctreeMesh& octree, const LevelSet& geometry,
-                       const MesherSettings& mesher, bool forExport = true);
+                       const MesherSettings& mesher, solver::Turbulence model,
+                       bool forExport = true);
 
 /// Stage "setup": the solver on the finite-volume mesh (moved in).
 /// @throws ConfigError naming the setting (a boundary condition for a patch the mesh lacks ...)

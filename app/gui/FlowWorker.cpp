@@ -199,6 +199,7 @@ void FlowWorker::publish(const solver::FlowSolver& s,
 void FlowWorker::loop() {
     std::unique_ptr<solver::FlowSolver> solver;
     std::shared_ptr<const CellLocator> cells;
+    std::unique_ptr<LevelSet> lastGeometry;  ///< the mesh's, for a change of model
     std::uint64_t version = 0;
     auto geometryTime = Clock::now();
     auto lastPublish = Clock::now();
@@ -234,6 +235,12 @@ void FlowWorker::loop() {
         }
         if (stop_) break;
         try {
+            // Laminar and turbulent flow mesh the immersed walls differently (the wall law's
+            // nearest sampling distance): a change between them meshes the geometry again.
+            if (!geometry && settings && solver && lastGeometry &&
+                (flow.model == solver::Turbulence::Laminar) !=
+                    (solver->settings().model == solver::Turbulence::Laminar))
+                geometry = std::move(lastGeometry);
             if (geometry) {
                 stages = {};
                 stages.wait = secondsSince(geometryTime);
@@ -242,16 +249,21 @@ void FlowWorker::loop() {
                 // now, so the new mesh reuses its memory rather than fresh pages.
                 std::vector<Vec3> oldU;
                 std::vector<double> oldP;
+                std::vector<std::vector<double>> oldTurbulence;
                 if (solver && cells) {
                     oldU = solver->velocity();
                     oldP = solver->pressure();
+                    if (solver->settings().model == flow.model)
+                        for (const solver::NamedField& v : solver->turbulenceVariables())
+                            oldTurbulence.push_back(*v.values);
                 }
                 solver.reset();
                 auto t = Clock::now();
                 const OctreeMesh octree = app::meshDomain(*geometry, mesher_);
                 stages.mesh = secondsSince(t);
                 t = Clock::now();
-                app::FlowMesh mesh = app::buildFlowMesh(octree, *geometry, mesher_, false);
+                app::FlowMesh mesh =
+                    app::buildFlowMesh(octree, *geometry, mesher_, flow.model, false);
                 stages.region = mesh.seconds.region;
                 stages.fvMesh = mesh.seconds.fvMesh;
                 stages.wallDistances = mesh.seconds.wallDistances;
@@ -272,19 +284,26 @@ void FlowWorker::loop() {
                     const solver::FvMesh& m = next->mesh();
                     std::vector<Vec3> u(std::size_t(m.cellCount));
                     std::vector<double> p(u.size());
+                    // The turbulence model's variables too (the same model): a fresh start
+                    // would put the eddy viscosity back to the inflow's everywhere.
+                    std::vector<std::vector<double>> turbulence(oldTurbulence.size(),
+                                                                std::vector<double>(u.size()));
                     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, u.size(), 4096),
                                       [&](const tbb::blocked_range<std::size_t>& r) {
                         for (std::size_t c = r.begin(); c < r.end(); ++c) {
                             const std::int32_t o = cells->nearest(m.centre[c]);
                             u[c] = oldU[std::size_t(o)];
                             p[c] = oldP[std::size_t(o)];
+                            for (std::size_t v = 0; v < turbulence.size(); ++v)
+                                turbulence[v][c] = oldTurbulence[v][std::size_t(o)];
                         }
                     });
-                    next->setFields(u, p);
+                    next->setFields(u, p, turbulence);
                 }
                 stages.map = secondsSince(t);
                 solver = std::move(next);
                 cells = newCells;
+                lastGeometry = std::move(geometry);
                 iterationsAtPublish = 0;
                 lastPublish =
                     Clock::now() - std::chrono::seconds(10);  // publish after the first iteration
@@ -293,10 +312,14 @@ void FlowWorker::loop() {
                 // Same mesh, new start (reset) or new physics (keeping the fields).
                 const std::vector<Vec3> u = solver->velocity();
                 const std::vector<double> p = solver->pressure();
+                std::vector<std::vector<double>> turbulence;
+                if (solver->settings().model == flow.model)
+                    for (const solver::NamedField& v : solver->turbulenceVariables())
+                        turbulence.push_back(*v.values);
                 auto next = app::makeFlowSolver(solver->mesh(), flow);
                 next->setInterrupt(
                     [this] { return geometryWaiting_.load(std::memory_order_relaxed); });
-                if (!reset) next->setFields(u, p);
+                if (!reset) next->setFields(u, p, turbulence);
                 solver = std::move(next);
                 iterationsAtPublish = 0;
                 lastPublish = Clock::now() - std::chrono::seconds(10);

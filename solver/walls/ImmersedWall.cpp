@@ -648,7 +648,7 @@ void joinNewFaces(FvMesh& mesh, const std::vector<NewFace>& added) {
 /// patches and the face lists are rebuilt.
 void closeWallCells(FvMesh& mesh, const std::vector<WallFace>& wallFaces,
                     const std::vector<std::int32_t>& surfaceOf, const std::vector<Vec3>& extents,
-                    const std::vector<char>& removed) {
+                    const std::vector<char>& removed, double nearestWall) {
     std::vector<Vec3> closure(surfaceOf.size(), Vec3{0, 0, 0});
     for (const auto& f : mesh.internal) {
         if (surfaceOf[std::size_t(f.owner)] >= 0) closure[std::size_t(f.owner)] += f.area;
@@ -690,7 +690,7 @@ void closeWallCells(FvMesh& mesh, const std::vector<WallFace>& wallFaces,
         FvMesh::BoundaryFace bf = mesh.boundary[std::size_t(w.boundary)];
         bf.area = -1.0 * closure[c];
         bf.wallNormal = n;
-        bf.distance = std::clamp(w.cellDistance, 0.02 * half, 2.0 * half);
+        bf.distance = std::clamp(w.cellDistance, nearestWall * half, 2.0 * half);
         // With m = S_w = -closure: (x_w - x_P) |S_w|^2 = V S_w + wallMoment. The offset along
         // the wall from the foot of the normal is kept (the height is the distance's); a
         // centroid more than a cell off (an inconsistent volume) falls back to the foot.
@@ -743,7 +743,8 @@ void closeWallCells(FvMesh& mesh, const std::vector<WallFace>& wallFaces,
 /// @param surfaceOf per cell: one of its wall faces (-1: not a wall cell)
 void mergeRemovedBoxes(FvMesh& mesh, int immersedPatch, const std::vector<WallFace>& wallFaces,
                        const std::vector<std::int32_t>& surfaceOf, const std::vector<Vec3>& extents,
-                       const LevelSet& geometry, const std::vector<Vec3>& periodicShifts) {
+                       const LevelSet& geometry, const std::vector<Vec3>& periodicShifts,
+                       double nearestWall) {
     if (wallFaces.empty()) return;
     RemovedBoxes boxes = findRemovedBoxes(wallFaces, extents);
     claimBoxes(boxes, wallFaces, surfaceOf, geometry, periodicShifts);
@@ -757,7 +758,7 @@ void mergeRemovedBoxes(FvMesh& mesh, int immersedPatch, const std::vector<WallFa
                       added);
     setFluidVolumes(mesh, boxes, wallFaces, surfaceOf, extents);
     joinNewFaces(mesh, added);
-    closeWallCells(mesh, wallFaces, surfaceOf, extents, removed);
+    closeWallCells(mesh, wallFaces, surfaceOf, extents, removed, nearestWall);
 }
 
 /// Cut-cell apertures for the faces of the immersed wall cells: each face's area (with its
@@ -770,7 +771,8 @@ void mergeRemovedBoxes(FvMesh& mesh, int immersedPatch, const std::vector<WallFa
 /// apertures a prism's pressure gradient had no face to act through and went to the wall
 /// (an immersed channel wall took 3-6 % of its shear as a spurious streamwise pressure force).
 void applyFaceApertures(FvMesh& mesh, int immersedPatch, const std::vector<WallFace>& wallFaces,
-                        const LevelSet& geometry, const std::vector<Vec3>& periodicShifts) {
+                        const LevelSet& geometry, const std::vector<Vec3>& periodicShifts,
+                        double nearestWall) {
     const std::size_t nc = std::size_t(mesh.cellCount);
     std::vector<std::int32_t> surfaceOf(
         nc, -1);  // a wall face of the cell (its surface patch); -1: not a wall cell
@@ -874,7 +876,8 @@ void applyFaceApertures(FvMesh& mesh, int immersedPatch, const std::vector<WallF
             }
         }
     });
-    mergeRemovedBoxes(mesh, immersedPatch, wallFaces, surfaceOf, extents, geometry, periodicShifts);
+    mergeRemovedBoxes(mesh, immersedPatch, wallFaces, surfaceOf, extents, geometry, periodicShifts,
+                      nearestWall);
 }
 
 /// The nearest surface point of every cell whose centre lies within the level set's band (less
@@ -918,7 +921,8 @@ std::vector<FvMesh::SurfacePoint> nearSurfacePoints(const FvMesh& mesh, const Le
 
 std::size_t applyImmersedWallDistances(FvMesh& mesh, const std::string& patch,
                                        const LevelSet& geometry,
-                                       const std::vector<Vec3>& periodicShifts) {
+                                       const std::vector<Vec3>& periodicShifts,
+                                       double nearestWall) {
     const int p = mesh.findPatch(patch);
     if (p < 0) return 0;
     const auto& faces = mesh.patches[std::size_t(p)].faces;
@@ -988,7 +992,7 @@ std::size_t applyImmersedWallDistances(FvMesh& mesh, const std::string& patch,
         wallFaces.push_back({b.owner, normalized(b.area), length(b.area), normalized(grad[k]),
                              surface, b.centre, double(phi[k]), faces[k]});
     }
-    applyFaceApertures(mesh, p, wallFaces, geometry, periodicShifts);
+    applyFaceApertures(mesh, p, wallFaces, geometry, periodicShifts, nearestWall);
     mesh.nearSurface = nearSurfacePoints(mesh, geometry, periodicShifts);
     return wallFaces.size();
 }

@@ -82,10 +82,18 @@ std::vector<double> wallDistance(const FvMesh& mesh, const CellStencil& stencil,
             const Vec3& delta = mesh.internal[CellStencil::faceIndex(entry)].delta;
             // c's wall point in o's frame (through a periodic pair's translation)
             const Vec3 across = mesh.centre[c] + (entry >= 0 ? delta : -1.0 * delta);
+            // Only a periodic pair's translation moves the point: between ordinary neighbours
+            // centre + delta differs from the other centre by rounding, and points that
+            // drifted by it offered ever so slightly shorter distances around cycles of cells
+            // without end (the demo cascade's queue filled the memory).
+            const Vec3 shift = mesh.centre[o] - across;
+            const double step = length(delta);
             WallPoint offered = nearest[c];
-            offered.point += mesh.centre[o] - across;
+            if (length(shift) > 1e-6 * step) offered.point += shift;
             const double dO = offered.distance(mesh.centre[o]);
-            if (dO < distance[o]) {
+            // A distance shorter by less than a billionth of the step is no news (the
+            // tangent planes are not monotone along paths, so cells are relabelled).
+            if (dO + 1e-9 * step < distance[o]) {
                 distance[o] = dO;
                 nearest[o] = offered;
                 queue.push({dO, std::int32_t(o)});

@@ -279,7 +279,7 @@ TEST_CASE("errors as data: the mesher's and the solver's settings come back at t
     const app::CaseFile c2 = app::readCase(dir.file("case2.toml"));
     const std::shared_ptr<Document> doc2 = app::buildCaseGeometry(c2);
     const OctreeMesh octree = app::meshDomain(doc2->geometry(), c2.mesher);
-    app::FlowMesh mesh = app::buildFlowMesh(octree, doc2->geometry(), c2.mesher);
+    app::FlowMesh mesh = app::buildFlowMesh(octree, doc2->geometry(), c2.mesher, c2.flow.model);
     try {
         app::locatedIn(c2, [&] { return app::makeFlowSolver(std::move(mesh.fv), c2.flow); });
         FAIL("a boundary condition for a missing patch was accepted");
@@ -306,7 +306,7 @@ TEST_CASE("cavity case: the shipped Re = 400 case without geometry against Ghia 
     const OctreeMesh octree = app::meshDomain(doc->geometry(), c.mesher);
     CHECK(octree.mesh.cellCount == 128 * 128);
     CHECK(octree.solidCells == 0);
-    app::FlowMesh mesh = app::buildFlowMesh(octree, doc->geometry(), c.mesher);
+    app::FlowMesh mesh = app::buildFlowMesh(octree, doc->geometry(), c.mesher, c.flow.model);
     CHECK(mesh.immersedWallFaces == 0);
     const std::unique_ptr<solver::FlowSolver> flow =
         app::makeFlowSolver(std::move(mesh.fv), c.flow);

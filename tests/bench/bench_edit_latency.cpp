@@ -64,7 +64,8 @@ int runPipeline(int repeats, const std::string& casePath) {
         auto t = t0;
         const OctreeMesh octree = app::meshDomain(doc->geometry(), c.mesher);
         const double mesh = since(t);
-        app::FlowMesh flowMesh = app::buildFlowMesh(octree, doc->geometry(), c.mesher, false);
+        app::FlowMesh flowMesh =
+            app::buildFlowMesh(octree, doc->geometry(), c.mesher, c.flow.model, false);
         const double fluid = flowMesh.seconds.region, fvMesh = flowMesh.seconds.fvMesh,
                      walls = flowMesh.seconds.wallDistances;
         t = Clock::now();
