@@ -1,5 +1,6 @@
 // Turbulence benchmarks: the TMR cases on finer grids than the tests', with their figures.
 //   bench_turbulence plate sa|sst [finest level] [every]
+//   bench_turbulence tilted sa|sst [finest level] [buffer]
 #include "solver/TurbulenceCases.h"
 
 #include <chrono>
@@ -19,6 +20,24 @@ int main(int argc, char** argv) {
         model == "sst" ? solver::Turbulence::KOmegaSST : solver::Turbulence::SpalartAllmaras;
     if (argc > 3) run.finest = std::atoi(argv[3]);
     const int every = argc > 4 ? std::atoi(argv[4]) : 250;
+    if (kase == "tilted") {
+        test::TiltedPlateRun tilted;
+        tilted.model = run.model;
+        if (argc > 3) tilted.finest = std::atoi(argv[3]);
+        if (argc > 4) tilted.buffer = std::atoi(argv[4]);
+        const auto t0 = std::chrono::steady_clock::now();
+        const test::TiltedPlateResult r = test::tiltedFlatPlate(tilted);
+        const double ref = run.model == solver::Turbulence::KOmegaSST ? 0.0026909 : 0.0027056;
+        std::printf("tilted plate %s finest %d buffer %d: %d cells, %s after %d iterations "
+                    "(%.1f s): Cf(0.97) %.7f (%+.2f %% of %.7f) from %d faces, y+ %.1f to %.1f "
+                    "on the upper side\n",
+                    model.c_str(), tilted.finest, tilted.buffer, r.cells,
+                    solver::statusName(r.status), r.iterations,
+                    std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
+                    r.cf, 100 * (r.cf / ref - 1), ref, r.faces, r.yPlusMin, r.yPlusMax);
+        if (!r.message.empty()) std::printf("%s\n", r.message.c_str());
+        return 0;
+    }
     if (kase == "plate") {
         const auto t0 = std::chrono::steady_clock::now();
         auto solver = test::flatPlateSolver(run);

@@ -2,10 +2,13 @@
 // cases on octree meshes (https://turbmodels.larc.nasa.gov), and what is read off them.
 #pragma once
 
+#include "engine/geometry/TriMesh.h"
 #include "solver/SolverCases.h"
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <memory>
 #include <vector>
 
@@ -137,6 +140,148 @@ inline FlatPlateResult tmrFlatPlate(const FlatPlateRun& run) {
     const std::unique_ptr<solver::FlowSolver> solver = flatPlateSolver(run);
     solver->solve();
     return readFlatPlate(*solver);
+}
+
+/// The same plate as an immersed thin slab at 10 degrees to the grid with the flow along it:
+/// 2 long, 0.01 thick, with wedge ends 0.05 long (a sharp leading edge), from the origin along
+/// (cos 10°, sin 10°), in a planar domain x in [-0.5, 2.5], y in [-0.5, 1.0]. The free stream
+/// U = 1 along the slab enters through xmin and ymin and leaves through xmax and ymax (pressure
+/// outlets). Refined to `finest` at the surface (base cells 0.125) with `buffer` cells per
+/// level; the mesh's immersed wall is sampled as turbulent flow has it.
+struct TiltedPlateRun {
+    solver::Turbulence model = solver::Turbulence::SpalartAllmaras;
+    int finest = 6;
+    int buffer = 4;
+    int maxIterations = 6000;
+    double tolerance = 1e-6;
+};
+
+struct TiltedPlateResult {
+    solver::SolverStatus status = solver::SolverStatus::Running;
+    int iterations = 0;
+    std::int32_t cells = 0;
+    double cf = 0;  ///< on the upper side at s = 0.97008 along the slab (mean of +-0.05)
+    double yPlusMin = 0, yPlusMax = 0;  ///< upper side, s in [0.1, 1.9]
+    int faces = 0;                      ///< wall faces averaged for cf
+    std::string message;
+};
+
+inline TriMesh tiltedSlab(double angleDegrees) {
+    const double L = 2, t = 0.01, a = 0.05;
+    const double c = std::cos(angleDegrees * kPi / 180), sn = std::sin(angleDegrees * kPi / 180);
+    const double outline[6][2] = {{0, 0}, {a, t / 2},      {L - a, t / 2},
+                                  {L, 0}, {L - a, -t / 2}, {a, -t / 2}};
+    TriMesh m;
+    for (double z : {-1.0, 1.0})
+        for (const auto& q : outline)
+            m.vertices.push_back({c * q[0] - sn * q[1], sn * q[0] + c * q[1], z});
+    // Counter-clockwise outline seen from +z: the caps (fan from vertex 0) and the sides.
+    for (std::uint32_t i = 1; i + 1 < 6; ++i) {
+        m.triangles.push_back({6, 6 + i + 1, 6 + i});  // z = +1... outward +z
+        m.triangles.push_back({0, i, i + 1});          // z = -1, outward -z
+    }
+    for (std::uint32_t i = 0; i < 6; ++i) {
+        const std::uint32_t j = (i + 1) % 6;
+        m.triangles.push_back({i, 6 + i, 6 + j});
+        m.triangles.push_back({i, 6 + j, j});
+    }
+    if (m.signedVolume() < 0)
+        for (auto& tri : m.triangles) std::swap(tri[1], tri[2]);
+    return m;
+}
+
+inline TiltedPlateResult tiltedFlatPlate(const TiltedPlateRun& run) {
+    using namespace solver;
+    const double nu = 2e-7, U = 1.0, angle = 10;
+    const double c = std::cos(angle * kPi / 180), sn = std::sin(angle * kPi / 180);
+    const Vec3 along{c, sn, 0};
+    const double h0 = 0.125, dz = h0;
+    const double finest = h0 / (1 << run.finest);
+    const LevelSet geometry = LevelSet::fromSurface(tiltedSlab(angle), finest / 2);
+    MesherSettings ms;
+    ms.domain = Aabb{{-0.5, -0.5, 0}, {2.5, 1.0, dz}};
+    ms.cells = {24, 12, 1};
+    ms.levels = run.finest;
+    ms.buffer = run.buffer;
+    ms.planarAxis = 2;
+    ms.seed = Vec3{-0.4, 0.8, dz / 2};
+    ms.patchNames = {"inlet", "outlet", "inlet_low", "outlet_top", "front", "back"};
+    ms.patchTypes = {"patch", "patch", "patch", "patch", "symmetry", "symmetry"};
+    FvMesh mesh = buildFvMesh(fluidRegion(buildOctreeMesh(geometry, ms)));
+    if (applyImmersedWallDistances(mesh, "wall", geometry, {},
+                                   run.model == Turbulence::Laminar ? kNearestLaminarWall
+                                                                    : kNearestTurbulentWall) == 0)
+        throw std::runtime_error("tiltedFlatPlate: no immersed wall faces");
+    FlowSettings fs;
+    fs.viscosity = nu;
+    fs.model = run.model;
+    fs.maxIterations = run.maxIterations;
+    fs.tolerance = run.tolerance;
+    fs.initialVelocity = U * along;
+    BoundaryCondition inlet = bc(BoundaryType::VelocityInlet, U * along);
+    inlet.turbulence.defaulted = false;
+    inlet.turbulence.nuTilda = 3 * nu;
+    inlet.turbulence.k = 9e-9 * 25 * U * U;
+    inlet.turbulence.omega = inlet.turbulence.k / (0.009 * nu);
+    fs.boundary["inlet"] = inlet;
+    fs.boundary["inlet_low"] = inlet;
+    fs.boundary["outlet"] = bc(BoundaryType::PressureOutlet);
+    fs.boundary["outlet_top"] = bc(BoundaryType::PressureOutlet);
+    fs.boundary["front"] = bc(BoundaryType::Symmetry);
+    fs.boundary["back"] = bc(BoundaryType::Symmetry);
+    FlowSolver solver(std::move(mesh), fs);
+    solver.solve();
+    TiltedPlateResult out;
+    out.status = solver.status();
+    out.iterations = solver.iteration();
+    out.message = solver.message();
+    const FvMesh& m = solver.mesh();
+    out.cells = m.cellCount;
+    // Upper side: the wall's normal points up, away from the slab's plane. Cf from the wall
+    // shear's magnitude, averaged over the faces within 0.05 of the station along the slab
+    // (cut cells give a face-to-face scatter a single face would not average out).
+    const Vec3 up{-sn, c, 0};
+    double sum = 0;
+    out.yPlusMin = 1e300;
+    for (const WallFaceState& w : solver.wallFaceStates()) {
+        const FvMesh::BoundaryFace& bf = m.boundary[std::size_t(w.face)];
+        if (dot(bf.wallNormal, up) < 0.9) continue;
+        const double s = dot(bf.wallPoint, along);
+        if (s > 0.1 && s < 1.9) {
+            out.yPlusMin = std::min(out.yPlusMin, w.yPlus);
+            out.yPlusMax = std::max(out.yPlusMax, w.yPlus);
+        }
+        if (std::fabs(s - kFlatPlateStation) > 0.05) continue;
+        sum += length(w.shear) / (0.5 * U * U);
+        ++out.faces;
+    }
+    out.cf = out.faces ? sum / out.faces : 0;
+    if (std::getenv("FS_COLUMN")) {
+        for (const WallFaceState& w : solver.wallFaceStates()) {
+            const FvMesh::BoundaryFace& bf = m.boundary[std::size_t(w.face)];
+            const double sAlong = dot(bf.wallPoint, along);
+            if (dot(bf.wallNormal, up) < 0.9 || std::fabs(sAlong - kFlatPlateStation) > 0.01)
+                continue;
+            const Vec3 u = solver.velocity()[std::size_t(bf.owner)];
+            std::printf("face s %.4f d %.6f ut %.4f un %.4f uTau %.5f Cf %.6f y+ %.1f\n", sAlong,
+                        bf.distance, dot(u, along), dot(u, up),
+                        solver.frictionVelocity()[std::size_t(w.face)], length(w.shear) / 0.5,
+                        w.yPlus);
+        }
+        for (std::int32_t cc = 0; cc < m.cellCount; ++cc) {
+            const Vec3 x = m.centre[std::size_t(cc)];
+            const double sAlong = dot(x, along), hgt = dot(x, up);
+            if (std::fabs(sAlong - kFlatPlateStation) > 0.004 || hgt < 0 || hgt > 0.03) continue;
+            const Vec3 u = solver.velocity()[std::size_t(cc)];
+            const double uTau = std::sqrt(0.0027056 / 2);
+            const double yp = (hgt - 0.005) * uTau / nu;
+            std::printf("cell s %.4f h %.5f y+ %.1f u+ %.2f law %.2f nut/nu %.1f\n", sAlong,
+                        hgt - 0.005, yp, dot(u, along) / uTau,
+                        std::log(std::max(yp, 1.0)) / 0.41 + 5,
+                        solver.turbulentViscosity()[std::size_t(cc)] / nu);
+        }
+    }
+    return out;
 }
 
 }  // namespace flowsculpt::test
