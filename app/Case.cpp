@@ -7,6 +7,7 @@
 #include "engine/geometry/Document.h"
 #include "engine/io/ToolFile.h"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <memory>
@@ -458,9 +459,12 @@ Screenshot readScreenshot(const TableReader& q) {
     }
     shot.clip = q.boolean("clip").value_or(false);
     shot.field = q.string("field").value_or("geometry");
-    if (shot.field != "geometry" && shot.field != "speed" && shot.field != "pressure" &&
-        shot.field != "ux" && shot.field != "uy" && shot.field != "uz")
-        q.fail("field", "must be geometry, speed, pressure, ux, uy or uz");
+    const std::vector<std::string> fields = {"geometry", "speed",  "pressure",  "ux",
+                                             "uy",       "uz",     "nut",       "k",
+                                             "omega",    "y_plus", "wall_shear"};
+    if (std::find(fields.begin(), fields.end(), shot.field) == fields.end())
+        q.fail("field", "must be geometry, speed, pressure, ux, uy, uz, nut (nu_t / nu), k, omega, "
+                        "y_plus or wall_shear");
     return shot;
 }
 

@@ -180,6 +180,21 @@ void FlowWorker::publish(const solver::FlowSolver& s,
     snap->velocity = s.velocity();
     const std::vector<double> p = s.pressure();
     snap->pressure.assign(p.begin(), p.end());
+    if (s.settings().model != solver::Turbulence::Laminar) {
+        const double nu = s.settings().viscosity;
+        for (double nut : s.turbulentViscosity()) snap->viscosityRatio.push_back(float(nut / nu));
+        for (const solver::NamedField& v : s.turbulenceVariables()) {
+            if (v.name == "k") snap->k.assign(v.values->begin(), v.values->end());
+            if (v.name == "omega") snap->omega.assign(v.values->begin(), v.values->end());
+        }
+    }
+    snap->yPlus.assign(std::size_t(s.mesh().cellCount), 0.0f);
+    snap->wallShear.assign(snap->yPlus.size(), 0.0f);
+    for (const solver::WallFaceState& w : s.wallFaceStates()) {
+        const std::size_t c = std::size_t(s.mesh().boundary[std::size_t(w.face)].owner);
+        snap->yPlus[c] = std::max(snap->yPlus[c], float(w.yPlus));
+        snap->wallShear[c] = std::max(snap->wallShear[c], float(length(w.shear)));
+    }
     snap->iteration = s.iteration();
     snap->residuals = s.residuals();
     for (const solver::Residuals& r : s.history())

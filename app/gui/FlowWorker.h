@@ -44,6 +44,11 @@ struct FlowSnapshot {
     std::shared_ptr<const CellLocator> cells;
     std::vector<Vec3> velocity;
     std::vector<float> pressure;
+    /// Turbulent flow (empty in laminar flow): nu_t / nu per cell, and SST's k and omega.
+    std::vector<float> viscosityRatio, k, omega;
+    /// Per cell: y+ and |tau_w / rho| (m^2/s^2) at its walls, the largest of its wall faces
+    /// (0 in cells without walls).
+    std::vector<float> yPlus, wallShear;
     int iteration = 0;
     solver::Residuals residuals;
     std::vector<float> residualHistory;  ///< log10 of the largest residual per iteration

@@ -156,8 +156,12 @@ void sculptPanel(Viewer& v) {
         }
         ImGui::Checkbox("cut away beyond the plane", &v.slice.clip);
         int field = int(v.slice.field);
-        const char* fields[] = {"signed distance", "|U|", "Ux", "Uy", "Uz", "p"};
-        if (ImGui::Combo("slice field", &field, fields, 6)) {
+        // The turbulence fields only where the model has them (nu_t / nu: any RANS model).
+        const FlowSnapshot* snap = v.flowSnapshot();
+        const int fieldCount = !snap || snap->viscosityRatio.empty() ? 6 : snap->k.empty() ? 7 : 9;
+        const char* fields[] = {"signed distance", "|U|", "Ux",   "Uy", "Uz", "p",
+                                "nu_t / nu",       "k",   "omega"};
+        if (ImGui::Combo("slice field", &field, fields, fieldCount)) {
             v.slice.field = SliceField(field);
             v.markSliceChanged();
         }
@@ -175,8 +179,9 @@ void sculptPanel(Viewer& v) {
     }
     {
         int colour = int(v.surfaceColour);
-        const char* colours[] = {"plain", "distance to original", "pressure (flow)"};
-        if (ImGui::Combo("surface colour", &colour, colours, 3))
+        const char* colours[] = {"plain", "distance to original", "pressure (flow)", "y+ (flow)",
+                                 "wall shear (flow)"};
+        if (ImGui::Combo("surface colour", &colour, colours, 5))
             v.setSurfaceColour(SurfaceColour(colour));
     }
     ImGui::Checkbox("wireframe", &v.wireframe);
@@ -378,15 +383,23 @@ void flowPanel(Viewer& v) {
     const Viewer::FlowControls controls = v.flowControls();
     double nu = controls.viscosity;
     float inletScale = float(controls.inletScale);
+    int model = int(controls.model);
+    const char* models[] = {"laminar", "Spalart-Allmaras", "k-omega SST"};
+    const bool modelChanged = ImGui::Combo("model", &model, models, 3);
     const bool viscosityChanged = ImGui::InputDouble("viscosity", &nu, 0, 0, "%.3g") && nu > 0;
     const bool scaleChanged = ImGui::SliderFloat("inlet x", &inletScale, 0.1f, 3.0f);
-    if (viscosityChanged || scaleChanged) v.setFlowControls({nu, double(inletScale)});
+    if (modelChanged || viscosityChanged || scaleChanged)
+        v.setFlowControls({nu, double(inletScale), solver::Turbulence(model)});
     ImGui::TextWrapped("%s", flow->status().c_str());
     if (const FlowSnapshot* snap = v.flowSnapshot()) {
         ImGui::Text("%d cells, iteration %d, %.1f it/s", snap->cellCount, snap->iteration,
                     snap->iterationsPerSecond);
         ImGui::Text("residuals Ux %.1e Uy %.1e Uz %.1e cont %.1e", snap->residuals.ux,
                     snap->residuals.uy, snap->residuals.uz, snap->residuals.continuity);
+        if (!snap->k.empty())
+            ImGui::Text("k %.1e omega %.1e", snap->residuals.k, snap->residuals.omega);
+        else if (!snap->viscosityRatio.empty())
+            ImGui::Text("nuTilda %.1e", snap->residuals.nuTilda);
         if (!snap->residualHistory.empty())
             ImGui::PlotLines("##res", snap->residualHistory.data(),
                              int(snap->residualHistory.size()), 0, "log10 residual", -8.0f, 1.0f,
@@ -542,8 +555,11 @@ void overlays(Viewer& v) {
             dl->AddText(ImVec2(x - 130, y1 + 22), IM_COL32(230, 230, 230, 255),
                         "(+ added, - removed)");
         } else {
-            dl->AddText(ImVec2(x - 130, y1 + 8), IM_COL32(230, 230, 230, 255),
-                        "surface pressure [Pa]");
+            const char* label = v.surfaceColour == SurfaceColour::YPlus ? "wall y+"
+                                : v.surfaceColour == SurfaceColour::WallShear
+                                    ? "wall shear tau/rho [m2/s2]"
+                                    : "surface pressure [Pa]";
+            dl->AddText(ImVec2(x - 130, y1 + 8), IM_COL32(230, 230, 230, 255), label);
         }
     }
 }

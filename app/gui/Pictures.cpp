@@ -34,6 +34,9 @@ SliceField sliceField(const std::string& field) {
     if (field == "ux") return SliceField::Ux;
     if (field == "uy") return SliceField::Uy;
     if (field == "uz") return SliceField::Uz;
+    if (field == "nut") return SliceField::ViscosityRatio;
+    if (field == "k") return SliceField::K;
+    if (field == "omega") return SliceField::Omega;
     return SliceField::Distance;
 }
 
@@ -109,8 +112,10 @@ void HeadlessScreenshots::render(const app::CaseFile& c, const Document& geometr
             viewer.slice.clip = shot.clip;
         }
         viewer.slice.field = sliceField(shot.field);
-        viewer.setSurfaceColour(shot.field == "pressure" ? SurfaceColour::Pressure
-                                                         : SurfaceColour::Plain);
+        viewer.setSurfaceColour(shot.field == "pressure"     ? SurfaceColour::Pressure
+                                : shot.field == "y_plus"     ? SurfaceColour::YPlus
+                                : shot.field == "wall_shear" ? SurfaceColour::WallShear
+                                                             : SurfaceColour::Plain);
         viewer.markSliceChanged();
         const std::string file = (std::filesystem::path(outDir) / shot.file).string();
         viewer.requestScreenshot(file);

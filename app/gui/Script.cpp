@@ -323,8 +323,13 @@ bool ScriptRunner::run(const ScriptCommand& c, Viewer& v, int& w, int& h, bool& 
             v.setSurfaceColour(SurfaceColour::Distance);
         else if (c.words[1] == "pressure")
             v.setSurfaceColour(SurfaceColour::Pressure);
+        else if (c.words[1] == "yplus")
+            v.setSurfaceColour(SurfaceColour::YPlus);
+        else if (c.words[1] == "shear")
+            v.setSurfaceColour(SurfaceColour::WallShear);
         else
-            throw InputError(name_, lineRef(c.line), "colour takes plain, distance or pressure");
+            throw InputError(name_, lineRef(c.line),
+                             "colour takes plain, distance, pressure, yplus or shear");
         return true;
     }
     if (cmd == "slice-field") {
@@ -333,11 +338,15 @@ bool ScriptRunner::run(const ScriptCommand& c, Viewer& v, int& w, int& h, bool& 
                                                           {"ux", SliceField::Ux},
                                                           {"uy", SliceField::Uy},
                                                           {"uz", SliceField::Uz},
-                                                          {"pressure", SliceField::Pressure}};
+                                                          {"pressure", SliceField::Pressure},
+                                                          {"nut", SliceField::ViscosityRatio},
+                                                          {"k", SliceField::K},
+                                                          {"omega", SliceField::Omega}};
         auto it = fields.find(c.words[1]);
         if (it == fields.end())
             throw InputError(name_, lineRef(c.line),
-                             "slice-field takes distance, speed, ux, uy, uz or pressure");
+                             "slice-field takes distance, speed, ux, uy, uz, pressure, nut, k "
+                             "or omega");
         v.slice.field = it->second;
         v.markSliceChanged();
         return true;

@@ -13,7 +13,7 @@
 //   record volume NAME    measure-frames N
 //   expect edits N | expect applied N | expect volume NAME | expect volume-differs NAME
 //   expect errors N | expect hit | expect flow-iterations N    echo TEXT | quit
-//   colour plain|distance|pressure   slice-field distance|speed|ux|uy|uz|pressure
+//   colour plain|distance|pressure|yplus|shear   slice-field distance|speed|ux|uy|uz|pressure|nut|k|omega
 //   flow run|pause|reset   wait-flow N (a field of the current geometry after N iterations)
 //   print flow-timing | print messages (those since the last print)
 //   mode morph   morph select I J K | delta DX DY DZ | lattice L M N | run | optimise-seconds S

@@ -9,6 +9,14 @@
 
 namespace flowsculpt::gui {
 
+const std::vector<float>* turbulenceValues(SliceField f, const FlowSnapshot& snap) {
+    const std::vector<float>* v = f == SliceField::ViscosityRatio ? &snap.viscosityRatio
+                                  : f == SliceField::K            ? &snap.k
+                                  : f == SliceField::Omega        ? &snap.omega
+                                                                  : nullptr;
+    return v && v->size() == snap.velocity.size() ? v : nullptr;
+}
+
 SliceSample sampleSlice(const SliceSettings& slice, const Document& doc, const FlowSnapshot* snap) {
     SliceSample out;
     render::SliceImage& img = out.image;
@@ -60,6 +68,7 @@ SliceSample sampleSlice(const SliceSettings& slice, const Document& doc, const F
         std::vector<char> fluid(pts.size(), 0);
         std::vector<glm::vec2> inPlane(pts.size(), glm::vec2(0.0f));
         double lo = 1e300, hi = -1e300;
+        const std::vector<float>* turbulence = turbulenceValues(slice.field, *snap);
         for (std::size_t k = 0; k < pts.size(); ++k) {
             if (d[k] < 0) continue;
             const std::int32_t c = snap->cells->nearest(pts[k]);
@@ -72,6 +81,11 @@ SliceSample sampleSlice(const SliceSettings& slice, const Document& doc, const F
             case SliceField::Uy: val = vel.y; break;
             case SliceField::Uz: val = vel.z; break;
             case SliceField::Pressure: val = snap->pressure[std::size_t(c)]; break;
+            case SliceField::ViscosityRatio:
+            case SliceField::K:
+            case SliceField::Omega:
+                if (turbulence) val = (*turbulence)[std::size_t(c)];
+                break;
             case SliceField::Distance: break;
             }
             inPlane[k] = glm::vec2(float(vel[u]), float(vel[v]));
@@ -87,7 +101,7 @@ SliceSample sampleSlice(const SliceSettings& slice, const Document& doc, const F
             double r = 0.45, g = 0.47, b = 0.50, alpha = 0.9;
             if (fluid[k]) {
                 const double t = (value[k] - lo) / (hi - lo);
-                if (slice.field == SliceField::Speed) {
+                if (slice.field == SliceField::Speed || turbulence) {
                     const double c0[3] = {0.267, 0.005, 0.329}, c1[3] = {0.229, 0.322, 0.546},
                                  c2[3] = {0.128, 0.567, 0.551}, c3[3] = {0.369, 0.789, 0.383},
                                  c4[3] = {0.993, 0.906, 0.144};

@@ -16,7 +16,20 @@ class Document;
 namespace flowsculpt::gui {
 
 /// What the slice plane shows.
-enum class SliceField { Distance, Speed, Ux, Uy, Uz, Pressure };
+enum class SliceField {
+    Distance,
+    Speed,
+    Ux,
+    Uy,
+    Uz,
+    Pressure,
+    ViscosityRatio,  ///< nu_t / nu (turbulent flow)
+    K,               ///< SST's turbulent kinetic energy
+    Omega            ///< SST's specific dissipation rate
+};
+/// The per-cell values a turbulence field reads in the snapshot (null: not a turbulence
+/// field, or the model lacks it).
+const std::vector<float>* turbulenceValues(SliceField f, const FlowSnapshot& snap);
 const char* toString(SliceField f);
 
 struct SliceSettings {

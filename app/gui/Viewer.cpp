@@ -30,6 +30,9 @@ const char* toString(SliceField f) {
     case SliceField::Uy: return "Uy";
     case SliceField::Uz: return "Uz";
     case SliceField::Pressure: return "p";
+    case SliceField::ViscosityRatio: return "nu_t / nu";
+    case SliceField::K: return "k";
+    case SliceField::Omega: return "omega";
     }
     return "?";
 }
@@ -146,12 +149,9 @@ void Viewer::update() {
     auto snap = flow_->snapshot();
     if (!snap || snap == flowShown_) return;
     flowShown_ = snap;
-    if (!snap->pressure.empty()) {
-        auto [lo, hi] = std::minmax_element(snap->pressure.begin(), snap->pressure.end());
-        pressureRange_ = {*lo, *hi > *lo ? *hi : *lo + 1e-12};
-    }
+    updateSurfaceFlowRange();
     if (slice.field != SliceField::Distance) sliceDirty_ = true;
-    if (surfaceColour == SurfaceColour::Pressure) recolourSurface();
+    if (surfaceFlowValues()) recolourSurface();
     if (waitingFirstField_ && snap->geometryVersion == editVersion_) {
         editToFirstField =
             std::chrono::duration<double>(std::chrono::steady_clock::now() - editTime_).count();
@@ -239,10 +239,10 @@ render::SurfaceBatch Viewer::batchOf(const TriMesh& mesh) const {
     // Colour field: the signed distance to the original surface (material added < 0 < removed
     // is reversed: positive where the surface now lies outside the original, i.e. added).
     doc.baseGeometry().signedDistances(mesh.vertices, b.scalars);
-    if (surfaceColour == SurfaceColour::Pressure && flowShown_ && flowShown_->cells) {
+    if (const std::vector<float>* values = surfaceFlowValues()) {
         for (std::size_t i = 0; i < mesh.vertices.size(); ++i) {
             const std::int32_t c = flowShown_->cells->nearest(mesh.vertices[i]);
-            b.scalars[i] = c >= 0 ? flowShown_->pressure[std::size_t(c)] : 0.0f;
+            b.scalars[i] = c >= 0 ? (*values)[std::size_t(c)] : 0.0f;
         }
     }
     b.indices.reserve(mesh.triangles.size() * 3);
@@ -307,11 +307,7 @@ void Viewer::adoptDocument(Document&& d) {
 void Viewer::showFlowSnapshot(std::shared_ptr<const FlowSnapshot> snap) {
     flowShown_ = std::move(snap);
     vertexCells_.clear();
-    if (flowShown_ && !flowShown_->pressure.empty()) {
-        auto [lo, hi] =
-            std::minmax_element(flowShown_->pressure.begin(), flowShown_->pressure.end());
-        pressureRange_ = {*lo, *hi > *lo ? *hi : *lo + 1e-12};
-    }
+    updateSurfaceFlowRange();
     sliceDirty_ = true;
     recolourSurface();
 }
@@ -319,7 +315,7 @@ void Viewer::showFlowSnapshot(std::shared_ptr<const FlowSnapshot> snap) {
 void Viewer::startFlow(const MesherSettings& mesher, const solver::FlowSettings& settings) {
     flow_ = std::make_unique<FlowWorker>(mesher, settings);
     flowBase_ = settings;
-    flowControls_ = {settings.viscosity, 1.0};
+    flowControls_ = {settings.viscosity, 1.0, settings.model};
     flowShown_.reset();
     vertexCells_.clear();
     pushGeometryToFlow();
@@ -335,6 +331,7 @@ void Viewer::setFlowControls(const FlowControls& controls) {
             throw Error("the inlet factor must be positive");
         solver::FlowSettings s = flowBase_;
         s.viscosity = controls.viscosity;
+        s.model = controls.model;
         const double k = controls.inletScale;
         if (k != 1.0)
             for (auto& [name, bc] : s.boundary)
@@ -348,15 +345,34 @@ void Viewer::setFlowControls(const FlowControls& controls) {
 }
 
 std::pair<double, double> Viewer::surfaceRange() const {
-    if (surfaceColour == SurfaceColour::Pressure) return pressureRange_;
+    if (surfaceFlowValues()) return surfaceFlowRange_;
     return {-fieldRange(), fieldRange()};
+}
+
+const std::vector<float>* Viewer::surfaceFlowValues() const {
+    if (!flowShown_ || !flowShown_->cells) return nullptr;
+    const std::vector<float>* v = surfaceColour == SurfaceColour::Pressure ? &flowShown_->pressure
+                                  : surfaceColour == SurfaceColour::YPlus  ? &flowShown_->yPlus
+                                  : surfaceColour == SurfaceColour::WallShear
+                                      ? &flowShown_->wallShear
+                                      : nullptr;
+    return v && v->size() == flowShown_->velocity.size() ? v : nullptr;
+}
+
+void Viewer::updateSurfaceFlowRange() {
+    const std::vector<float>* v = surfaceFlowValues();
+    if (!v || v->empty()) return;
+    auto [lo, hi] = std::minmax_element(v->begin(), v->end());
+    // y+ and the shear are zero off the walls: their scale starts at zero.
+    const double from = surfaceColour == SurfaceColour::Pressure ? double(*lo) : 0.0;
+    surfaceFlowRange_ = {from, *hi > from ? double(*hi) : from + 1e-12};
 }
 
 void Viewer::recolourSurface() {
     if (!renderer_) return;
     for (const auto& [key, mesh] : chunks_.chunks()) {
         std::vector<float> scalars;
-        if (surfaceColour == SurfaceColour::Pressure && flowShown_ && flowShown_->cells) {
+        if (const std::vector<float>* values = surfaceFlowValues()) {
             VertexCells& vc = vertexCells_[key];
             if (vc.locator != flowShown_->cells.get() || vc.cell.size() != mesh.vertices.size()) {
                 vc.locator = flowShown_->cells.get();
@@ -367,9 +383,8 @@ void Viewer::recolourSurface() {
             scalars.resize(mesh.vertices.size());
             for (std::size_t i = 0; i < mesh.vertices.size(); ++i) {
                 const std::int32_t c = vc.cell[i];
-                scalars[i] = c >= 0 && std::size_t(c) < flowShown_->pressure.size()
-                                 ? flowShown_->pressure[std::size_t(c)]
-                                 : 0.0f;
+                scalars[i] =
+                    c >= 0 && std::size_t(c) < values->size() ? (*values)[std::size_t(c)] : 0.0f;
             }
         } else {
             doc.baseGeometry().signedDistances(mesh.vertices, scalars);
@@ -705,6 +720,7 @@ void Viewer::key(Key k, Modifiers mods) {
 void Viewer::setSurfaceColour(SurfaceColour c) {
     if (c == surfaceColour) return;
     surfaceColour = c;
+    updateSurfaceFlowRange();
     recolourSurface();
 }
 

@@ -73,7 +73,13 @@ struct BrushSettings {
 };
 
 /// What colours the surface.
-enum class SurfaceColour { Plain, Distance, Pressure };
+enum class SurfaceColour {
+    Plain,
+    Distance,
+    Pressure,
+    YPlus,     ///< the wall cells' y+ (flow)
+    WallShear  ///< |tau_w / rho| at the walls (flow)
+};
 
 /// A long operation on a worker thread, with progress and cancel.
 class Job {
@@ -204,6 +210,7 @@ public:
     struct FlowControls {
         double viscosity = 0;
         double inletScale = 1;
+        solver::Turbulence model = solver::Turbulence::Laminar;
     };
     const FlowControls& flowControls() const { return flowControls_; }
     /// Restarts the flow's physics with these controls (the fields are kept).
@@ -214,6 +221,9 @@ public:
     /// Pixels of the slice image covered by streamlines (0 when none are drawn).
     std::size_t streamlinePixels() const { return streamlinePixels_; }
     std::pair<double, double> surfaceRange() const;
+    /// The per-cell values the surface colour reads from the flow (null: not a flow colour,
+    /// or no flow on screen).
+    const std::vector<float>* surfaceFlowValues() const;
     /// Seconds from the last edit to the first flow snapshot on screen for it (0 until then).
     double editToFirstField = 0, editToConverged = 0;
     bool busy() const { return job.running(); }
@@ -270,7 +280,9 @@ private:
     solver::FlowSettings flowBase_;  ///< the settings startFlow was given (the case's)
     FlowControls flowControls_;
     std::shared_ptr<const FlowSnapshot> flowShown_;
-    std::pair<double, double> sliceRange_{0, 0}, pressureRange_{0, 0};
+    std::pair<double, double> sliceRange_{0, 0}, surfaceFlowRange_{0, 0};
+    /// The range of the surface's flow colour over the snapshot on screen.
+    void updateSurfaceFlowRange();
     /// Per chunk: the fluid cell nearest each vertex, for the locator it was computed with.
     struct VertexCells {
         const CellLocator* locator = nullptr;

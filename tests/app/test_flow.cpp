@@ -750,6 +750,67 @@ TEST_CASE("worker: an edit on the demo cascade carries the solution over and kee
           after.secondsSinceGeometry + 1e-6);
 }
 
+TEST_CASE("viewer: a turbulent flow shows nu_t / nu, k and omega on the slice, y+ and wall "
+          "shear on the surface; the model control switches the flow",
+          "[viewer][flow][worker][turbulence]") {
+    test::TempDir dir;
+    std::string text = channelCase("", "max_iterations = 400\ntolerance = 1.0e-6\n");
+    text.replace(text.find("model = \"laminar\""), 17, "model = \"sst\"");
+    writeChannel(dir, text);
+    render::MockRenderer mock;
+    Viewer v(&mock);
+    v.resize(320, 240);
+    v.open(dir.file("case.toml"), true);
+    REQUIRE(v.flow() != nullptr);
+    CHECK(v.flowControls().model == solver::Turbulence::KOmegaSST);
+    REQUIRE(pump(v, 120, [&] { return v.flowSnapshot() && v.flowSnapshot()->iteration >= 10; }));
+    const FlowSnapshot& snap = *v.flowSnapshot();
+    INFO(snap.message);
+    const std::size_t n = std::size_t(snap.cellCount);
+    REQUIRE(snap.viscosityRatio.size() == n);
+    REQUIRE(snap.k.size() == n);
+    REQUIRE(snap.omega.size() == n);
+    for (std::size_t c = 0; c < n; ++c) {
+        CHECK(snap.k[c] > 0);
+        CHECK(snap.omega[c] > 0);
+        CHECK(std::isfinite(snap.viscosityRatio[c]));
+    }
+    // The wall cells' y+ and shear: positive on the obstacle and the channel walls.
+    CHECK(*std::max_element(snap.yPlus.begin(), snap.yPlus.end()) > 0);
+    CHECK(*std::max_element(snap.wallShear.begin(), snap.wallShear.end()) > 0);
+    v.slice.visible = true;
+    for (SliceField f : {SliceField::ViscosityRatio, SliceField::K, SliceField::Omega}) {
+        INFO(toString(f));
+        v.slice.field = f;
+        v.markSliceChanged();
+        v.render();
+        const auto range = v.sliceRange();
+        const std::vector<float>& values = f == SliceField::ViscosityRatio ? snap.viscosityRatio
+                                           : f == SliceField::K            ? snap.k
+                                                                           : snap.omega;
+        // The slice's legend spans values the field has (pixels sample cells near the plane).
+        CHECK(range.first >= *std::min_element(values.begin(), values.end()) * (1 - 1e-6));
+        CHECK(range.second <= *std::max_element(values.begin(), values.end()) * (1 + 1e-6));
+        CHECK(range.second > range.first);
+    }
+    for (SurfaceColour colour : {SurfaceColour::YPlus, SurfaceColour::WallShear}) {
+        v.setSurfaceColour(colour);
+        REQUIRE(v.surfaceFlowValues() != nullptr);
+        CHECK(v.surfaceRange().first == 0);
+        CHECK(v.surfaceRange().second > 0);
+    }
+    // Back to laminar from the panel: the worker meshes again and the turbulence fields go.
+    Viewer::FlowControls controls = v.flowControls();
+    controls.model = solver::Turbulence::Laminar;
+    v.setFlowControls(controls);
+    REQUIRE(pump(v, 120, [&] {
+        return v.flowSnapshot() && v.flowSnapshot()->viscosityRatio.empty() &&
+               v.flowSnapshot()->iteration >= 3;
+    }));
+    CHECK(v.flowSnapshot()->k.empty());
+    CHECK(v.flowSnapshot()->status != solver::SolverStatus::Diverged);
+}
+
 TEST_CASE("viewer: the flow panel's controls act on the open case's boundary conditions",
           "[flow][viewer]") {
     // The inlet factor once lived in a function-local static that kept the first case's

@@ -1,6 +1,6 @@
 // Turbulence benchmarks: the TMR cases on finer grids than the tests', with their figures.
 //   bench_turbulence plate sa|sst [finest level] [every]
-//   bench_turbulence tilted sa|sst [finest level] [buffer]
+//   bench_turbulence tilted sa|sst [finest level] [buffer] [angle, degrees]
 #include "solver/TurbulenceCases.h"
 
 #include <chrono>
@@ -25,6 +25,7 @@ int main(int argc, char** argv) {
         tilted.model = run.model;
         if (argc > 3) tilted.finest = std::atoi(argv[3]);
         if (argc > 4) tilted.buffer = std::atoi(argv[4]);
+        if (argc > 5) tilted.angle = std::atof(argv[5]);
         const auto t0 = std::chrono::steady_clock::now();
         const test::TiltedPlateResult r = test::tiltedFlatPlate(tilted);
         const double ref = run.model == solver::Turbulence::KOmegaSST ? 0.0026909 : 0.0027056;
