@@ -233,9 +233,12 @@ void FlowWorker::loop() {
         solver::FlowSettings flow;
         {
             std::unique_lock<std::mutex> lock(mutex_);
+            // Idle also once out of iterations: the loop below would otherwise spin a core
+            // on a flow that does not converge.
             const bool idle =
                 !pendingGeometry_ && !pendingReset_ && !pendingSettings_ &&
-                (!solver || !running_ || solver->status() != solver::SolverStatus::Running);
+                (!solver || !running_ || solver->status() != solver::SolverStatus::Running ||
+                 solver->iteration() >= solver->settings().maxIterations);
             if (idle) wake_.wait_for(lock, std::chrono::milliseconds(100));
             geometry = std::move(pendingGeometry_);
             geometryWaiting_ = false;

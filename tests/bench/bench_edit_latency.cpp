@@ -39,10 +39,13 @@ long pageFaults() {
 std::shared_ptr<const gui::FlowSnapshot>
 waitFor(const gui::FlowWorker& worker, std::uint64_t version, bool converged, double timeout) {
     const auto start = std::chrono::steady_clock::now();
+    const int maxIterations = worker.flowSettings().maxIterations;
     for (;;) {
         auto s = worker.snapshot();
+        // Converged, diverged, or out of iterations (a flow that does not converge).
         if (s && s->geometryVersion == version &&
-            (!converged || s->status != solver::SolverStatus::Running))
+            (!converged || s->status != solver::SolverStatus::Running ||
+             s->iteration >= maxIterations))
             return s;
         if (std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() >
             timeout)
