@@ -1,6 +1,7 @@
 // Turbulence benchmarks: the TMR cases on finer grids than the tests', with their figures.
 //   bench_turbulence plate sa|sst [finest level] [every]
-//   bench_turbulence tilted sa|sst [finest level] [buffer] [angle, degrees]
+//   bench_turbulence tilted sa|sst|laminar [finest level] [buffer] [angle, degrees] [viscosity]
+//     (laminar at viscosity 1e-4 compares with Blasius, Cf = 0.664 / sqrt(Re_x))
 #include "solver/TurbulenceCases.h"
 
 #include <chrono>
@@ -16,8 +17,9 @@ int main(int argc, char** argv) {
     const std::string kase = argc > 1 ? argv[1] : "plate";
     const std::string model = argc > 2 ? argv[2] : "sa";
     test::FlatPlateRun run;
-    run.model =
-        model == "sst" ? solver::Turbulence::KOmegaSST : solver::Turbulence::SpalartAllmaras;
+    run.model = model == "sst"       ? solver::Turbulence::KOmegaSST
+                : model == "laminar" ? solver::Turbulence::Laminar
+                                     : solver::Turbulence::SpalartAllmaras;
     if (argc > 3) run.finest = std::atoi(argv[3]);
     const int every = argc > 4 ? std::atoi(argv[4]) : 250;
     if (kase == "tilted") {
@@ -26,9 +28,14 @@ int main(int argc, char** argv) {
         if (argc > 3) tilted.finest = std::atoi(argv[3]);
         if (argc > 4) tilted.buffer = std::atoi(argv[4]);
         if (argc > 5) tilted.angle = std::atof(argv[5]);
+        if (argc > 6) tilted.viscosity = std::atof(argv[6]);
         const auto t0 = std::chrono::steady_clock::now();
         const test::TiltedPlateResult r = test::tiltedFlatPlate(tilted);
-        const double ref = run.model == solver::Turbulence::KOmegaSST ? 0.0026909 : 0.0027056;
+        const double ref =
+            run.model == solver::Turbulence::KOmegaSST ? 0.0026909
+            : run.model == solver::Turbulence::Laminar
+                ? 0.664 / std::sqrt(test::kFlatPlateStation / tilted.viscosity)  // Blasius
+                : 0.0027056;
         std::printf("tilted plate %s finest %d buffer %d: %d cells, %s after %d iterations "
                     "(%.1f s): Cf(0.97) %.7f (%+.2f %% of %.7f) from %d faces, y+ %.1f to %.1f "
                     "on the upper side\n",

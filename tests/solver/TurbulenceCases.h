@@ -154,7 +154,8 @@ struct TiltedPlateRun {
     int buffer = 4;
     int maxIterations = 6000;
     double tolerance = 1e-6;
-    double angle = 10;  ///< degrees to the grid
+    double angle = 10;        ///< degrees to the grid
+    double viscosity = 2e-7;  ///< Re = 5e6 per unit length at U = 1 (the TMR's)
 };
 
 struct TiltedPlateResult {
@@ -193,7 +194,7 @@ inline TriMesh tiltedSlab(double angleDegrees) {
 
 inline TiltedPlateResult tiltedFlatPlate(const TiltedPlateRun& run) {
     using namespace solver;
-    const double nu = 2e-7, U = 1.0, angle = run.angle;
+    const double nu = run.viscosity, U = 1.0, angle = run.angle;
     const double c = std::cos(angle * kPi / 180), sn = std::sin(angle * kPi / 180);
     const Vec3 along{c, sn, 0};
     const double h0 = 0.125, dz = h0;
