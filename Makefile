@@ -27,7 +27,7 @@ run: build
 	  echo "no display: headless demo run into $(DEMO_OUT)"; \
 	  mkdir -p $(DEMO_OUT) && \
 	  $(BUILD)/app/flowsculpt run assets/cascade/cascade.toml --out $(DEMO_OUT) && \
-	  echo "demo outputs in $(DEMO_OUT): mesh.vtu, surface.stl, fields.vtu/.pvd (U, p), residuals.csv, report.json, cascade_speed.png"; \
+	  echo "demo outputs in $(DEMO_OUT): mesh.vtu, surface.stl, fields.vtu/.pvd (U, p), walls.vtp, residuals.csv, report.json, cascade_speed.png"; \
 	fi
 
 test: build
