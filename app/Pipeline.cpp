@@ -40,20 +40,6 @@ std::vector<std::pair<std::string, double>> turbulenceResiduals(const solver::Fl
     return {};
 }
 
-/// The wall patches of the finite-volume mesh, in patch order (walls.vtp's patch indices).
-std::vector<int> wallPatches(const solver::FlowSolver& flow) {
-    std::vector<int> out;
-    const solver::FvMesh& fv = flow.mesh();
-    for (std::size_t p = 0; p < fv.patches.size(); ++p) {
-        const auto& faces = fv.patches[p].faces;
-        const auto it = flow.settings().boundary.find(fv.patches[p].name);
-        const bool wall = it != flow.settings().boundary.end()
-                              ? it->second.type == solver::BoundaryType::Wall
-                              : fv.patches[p].type == "wall";
-        if (wall && !faces.empty()) out.push_back(int(p));
-    }
-    return out;
-}
 }  // namespace
 
 std::shared_ptr<Document> buildCaseGeometry(const CaseFile& c, Progress* progress) {
@@ -195,20 +181,24 @@ void writeFlowFiles(const fs::path& dir, const FlowMesh& mesh, const solver::Flo
 
 void writeWallFiles(const fs::path& dir, const FlowMesh& mesh, const solver::FlowSolver& flow) {
     const solver::FvMesh& fv = flow.mesh();
-    const std::vector<int> walls = wallPatches(flow);
+    const std::vector<solver::WallFaceState> states = flow.wallFaceStates();
+    // The patches that have wall faces, in patch order: walls.vtp's patch indices.
+    std::vector<char> hasWall(fv.patches.size(), 0);
+    for (const solver::WallFaceState& w : states)
+        hasWall[std::size_t(fv.boundary[std::size_t(w.face)].patch)] = 1;
     std::vector<int> wallIndex(fv.patches.size(), -1);
     StringField names{"patch_names", {}};
-    for (std::size_t i = 0; i < walls.size(); ++i) {
-        wallIndex[std::size_t(walls[i])] = int(i);
-        names.values.push_back(fv.patches[std::size_t(walls[i])].name);
-    }
+    for (std::size_t p = 0; p < fv.patches.size(); ++p)
+        if (hasWall[p]) {
+            wallIndex[p] = int(names.values.size());
+            names.values.push_back(fv.patches[p].name);
+        }
     PolygonSet polygons;
     std::vector<std::int32_t> pointIndex(mesh.fluid.points.size(), -1);
     CellField shear{"wall_shear", 3, {}}, yPlus{"y_plus", 1, {}}, pressure{"p", 1, {}};
     IntegerCellField patch{"patch", {}};
-    for (const solver::WallFaceState& w : flow.wallFaceStates()) {
+    for (const solver::WallFaceState& w : states) {
         const auto& bf = fv.boundary[std::size_t(w.face)];
-        if (bf.patch < 0 || wallIndex[std::size_t(bf.patch)] < 0) continue;
         const std::int32_t* q = mesh.fluid.face(bf.meshFace);
         for (int i = 0, n = mesh.fluid.facePointCount(bf.meshFace); i < n; ++i) {
             std::int32_t& to = pointIndex[std::size_t(q[i])];

@@ -4,6 +4,7 @@
 
 #include "engine/core/AtomicFile.h"
 #include "engine/core/Error.h"
+#include "engine/io/VtkXml.h"
 
 namespace flowsculpt {
 
@@ -16,25 +17,8 @@ struct Block {
     std::size_t tuples = 0;  ///< FieldData arrays say how many
 };
 
-template <typename T>
-std::string asBytes(const std::vector<T>& v) {
-    return std::string(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T));
-}
-
-std::string xmlEscape(const std::string& s) {
-    std::string o;
-    for (char c : s) {
-        if (c == '"')
-            o += "&quot;";
-        else if (c == '<')
-            o += "&lt;";
-        else if (c == '&')
-            o += "&amp;";
-        else
-            o += c;
-    }
-    return o;
-}
+using vtkxml::asBytes;
+using vtkxml::xmlEscape;
 
 }  // namespace
 

@@ -35,6 +35,21 @@ Vec3 wallPressureForce(const FlowView& v, std::size_t c) {
     return v.fields.gradP[c] * v.fluidVolume[c] - others;
 }
 
+namespace {
+/// Per boundary face: the wall shear tau_w / rho at a wall face's centroid (the tangential
+/// slip over the wall distance, less the profile's curvature, moved from the foot); zero off
+/// walls. The forces and the wall states share it.
+std::vector<Vec3> wallShears(const FlowView& v) {
+    std::vector<Vec3> traction, shear(v.mesh.boundary.size(), Vec3{0, 0, 0});
+    v.walls.footTractions(v.viscosity, v.fields.wallViscosity, v.fields.U, v.fields.gradP,
+                          traction);
+    for (std::size_t b = 0; b < shear.size(); ++b)
+        if (v.boundary.type[b] == BoundaryType::Wall)
+            shear[b] = traction[b] + v.walls.change(b, traction).shift;
+    return shear;
+}
+}  // namespace
+
 std::vector<WallFaceForce> wallFaceForces(const FlowView& v) {
     const double rho = v.density;
     // The pressure force on a wall is what the momentum equation has the wall exert on each
@@ -50,9 +65,7 @@ std::vector<WallFaceForce> wallFaceForces(const FlowView& v) {
     std::vector<Vec3> cellWallForce(std::size_t(v.mesh.cellCount), Vec3{0, 0, 0});
     for (std::size_t c = 0; c < wallArea.size(); ++c)
         if (wallArea[c] > 0) cellWallForce[c] = wallPressureForce(v, c);
-    std::vector<Vec3> traction;
-    v.walls.footTractions(v.viscosity, v.fields.wallViscosity, v.fields.U, v.fields.gradP,
-                          traction);
+    const std::vector<Vec3> shear = wallShears(v);
     std::vector<WallFaceForce> out;
     for (std::size_t b = 0; b < v.mesh.boundary.size(); ++b) {
         if (v.boundary.type[b] != BoundaryType::Wall) continue;
@@ -61,25 +74,20 @@ std::vector<WallFaceForce> wallFaceForces(const FlowView& v) {
         WallFaceForce w;
         w.face = std::int32_t(b);
         if (wallArea[P] > 0) w.pressure = rho * (length(bf.area) / wallArea[P]) * cellWallForce[P];
-        // Shear: the tangential slip over the wall distance, less the profile's curvature, at
-        // the face's centroid.
-        w.viscous = rho * bf.shearArea * (traction[b] + v.walls.change(b, traction).shift);
+        w.viscous = rho * bf.shearArea * shear[b];
         out.push_back(w);
     }
     return out;
 }
 
 std::vector<WallFaceState> wallFaceStates(const FlowView& v) {
-    std::vector<Vec3> traction;
-    v.walls.footTractions(v.viscosity, v.fields.wallViscosity, v.fields.U, v.fields.gradP,
-                          traction);
+    const std::vector<Vec3> shear = wallShears(v);
     std::vector<WallFaceState> out;
     for (std::size_t b = 0; b < v.mesh.boundary.size(); ++b) {
         if (v.boundary.type[b] != BoundaryType::Wall) continue;
         WallFaceState w;
         w.face = std::int32_t(b);
-        // The same shear as the wall's force (wallFaceForces), per unit of wall area.
-        w.shear = traction[b] + v.walls.change(b, traction).shift;
+        w.shear = shear[b];
         w.yPlus = std::sqrt(length(w.shear)) * v.mesh.boundary[b].distance / v.viscosity;
         w.pressure = v.density * boundaryPressure(v, b);
         out.push_back(w);

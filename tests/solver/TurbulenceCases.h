@@ -41,6 +41,17 @@ struct FlatPlateResult {
 
 constexpr double kFlatPlateStation = 0.970084071;
 
+/// The TMR's inflow for its flat plate: nu~ = 3 nu (SA), and k = 9e-9 a^2 with
+/// omega = 1e-6 rho a^2 / mu at M = 0.2 (a = 5 |U|), i.e. mu_t / mu = 0.009 (SST).
+inline solver::BoundaryCondition tmrInlet(const Vec3& velocity, double nu) {
+    solver::BoundaryCondition inlet = bc(solver::BoundaryType::VelocityInlet, velocity);
+    inlet.turbulence.defaulted = false;
+    inlet.turbulence.nuTilda = 3 * nu;
+    inlet.turbulence.k = 9e-9 * 25 * dot(velocity, velocity);
+    inlet.turbulence.omega = inlet.turbulence.k / (0.009 * nu);
+    return inlet;
+}
+
 /// The plate's solver, ready to iterate.
 inline std::unique_ptr<solver::FlowSolver> flatPlateSolver(const FlatPlateRun& run) {
     using namespace solver;
@@ -65,12 +76,7 @@ inline std::unique_ptr<solver::FlowSolver> flatPlateSolver(const FlatPlateRun& r
     fs.maxIterations = run.maxIterations;
     fs.tolerance = run.tolerance;
     fs.initialVelocity = {U, 0, 0};
-    BoundaryCondition inlet = bc(BoundaryType::VelocityInlet, {U, 0, 0});
-    inlet.turbulence.defaulted = false;
-    inlet.turbulence.nuTilda = 3 * nu;
-    // TMR: k = 9e-9 a^2 and omega = 1e-6 rho a^2 / mu at M = 0.2 (a = 5 U): mu_t / mu = 0.009.
-    inlet.turbulence.k = 9e-9 * 25 * U * U;
-    inlet.turbulence.omega = inlet.turbulence.k / (0.009 * nu);
+    const BoundaryCondition inlet = tmrInlet({U, 0, 0}, nu);
     fs.boundary["inlet"] = inlet;
     fs.boundary["outlet"] = bc(BoundaryType::PressureOutlet);
     fs.boundary["top"] = bc(BoundaryType::Symmetry);
@@ -220,11 +226,7 @@ inline TiltedPlateResult tiltedFlatPlate(const TiltedPlateRun& run) {
     fs.maxIterations = run.maxIterations;
     fs.tolerance = run.tolerance;
     fs.initialVelocity = U * along;
-    BoundaryCondition inlet = bc(BoundaryType::VelocityInlet, U * along);
-    inlet.turbulence.defaulted = false;
-    inlet.turbulence.nuTilda = 3 * nu;
-    inlet.turbulence.k = 9e-9 * 25 * U * U;
-    inlet.turbulence.omega = inlet.turbulence.k / (0.009 * nu);
+    const BoundaryCondition inlet = tmrInlet(U * along, nu);
     fs.boundary["inlet"] = inlet;
     fs.boundary["inlet_low"] = inlet;
     fs.boundary["outlet"] = bc(BoundaryType::PressureOutlet);
