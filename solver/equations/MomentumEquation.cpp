@@ -46,7 +46,15 @@ Vec3 MomentumEquation::boundaryVelocity(const FlowFields& f, std::size_t b) cons
     const Vec3& cell = f.U[std::size_t(bf.owner)];
     switch (boundary_.type[b]) {
     case BoundaryType::VelocityInlet: return boundary_.velocity[b];
-    case BoundaryType::Wall: return WallTreatment::faceValue(bf, boundary_.velocity[b], cell);
+    case BoundaryType::Wall: {
+        const Vec3 linear = WallTreatment::faceValue(bf, boundary_.velocity[b], cell);
+        if (!turbulent_) return linear;
+        // Along the wall on the law's tangent (lawSlopeRatio); across it, linear.
+        const Vec3 along = tangential(linear - cell, bf.wallNormal);
+        const double ratio = WallTreatment::lawSlopeRatio(nu_, f.wallViscosity[b],
+                                                          f.frictionVelocity[b], bf.distance);
+        return linear - (1 - ratio) * along;
+    }
     case BoundaryType::PressureOutlet: return cell;
     case BoundaryType::Symmetry: return tangential(cell, normalized(bf.area));
     }

@@ -108,8 +108,8 @@ bool SpalartAllmaras::correct(FlowFields& f, int maxIterations, const std::funct
                                   : omega + omega * (cv2 * cv2 * omega + cv3 * sBar) /
                                                 ((cv3 - 2 * cv2) * omega - sBar);
         const double r = sTilde > 0 ? std::min(v / (sTilde * kd2), 10.0) : 10.0;
-        const double g = r + cw2 * (std::pow(r, 6) - r);
-        const double fw = g * std::pow((1 + cw36) / (std::pow(g, 6) + cw36), 1.0 / 6);
+        const double r3 = r * r * r, g = r + cw2 * (r3 * r3 - r), g3 = g * g * g;
+        const double fw = g * std::cbrt(std::sqrt((1 + cw36) / (g3 * g3 + cw36)));
         su = (cb1 * std::max(sTilde, 0.0) * v + cb2 / sigma * dot(gradient[c], gradient[c])) * V[c];
         sp = cw1 * fw * v / (d[c] * d[c]) * V[c];
         },

@@ -159,33 +159,27 @@ void WallTreatment::footTractions(double nu, const std::vector<double>& wallVisc
 namespace {
 
 /// u+ at y+ = 10^(kFirst + i / kPerDecade), i = 0 .. kPoints - 1: the inner layer's velocity
-/// by Simpson's rule on each interval (the integrand is smooth in y+).
+/// by Simpson's rule on each interval (the integrand is smooth in y+), and ln of the local
+/// Reynolds number u+ y+ there (increasing), which uPlus searches.
 struct LawOfTheWall {
     static constexpr double kFirst = -3, kPerDecade = 400;
     static constexpr int kPoints = 4001;  // to y+ = 1e7
-    std::vector<double> uPlus;
+    std::vector<double> uPlus, logReynolds;
 
     static double slope(double y) {  // du+/dy+
-        const double chi = WallTreatment::kKarman * y, cv1 = 7.1;
-        const double c3 = chi * chi * chi;
-        return 1 / (1 + chi * c3 / (c3 + cv1 * cv1 * cv1));
+        return 1 / (1 + WallTreatment::eddyViscosityPlus(y));
     }
     static double yPlusAt(double i) { return std::pow(10.0, kFirst + i / kPerDecade); }
 
-    LawOfTheWall() : uPlus(kPoints) {
+    LawOfTheWall() : uPlus(kPoints), logReynolds(kPoints) {
         uPlus[0] = yPlusAt(0);  // u+ = y+ (nu_t+ ~ y+^4 / 359 there)
         for (int i = 1; i < kPoints; ++i) {
             const double a = yPlusAt(i - 1), b = yPlusAt(i);
             uPlus[std::size_t(i)] = uPlus[std::size_t(i - 1)] +
                                     (b - a) / 6 * (slope(a) + 4 * slope(0.5 * (a + b)) + slope(b));
         }
-    }
-    /// u+ at y+ in [yPlusAt(0), yPlusAt(kPoints - 1)], linear in ln y+ between the points.
-    double at(double yPlus) const {
-        const double t = (std::log10(yPlus) - kFirst) * kPerDecade;
-        const int i = std::clamp(int(t), 0, kPoints - 2);
-        const double w = t - i;
-        return (1 - w) * uPlus[std::size_t(i)] + w * uPlus[std::size_t(i + 1)];
+        for (int i = 0; i < kPoints; ++i)
+            logReynolds[std::size_t(i)] = std::log(yPlusAt(i) * uPlus[std::size_t(i)]);
     }
 };
 
@@ -196,8 +190,17 @@ const LawOfTheWall& lawOfTheWallTable() {
 
 }  // namespace
 
+double WallTreatment::eddyViscosityPlus(double yPlus) {
+    const double chi = kKarman * yPlus, cv1 = 7.1;
+    const double c3 = chi * chi * chi;
+    return chi * c3 / (c3 + cv1 * cv1 * cv1);
+}
+
 double WallTreatment::uPlus(double reynolds) {
-    // Re = u+ y+ grows with y+: bisection on ln y+ over the table, then u+ = Re / y+.
+    // Re = u+ y+ grows with y+: the table's interval holding ln Re (a binary search), then on
+    // it, where u+ is linear in ln y+ (fraction w of the interval), Newton's method on
+    // ln y+(w) + ln u+(w) = ln Re from the interpolated w. Called per wall face per
+    // iteration, so the search itself uses no transcendental functions.
     if (!(reynolds > 0)) return 0;
     const LawOfTheWall& law = lawOfTheWallTable();
     const double first = LawOfTheWall::yPlusAt(0);
@@ -210,15 +213,21 @@ double WallTreatment::uPlus(double reynolds) {
         for (int i = 0; i < 50; ++i) u = lastU + std::log(reynolds / u / lastY) / kKarman;
         return u;
     }
-    double lo = std::log(first), hi = std::log(lastY);
-    for (int i = 0; i < 60; ++i) {
-        const double mid = 0.5 * (lo + hi), y = std::exp(mid);
-        if (y * law.at(y) < reynolds)
-            lo = mid;
-        else
-            hi = mid;
+    const double target = std::log(reynolds);
+    const auto above = std::upper_bound(law.logReynolds.begin(), law.logReynolds.end(), target);
+    const std::size_t i = std::size_t(std::clamp<std::ptrdiff_t>(
+        above - law.logReynolds.begin() - 1, 0, LawOfTheWall::kPoints - 2));
+    const double u0 = law.uPlus[i], u1 = law.uPlus[i + 1];
+    const double step = std::log(10.0) / LawOfTheWall::kPerDecade;  // ln y+ across an interval
+    const double logY0 =
+        std::log(10.0) * (LawOfTheWall::kFirst + double(i) / LawOfTheWall::kPerDecade);
+    double w = (target - law.logReynolds[i]) / (law.logReynolds[i + 1] - law.logReynolds[i]);
+    for (int k = 0; k < 2; ++k) {
+        const double u = (1 - w) * u0 + w * u1;
+        const double f = logY0 + w * step + std::log(u) - target;
+        w -= f / (step + (u1 - u0) / u);
     }
-    return reynolds / std::exp(0.5 * (lo + hi));
+    return (1 - w) * u0 + w * u1;
 }
 
 void WallTreatment::lawOfTheWall(double nu, const std::vector<Vec3>& U,

@@ -77,6 +77,19 @@ public:
     /// @return u+ for the local Reynolds number speed y / nu (= u+ y+)
     static double uPlus(double reynolds);
     static constexpr double kKarman = 0.41;
+    /// The inner layer's eddy viscosity nu_t+ = kappa y+ fv1(kappa y+) (the law uPlus integrates).
+    static double eddyViscosityPlus(double yPlus);
+
+    /// The law of the wall's velocity slope at the cell centre over the linear profile's,
+    /// (du/dy) / (u_P / d) = wallViscosity / (nu + nu_t,law(y+)): 1 in the viscous sublayer,
+    /// about 0.15 at y+ = 100. A cut cell's face values for convection lie on the law's tangent
+    /// through the cell, not on the straight line to the wall, which in the log layer is up to
+    /// seven times too steep (Kalitzin and Iaccarino 2003: no linear interpolation through the log
+    /// layer) and pumped a jet along immersed walls.
+    static double lawSlopeRatio(double nu, double wallViscosity, double frictionVelocity,
+                                double distance) {
+        return wallViscosity / (nu * (1 + eddyViscosityPlus(frictionVelocity * distance / nu)));
+    }
 
     /// Per wall face: the friction velocity from the cell's tangential slip at its distance
     /// (uPlus), and the viscosity the wall's shear sees, u_tau^2 d / |slip| (the molecular

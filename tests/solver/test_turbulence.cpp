@@ -6,6 +6,7 @@
 
 #include "solver/walls/ImmersedWall.h"
 #include "solver/walls/WallDistance.h"
+#include "solver/walls/WallTreatment.h"
 
 using namespace flowsculpt;
 using namespace flowsculpt::solver;
@@ -84,6 +85,41 @@ TEST_CASE("wall distance: exact between two plane walls, and near a cylinder's i
             wallDistance(m, buildCellStencil(m), std::vector<char>(m.boundary.size(), 0));
         for (double v : d) CHECK(v > 1.0);
     }
+}
+
+TEST_CASE("the law of the wall: uPlus inverts u+(y+) at any y+", "[turbulence][wall_law]") {
+    // An independent u+(y+): the same integrand, du+/dy+ = 1 / (1 + nu_t+), by the midpoint rule
+    // on 2e5 steps per decade (its error about 1e-9 of u+), from y+ = 1e-4 where u+ = y+.
+    std::vector<std::pair<double, double>> reference;  // (y+, u+)
+    {
+        const double perDecade = 2e5;
+        double y = 1e-4, u = 1e-4;
+        for (double target : {0.3, 3.0, 11.0, 30.0, 100.0, 1e3, 1e4, 1e5}) {
+            while (y < target) {
+                const double next = std::min(target, y * std::pow(10.0, 1 / perDecade));
+                u += (next - y) / (1 + WallTreatment::eddyViscosityPlus(0.5 * (y + next)));
+                y = next;
+            }
+            reference.push_back({y, u});
+        }
+    }
+    for (const auto& [yPlus, uPlus] : reference) {
+        INFO("y+ " << yPlus << ", u+ " << uPlus);
+        CHECK_THAT(WallTreatment::uPlus(yPlus * uPlus), test::NearRel(uPlus, 2e-6));
+    }
+    // Its limits: u+ = y+ in the viscous sublayer, the log law (kappa 0.41, B about 5) beyond
+    // y+ = 30 (the table's documented 0.1).
+    CHECK_THAT(WallTreatment::uPlus(0.01), test::NearRel(0.1, 1e-4));
+    for (double yPlus : {30.0, 300.0, 3e4}) {
+        const double law = std::log(yPlus) / WallTreatment::kKarman + 5.03;
+        double u = law;
+        for (int i = 0; i < 20; ++i) u = WallTreatment::uPlus(yPlus * u);  // a contraction
+        CHECK_THAT(u, test::Near(law, 0.1, 0));
+    }
+    // Beyond the table (y+ > 1e7) it continues the log law; non-positive speeds give zero.
+    CHECK(WallTreatment::uPlus(1e20) > WallTreatment::uPlus(1e18));
+    CHECK(WallTreatment::uPlus(0.0) == 0.0);
+    CHECK(WallTreatment::uPlus(-1.0) == 0.0);
 }
 
 TEST_CASE("TMR flat plate, SA: Cf at x = 0.97 and the log law on a wall-function grid",
