@@ -31,6 +31,7 @@
 //                                  (default 2 3 4): torque and velocity errors, and the wall
 //                                  cells' closure (COUETTE_SHIFTS=n: n streamwise positions).
 //   bench_solver                   all three (not couette).
+#include "bench/FoamCase.h"
 #include "engine/io/MeshIO.h"
 #include "engine/mesh/OctreeMesher.h"
 #include "solver/FlowSolver.h"
@@ -60,6 +61,7 @@ using namespace flowsculpt;
 using namespace flowsculpt::solver;
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
+using namespace flowsculpt::bench;
 
 namespace {
 
@@ -153,46 +155,6 @@ void scaling(const std::vector<int>& sizes) {
 
 // ---- simpleFoam side by side ---------------------------------------------------------------
 
-std::string foamHeader(const std::string& cls, const std::string& object,
-                       const std::string& location = "") {
-    return "FoamFile\n{\n    version 2.0;\n    format ascii;\n    class " + cls + ";\n" +
-           (location.empty() ? "" : "    location \"" + location + "\";\n") + "    object " +
-           object + ";\n}\n\n";
-}
-
-void writeText(const fs::path& p, const std::string& text) {
-    fs::create_directories(p.parent_path());
-    std::ofstream(p) << text;
-}
-
-/// Cell velocities of an ASCII OpenFOAM volVectorField (internalField nonuniform List<vector>).
-std::vector<Vec3> readFoamVectors(const fs::path& file) {
-    std::ifstream in(file);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    const std::string s = ss.str();
-    std::size_t at = s.find("internalField");
-    if (at == std::string::npos) return {};
-    at = s.find("List<vector>", at);
-    if (at == std::string::npos) return {};
-    char* p = const_cast<char*>(s.c_str()) + at + 12;
-    const long count = std::strtol(p, &p, 10);
-    std::vector<Vec3> out;
-    out.reserve(std::size_t(count));
-    while (*p && *p != '(') ++p;
-    ++p;
-    for (long i = 0; i < count; ++i) {
-        while (*p && *p != '(') ++p;
-        ++p;
-        Vec3 v;
-        v.x = std::strtod(p, &p);
-        v.y = std::strtod(p, &p);
-        v.z = std::strtod(p, &p);
-        out.push_back(v);
-    }
-    return out;
-}
-
 struct AccuracyTrace {
     std::vector<int> iteration;
     std::vector<double> seconds, rms;
@@ -207,20 +169,6 @@ struct AccuracyTrace {
         return -1;
     }
 };
-
-/// Cumulative ExecutionTime (CPU seconds) per iteration from a simpleFoam log, and the last
-/// iteration.
-std::map<int, double> foamExecutionTimes(const std::string& log) {
-    std::map<int, double> executionTime;
-    std::ifstream in(log);
-    int iteration = 0;
-    for (std::string line; std::getline(in, line);) {
-        if (line.rfind("Time = ", 0) == 0) iteration = std::atoi(line.c_str() + 7);
-        const auto at = line.find("ExecutionTime = ");
-        if (at != std::string::npos) executionTime[iteration] = std::atof(line.c_str() + at + 16);
-    }
-    return executionTime;
-}
 
 /// The Re = 400 cavity on an n x n slab: FlowSolver and OpenFOAM's simpleFoam on the same mesh
 /// (our OpenFOAM export), each with its own recommended settings, timed with the same
@@ -286,28 +234,9 @@ void simpleFoamComparison(int n) {
     fs::remove_all(work);
     auto makeCase = [&](const fs::path& dir, int writeEvery) {
         writeOpenFoam((dir / "constant" / "polyMesh").string(), volume);
-        // A one-cell-thick slab is 2-D to OpenFOAM with "empty" front and back patches, its
-        // recommended treatment: with symmetry planes there (as our solver has them) simpleFoam
+        // With symmetry planes at the front and back (as our solver has them) simpleFoam
         // needed several times the iterations (Ux residual 3.7e-4 against 7e-6 after 1000).
-        {
-            const fs::path boundary = dir / "constant" / "polyMesh" / "boundary";
-            std::ifstream in(boundary);
-            std::stringstream text;
-            text << in.rdbuf();
-            std::string b = text.str();
-            for (const char* patch : {"front", "back"}) {
-                const std::size_t at = b.find(std::string(patch) + "\n");
-                const std::size_t open = b.find('{', at), close = b.find('}', at);
-                if (at == std::string::npos || open == std::string::npos) continue;
-                const std::size_t type = b.find("type", open);
-                const std::size_t end = b.find(';', type);
-                if (type < close) b.replace(type, end - type, "type            empty");
-                const std::size_t groups = b.find("inGroups", open);
-                if (groups != std::string::npos && groups < b.find('}', open))
-                    b.erase(groups, b.find(';', groups) + 1 - groups);
-            }
-            std::ofstream(boundary) << b;
-        }
+        makePatchesEmpty(dir, {"front", "back"});
         writeText(dir / "system" / "controlDict",
                   foamHeader("dictionary", "controlDict", "system") +
                       "application simpleFoam;\nstartFrom startTime;\nstartTime 0;\nstopAt "

@@ -52,10 +52,8 @@ inline solver::BoundaryCondition tmrInlet(const Vec3& velocity, double nu) {
     return inlet;
 }
 
-/// The plate's solver, ready to iterate.
-inline std::unique_ptr<solver::FlowSolver> flatPlateSolver(const FlatPlateRun& run) {
-    using namespace solver;
-    const double nu = 2e-7, U = 1.0;
+/// The plate's mesh (the same for both models).
+inline VolumeMesh flatPlateMesh(const FlatPlateRun& run) {
     MesherSettings ms;
     const double dx0 = 1.0 / 3, dy0 = 0.125;
     ms.domain = Aabb{{-1.0 / 3, 0, 0}, {2.0, 1.0, dx0}};
@@ -69,7 +67,15 @@ inline std::unique_ptr<solver::FlowSolver> flatPlateSolver(const FlatPlateRun& r
     ms.patchNames = {"inlet", "outlet", "ahead", "top", "front", "back"};
     ms.patchTypes = {"patch", "patch", "symmetry", "symmetry", "symmetry", "symmetry"};
     ms.facePatches.push_back({"plate", "wall", YMin, Aabb{{0.0, 0, -1}, {3.0, 0, 2}}});
-    FvMesh mesh = buildFvMesh(fluidRegion(buildOctreeMesh(emptyGeometry(), ms)));
+    return fluidRegion(buildOctreeMesh(emptyGeometry(), ms));
+}
+
+constexpr double kFlatPlateViscosity = 2e-7;  ///< Re = 5e6 per unit length at U = 1
+
+/// The plate's flow settings: U = 1 along x, the TMR's inflow turbulence.
+inline solver::FlowSettings flatPlateSettings(const FlatPlateRun& run) {
+    using namespace solver;
+    const double nu = kFlatPlateViscosity, U = 1.0;
     FlowSettings fs;
     fs.viscosity = nu;
     fs.model = run.model;
@@ -84,7 +90,13 @@ inline std::unique_ptr<solver::FlowSolver> flatPlateSolver(const FlatPlateRun& r
     fs.boundary["front"] = bc(BoundaryType::Symmetry);
     fs.boundary["back"] = bc(BoundaryType::Symmetry);
     fs.boundary["plate"] = bc(BoundaryType::Wall);
-    return std::make_unique<FlowSolver>(std::move(mesh), fs);
+    return fs;
+}
+
+/// The plate's solver, ready to iterate.
+inline std::unique_ptr<solver::FlowSolver> flatPlateSolver(const FlatPlateRun& run) {
+    return std::make_unique<solver::FlowSolver>(solver::buildFvMesh(flatPlateMesh(run)),
+                                                flatPlateSettings(run));
 }
 
 /// What the plate's solution gives at the station (status and iterations as the solver has them).
@@ -279,10 +291,11 @@ inline TiltedPlateResult tiltedFlatPlate(const TiltedPlateRun& run) {
             const Vec3 u = solver.velocity()[std::size_t(cc)];
             const double uTau = std::sqrt(0.0027056 / 2);
             const double yp = (hgt - 0.005) * uTau / nu;
-            std::printf("cell s %.4f h %.5f y+ %.1f u+ %.2f law %.2f nut/nu %.1f\n", sAlong,
-                        hgt - 0.005, yp, dot(u, along) / uTau,
-                        std::log(std::max(yp, 1.0)) / 0.41 + 5,
-                        solver.turbulentViscosity()[std::size_t(cc)] / nu);
+            std::printf(
+                "cell s %.4f h %.5f y+ %.1f u+ %.2f law %.2f nut/nu %.1f d %.5f\n", sAlong,
+                hgt - 0.005, yp, dot(u, along) / uTau, std::log(std::max(yp, 1.0)) / 0.41 + 5,
+                solver.turbulentViscosity()[std::size_t(cc)] / nu,
+                solver.wallDistance().empty() ? 0.0 : solver.wallDistance()[std::size_t(cc)]);
         }
     }
     return out;
