@@ -157,7 +157,7 @@ void sculptPanel(Viewer& v) {
         ImGui::Checkbox("cut away beyond the plane", &v.slice.clip);
         int field = int(v.slice.field);
         // The turbulence fields only where the model has them (nu_t / nu: any RANS model).
-        const FlowSnapshot* snap = v.flowSnapshot();
+        const std::shared_ptr<const FlowSnapshot> snap = v.flowSnapshot();
         const int fieldCount = !snap || snap->viscosityRatio.empty() ? 6 : snap->k.empty() ? 7 : 9;
         const char* fields[] = {"signed distance", "|U|", "Ux",   "Uy", "Uz", "p",
                                 "nu_t / nu",       "k",   "omega"};
@@ -391,7 +391,7 @@ void flowPanel(Viewer& v) {
     if (modelChanged || viscosityChanged || scaleChanged)
         v.setFlowControls({nu, double(inletScale), solver::Turbulence(model)});
     ImGui::TextWrapped("%s", flow->status().c_str());
-    if (const FlowSnapshot* snap = v.flowSnapshot()) {
+    if (const std::shared_ptr<const FlowSnapshot> snap = v.flowSnapshot()) {
         ImGui::Text("%d cells, iteration %d, %.1f it/s", snap->cellCount, snap->iteration,
                     snap->iterationsPerSecond);
         ImGui::Text("residuals Ux %.1e Uy %.1e Uz %.1e cont %.1e", snap->residuals.ux,

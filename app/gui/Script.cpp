@@ -155,7 +155,7 @@ bool ScriptRunner::step(Viewer& v, int& w, int& h, bool& resize) {
         return true;
     }
     if (waitFlow_ > 0) {
-        const FlowSnapshot* snap = v.flowSnapshot();
+        const std::shared_ptr<const FlowSnapshot> snap = v.flowSnapshot();
         const bool ready =
             snap && snap->geometryVersion == v.doc.version() &&
             (snap->iteration >= waitFlow_ || snap->status != solver::SolverStatus::Running);
@@ -475,7 +475,7 @@ bool ScriptRunner::run(const ScriptCommand& c, Viewer& v, int& w, int& h, bool& 
     }
     if (cmd == "print") {
         if (c.words[1] == "flow-timing") {
-            const FlowSnapshot* snap = v.flowSnapshot();
+            const std::shared_ptr<const FlowSnapshot> snap = v.flowSnapshot();
             std::printf("flow: edit to first field %.3f s, edit to convergence %.3f s, %d "
                         "iterations, %.1f it/s, %d cells, %s%s%s\n",
                         v.editToFirstField, v.editToConverged, snap ? snap->iteration : 0,
@@ -535,7 +535,7 @@ bool ScriptRunner::run(const ScriptCommand& c, Viewer& v, int& w, int& h, bool& 
                 fail(c, "expected " + c.words[2] + " errors, found " + std::to_string(errors) +
                             (last.empty() ? "" : " (last: " + last + ")"));
         } else if (what == "flow-iterations") {
-            const FlowSnapshot* snap = v.flowSnapshot();
+            const std::shared_ptr<const FlowSnapshot> snap = v.flowSnapshot();
             if (!snap || snap->iteration < int(num(2)))
                 fail(c, "expected at least " + c.words[2] + " flow iterations, found " +
                             std::to_string(snap ? snap->iteration : 0));

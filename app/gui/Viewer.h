@@ -215,7 +215,9 @@ public:
     const FlowControls& flowControls() const { return flowControls_; }
     /// Restarts the flow's physics with these controls (the fields are kept).
     void setFlowControls(const FlowControls& controls);
-    const FlowSnapshot* flowSnapshot() const { return flowShown_.get(); }
+    /// The snapshot on screen, shared: it stays valid after later updates replace it (a raw
+    /// pointer to it dangled once the next snapshot came).
+    std::shared_ptr<const FlowSnapshot> flowSnapshot() const { return flowShown_; }
     /// Range of the field the slice / surface shows (for the legend).
     std::pair<double, double> sliceRange() const { return sliceRange_; }
     /// Pixels of the slice image covered by streamlines (0 when none are drawn).

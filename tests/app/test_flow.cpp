@@ -689,7 +689,9 @@ TEST_CASE(
     v.pushEdit(grow);
     REQUIRE(pump(v, 60,
                  [&] { return v.flowSnapshot() && v.flowSnapshot()->geometryVersion > before; }));
-    const FlowSnapshot& after = *v.flowSnapshot();
+    // Held: the viewer's next snapshot replaces this one while the test still reads it.
+    const std::shared_ptr<const FlowSnapshot> held = v.flowSnapshot();
+    const FlowSnapshot& after = *held;
     CHECK(after.cellCount != first.cellCount);
     CHECK(after.iteration <= 5);  // a new solver, started from the mapped fields
     CHECK(after.velocity[std::size_t(after.cells->nearest({0.8, 0.2, 0.025}))].x > 0.5);
@@ -733,7 +735,9 @@ TEST_CASE("worker: an edit on the demo cascade carries the solution over and kee
         return v.flowSnapshot()->iteration >= 5 ||
                v.flowSnapshot()->status != solver::SolverStatus::Running;
     }));
-    const FlowSnapshot& after = *v.flowSnapshot();
+    // Held: the viewer's next snapshot replaces this one while the test still reads it.
+    const std::shared_ptr<const FlowSnapshot> held = v.flowSnapshot();
+    const FlowSnapshot& after = *held;
     INFO(after.message);
     CHECK(after.status == solver::SolverStatus::Running);
     CHECK(after.residuals.max() < 1.0);
@@ -764,7 +768,8 @@ TEST_CASE("viewer: a turbulent flow shows nu_t / nu, k and omega on the slice, y
     REQUIRE(v.flow() != nullptr);
     CHECK(v.flowControls().model == solver::Turbulence::KOmegaSST);
     REQUIRE(pump(v, 120, [&] { return v.flowSnapshot() && v.flowSnapshot()->iteration >= 10; }));
-    const FlowSnapshot& snap = *v.flowSnapshot();
+    const std::shared_ptr<const FlowSnapshot> held = v.flowSnapshot();
+    const FlowSnapshot& snap = *held;
     INFO(snap.message);
     const std::size_t n = std::size_t(snap.cellCount);
     REQUIRE(snap.viscosityRatio.size() == n);
