@@ -51,6 +51,10 @@ KOmegaSST::KOmegaSST(const TurbulenceSetup& setup, FlowFields& f)
       omega_(setup_, inletField(setup, 1), TurbulenceScalar::WallFace::ZeroFlux, 0.0,
              startValue(setup, 1)),
       wallFace_(nearestWallFaces(setup.mesh, setup.boundary)) {
+    // Upwind convection for both: with the limited second-order scheme nu~ has, the plate's
+    // omega residual stalled at 5e-3 (its wall cells' neighbours span decades) and k's at
+    // 1e-6, and a smoother limiter diverged (tried, not kept; see TurbulenceScalar).
+    k_.secondOrder = omega_.secondOrder = false;
     // The floors: far below anything the inlet brings (a start without inlet turbulence, k = 0,
     // gets a floor from the speed).
     double speed = 0;

@@ -82,10 +82,14 @@ public:
     /// @param gamma        gamma(face): the diffusivity at internal face `face`
     /// @param faceDiffusion per internal face: gamma times FvMesh::InternalFace::coefficient
     /// @param secondOrder  bounded linear upwind (else upwind)
+    /// @param limitedGradient  when given, linear upwind from this gradient (limited by the
+    ///                     caller, smoothly, so the face values need no clamp) in place of the
+    ///                     clamped extrapolation of `gradient`
     template <typename Diffusivity>
     void assembleInternalFaces(const double* x, const std::vector<Vec3>& gradient,
                                const std::vector<double>& flux, Diffusivity&& gamma,
-                               const std::vector<double>& faceDiffusion, bool secondOrder) {
+                               const std::vector<double>& faceDiffusion, bool secondOrder,
+                               const std::vector<Vec3>* limitedGradient = nullptr) {
         for (int k = 0; k < K; ++k)
             std::fill(diagonal[std::size_t(k)].begin(), diagonal[std::size_t(k)].end(), 0.0);
         const std::size_t nf = mesh_.internal.size();
@@ -103,7 +107,9 @@ public:
                 const Vec3 gf =
                     f.weight * gradient[K * P + c] + (1 - f.weight) * gradient[K * N + c];
                 double explicitFlux = g * dot(f.correction, gf);  // into the owner
-                if (secondOrder && F != 0) {
+                if (limitedGradient && F != 0) {
+                    explicitFlux -= F * dot((*limitedGradient)[K * up + c], r);
+                } else if (secondOrder && F != 0) {
                     const double uU = x[K * up + c], uD = x[K * down + c];
                     const double ho = std::clamp(uU + dot(gradient[K * up + c], r),
                                                  std::min(uU, uD), std::max(uU, uD));

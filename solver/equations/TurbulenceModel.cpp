@@ -112,6 +112,45 @@ void TurbulenceScalar::computeGradient() {
         }
         },
         gradient);
+    limitGradient();
+}
+
+void TurbulenceScalar::limitGradient() {
+    // Venkatakrishnan (1995): per cell, the face increments d = g.(x_f - x_P) are held to the
+    // range of the cell and its neighbours by the smooth function
+    //     phi(d, D) = (D^2 d + 2 d^2 D) / (D^2 + 2 d^2 + d D)
+    // of d and the room D towards that side's bound (phi = d for d = D / 2, a linear field's
+    // increment; phi < D for any d), and the cell's gradient scaled by the smallest phi / d.
+    // Without his e^2 term: with e^2 = 1e-2 or 1 (of the local range squared) the overshoots
+    // clipped at zero held the plate's nu~ residual at 2e-6 and 3e-5.
+    const FvMesh& mesh = setup_.mesh;
+    const CellStencil& s = setup_.stencil;
+    limitedGradient.resize(gradient.size());
+    forCells(mesh.cellCount, [&](std::int32_t i) {
+        const std::size_t c = std::size_t(i);
+        const double u = value[c];
+        double lo = u, hi = u;
+        for (std::int64_t k = s.start[c]; k < s.start[c + 1]; ++k) {
+            const double o = value[std::size_t(s.other[std::size_t(k)])];
+            lo = std::min(lo, o), hi = std::max(hi, o);
+        }
+        double scale = 1;
+        for (std::int64_t k = mesh.cellFaceStart[c]; k < mesh.cellFaceStart[c + 1]; ++k) {
+            const std::int64_t ref = mesh.cellFaces[std::size_t(k)];
+            if (ref < 0) continue;  // boundary faces: their values are not extrapolated
+            const auto& f = mesh.internal[std::size_t(ref)];
+            // As the face sees this cell (through a cyclic translation where there is one).
+            const Vec3 r = f.owner == i ? f.centre - mesh.centre[c]
+                                        : f.centre - (mesh.centre[std::size_t(f.owner)] + f.delta);
+            const double d = dot(gradient[c], r);
+            if (!(std::fabs(d) > 1e-150)) continue;  // d * d must not underflow
+            const double room = d > 0 ? hi - u : lo - u;
+            const double limited =
+                (room * room * d + 2 * d * d * room) / (room * room + 2 * d * d + d * room);
+            scale = std::min(scale, std::max(limited / d, 0.0));
+        }
+        limitedGradient[c] = scale * gradient[c];
+    });
 }
 
 bool TurbulenceScalar::solve(int maxIterations, const std::function<bool()>& stop, double floor,

@@ -104,10 +104,20 @@ public:
 
     std::vector<double> value;   ///< per cell
     std::vector<Vec3> gradient;  ///< per cell, after computeGradient()
+    /// The gradient convection extrapolates with, limited (Venkatakrishnan): second-order
+    /// convection keeps the value between its neighbours' bounds with no clamp at the faces,
+    /// whose switching stalled the residuals. Upwind convection, used before, smeared nu~
+    /// across a boundary layer that runs at an angle to the grid: on the TMR plate as a slab at
+    /// 10 degrees its numerical diffusion, U h sin(2 theta) / 4 (4 nu_t at level 7), halved
+    /// the layer's thickness and read Cf 24 % low.
+    std::vector<Vec3> limitedGradient;
+    /// Second-order convection (limitedGradient); false: upwind (k and omega: see KOmegaSST).
+    bool secondOrder = true;
     TransportEquation<1> equation;
     /// Per internal face, a factor on its diffusion (empty: none); see KOmegaSST's omega.
     std::vector<double> diffusionFactor;
 
+    /// The gradient, and the limited one convection uses.
     void computeGradient();
 
     /// Convection, diffusion and the sources, then the under-relaxation.
@@ -133,7 +143,7 @@ public:
         });
         equation.assembleInternalFaces(
             value.data(), gradient, f.flux, [&](std::size_t fi) { return faceGamma_[fi]; },
-            faceDiffusion_, false);
+            faceDiffusion_, secondOrder, secondOrder ? &limitedGradient : nullptr);
         equation.assembleBoundaryFaces(
             condition_, f.boundaryFlux, value.data(),
             [&](std::size_t b) { return cellGamma_[std::size_t(mesh.boundary[b].owner)]; },
@@ -180,6 +190,7 @@ public:
 
 private:
     const TurbulenceSetup& setup_;
+    void limitGradient();
     std::vector<FaceCondition> condition_;
     std::vector<double> inlet_;
     WallFace wall_;
