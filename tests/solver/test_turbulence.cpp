@@ -4,6 +4,8 @@
 
 #include "solver/TurbulenceCases.h"
 
+#include "solver/equations/TurbulenceModel.h"
+
 #include "solver/walls/ImmersedWall.h"
 #include "solver/walls/WallDistance.h"
 #include "solver/walls/WallTreatment.h"
@@ -120,6 +122,74 @@ TEST_CASE("the law of the wall: uPlus inverts u+(y+) at any y+", "[turbulence][w
     CHECK(WallTreatment::uPlus(1e20) > WallTreatment::uPlus(1e18));
     CHECK(WallTreatment::uPlus(0.0) == 0.0);
     CHECK(WallTreatment::uPlus(-1.0) == 0.0);
+}
+
+TEST_CASE("turbulence convection: the limited gradient keeps linear fields and bounds the rest",
+          "[turbulence][limiter]") {
+    const MesherSettings ms = test::slab(0, 1, 0, 1, 10, 10, {"in", "out", "bottom", "top"});
+    const FvMesh mesh = buildFvMesh(fluidRegion(buildOctreeMesh(test::emptyGeometry(), ms)));
+    const CellStencil stencil = buildCellStencil(mesh);
+    FlowSettings settings;
+    settings.model = Turbulence::SpalartAllmaras;
+    settings.boundary["in"] = test::bc(BoundaryType::VelocityInlet, {1, 0, 0});
+    settings.boundary["out"] = test::bc(BoundaryType::PressureOutlet);
+    for (const char* side : {"bottom", "top", "front", "back"})
+        settings.boundary[side] = test::bc(BoundaryType::Symmetry);
+    const BoundaryFaces boundary = boundaryFaces(mesh, settings);
+    const std::vector<double> volume = mesh.volume, distance(mesh.volume.size(), 1.0);
+    const TurbulenceSetup setup{mesh, stencil, boundary, settings, volume, distance};
+    TurbulenceScalar scalar(setup, std::vector<double>(mesh.boundary.size(), 0.0),
+                            TurbulenceScalar::WallFace::ZeroFlux, 0.0, 0.0);
+    auto interior = [&](std::size_t c) {
+        return mesh.cellFaceStart[c + 1] - mesh.cellFaceStart[c] == 6 &&
+               std::count_if(mesh.cellFaces.begin() + mesh.cellFaceStart[c],
+                             mesh.cellFaces.begin() + mesh.cellFaceStart[c + 1],
+                             [](std::int64_t f) { return f < 0; }) == 2;  // front and back only
+    };
+    // The face values each cell's limited gradient gives, against its neighbourhood's range.
+    auto worstExcursion = [&](const std::vector<Vec3>& gradient) {
+        double worst = 0;
+        for (std::size_t c = 0; c < std::size_t(mesh.cellCount); ++c) {
+            double lo = scalar.value[c], hi = lo;
+            for (std::int64_t k = stencil.start[c]; k < stencil.start[c + 1]; ++k) {
+                const double o = scalar.value[std::size_t(stencil.other[std::size_t(k)])];
+                lo = std::min(lo, o), hi = std::max(hi, o);
+            }
+            for (std::int64_t k = mesh.cellFaceStart[c]; k < mesh.cellFaceStart[c + 1]; ++k) {
+                const std::int64_t f = mesh.cellFaces[std::size_t(k)];
+                if (f < 0) continue;
+                const double face =
+                    scalar.value[c] +
+                    dot(gradient[c], mesh.internal[std::size_t(f)].centre - mesh.centre[c]);
+                worst = std::max({worst, lo - face, face - hi});
+            }
+        }
+        return worst;
+    };
+    SECTION("a linear field: its gradient is kept in every interior cell") {
+        for (std::size_t c = 0; c < std::size_t(mesh.cellCount); ++c)
+            scalar.value[c] = 2 + 3 * mesh.centre[c].x - mesh.centre[c].y;
+        scalar.computeGradient();
+        int checked = 0;
+        for (std::size_t c = 0; c < std::size_t(mesh.cellCount); ++c) {
+            if (!interior(c)) continue;
+            ++checked;
+            CHECK(length(scalar.limitedGradient[c] - scalar.gradient[c]) < 1e-12);
+            CHECK(length(scalar.gradient[c] - Vec3{3, -1, 0}) < 1e-12);
+        }
+        CHECK(checked == 64);
+    }
+    SECTION("a peak and a step: the limited face values stay inside the neighbours' range") {
+        for (std::size_t c = 0; c < std::size_t(mesh.cellCount); ++c) {
+            const Vec3& x = mesh.centre[c];
+            scalar.value[c] = (x.x > 0.5 ? 1.0 : 0.1) + (length(x - Vec3{0.25, 0.35, x.z}) < 0.06);
+        }
+        scalar.computeGradient();
+        const double unlimited = worstExcursion(scalar.gradient);
+        INFO("unlimited gradient: face values up to " << unlimited << " outside the range");
+        CHECK(unlimited > 0.1);  // the test has something to limit
+        CHECK(worstExcursion(scalar.limitedGradient) <= 1e-14);
+    }
 }
 
 TEST_CASE("TMR flat plate, SA: Cf at x = 0.97 and the log law on a wall-function grid",
