@@ -24,9 +24,11 @@ add_custom_target(bench
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bench_mesher.sh $<TARGET_FILE:flowsculpt>
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bench_morph.sh $<TARGET_FILE:flowsculpt>
   COMMAND ${CMAKE_COMMAND} -E env GLIBC_TUNABLES=glibc.malloc.hugetlb=1 $<TARGET_FILE:bench_solver>
+  COMMAND $<TARGET_FILE:bench_turbulence> simplefoam sa 7
+  COMMAND $<TARGET_FILE:bench_turbulence> simplefoam sst 7
   ${live_flow_bench}
   ${edit_latency_bench}
-  DEPENDS bench_engine bench_solver flowsculpt $<$<BOOL:${FLOWSCULPT_BUILD_GUI}>:bench_viewer> $<$<BOOL:${FLOWSCULPT_BUILD_GUI}>:bench_edit_latency>
+  DEPENDS bench_engine bench_solver bench_turbulence flowsculpt $<$<BOOL:${FLOWSCULPT_BUILD_GUI}>:bench_viewer> $<$<BOOL:${FLOWSCULPT_BUILD_GUI}>:bench_edit_latency>
   WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
   USES_TERMINAL)
 add_executable(bench_turbulence bench_turbulence.cpp)
