@@ -112,7 +112,7 @@ void TurbulenceScalar::computeGradient() {
         }
         },
         gradient);
-    limitGradient();
+    if (secondOrder) limitGradient();  // upwind convection does not extrapolate
 }
 
 void TurbulenceScalar::limitGradient() {

@@ -117,7 +117,7 @@ public:
     /// Per internal face, a factor on its diffusion (empty: none); see KOmegaSST's omega.
     std::vector<double> diffusionFactor;
 
-    /// The gradient, and the limited one convection uses.
+    /// The gradient, and (secondOrder) the limited one convection uses.
     void computeGradient();
 
     /// Convection, diffusion and the sources, then the under-relaxation.

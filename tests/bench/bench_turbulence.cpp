@@ -60,25 +60,6 @@ struct CfTrace {
     }
 };
 
-/// The wall faces of the plate either side of the station, and the weight of the second.
-struct StationFaces {
-    Vec3 before, after;
-    double t = 0;
-};
-
-StationFaces stationFaces(const solver::FlowSolver& solver) {
-    std::vector<Vec3> centres;
-    for (const solver::WallFaceForce& w : solver.wallFaceForces())
-        centres.push_back(solver.mesh().boundary[std::size_t(w.face)].centre);
-    std::sort(centres.begin(), centres.end(),
-              [](const Vec3& a, const Vec3& b) { return a.x < b.x; });
-    for (std::size_t i = 0; i + 1 < centres.size(); ++i)
-        if (centres[i].x <= test::kFlatPlateStation && centres[i + 1].x > test::kFlatPlateStation)
-            return {centres[i], centres[i + 1],
-                    (test::kFlatPlateStation - centres[i].x) / (centres[i + 1].x - centres[i].x)};
-    return {};
-}
-
 /// The plate in simpleFoam with its turbulentFlatPlate tutorial's settings (the tutorial is
 /// the TMR plate: SIMPLE consistent, U relaxed 0.9 and the turbulence 0.8, bounded linearUpwind
 /// for U and bounded limitedLinear 1 for the turbulence, GAMG p at relTol 0.1, meshWave wall
@@ -88,7 +69,7 @@ StationFaces stationFaces(const solver::FlowSolver& solver) {
 /// station every iteration (the accuracy trace); without it nothing is computed or written
 /// until the end (the timed run).
 void writeFoamPlate(const fs::path& dir, const VolumeMesh& volume, bool sa, int endTime,
-                    const StationFaces* probe) {
+                    const test::FlatPlateResult* probe) {
     using bench::foamHeader;
     using bench::writeText;
     writeOpenFoam((dir / "constant" / "polyMesh").string(), volume);
@@ -221,13 +202,13 @@ int simpleFoamPlate(solver::Turbulence model, int finest) {
     std::printf("bench_turbulence simplefoam %s: TMR flat plate, finest level %d, serial\n",
                 sa ? "sa" : "sst", finest);
     CfTrace ours;
-    StationFaces station;
+    test::FlatPlateResult station;  // where the wall faces around x = 0.97 are
     {
         tbb::global_control one(tbb::global_control::max_allowed_parallelism, 1);
         const auto t0 = std::chrono::steady_clock::now();
         solver::FlowSolver solver(solver::buildFvMesh(volume), test::flatPlateSettings(run));
         double clock = since(t0);
-        station = stationFaces(solver);
+        station = test::readFlatPlate(solver);
         while (solver.status() == solver::SolverStatus::Running &&
                solver.iteration() < run.maxIterations) {
             const auto t = std::chrono::steady_clock::now();
@@ -269,8 +250,8 @@ int simpleFoamPlate(solver::Turbulence model, int finest) {
             std::printf("  simpleFoam failed; log in %s\n", (dir / "log").c_str());
             return 1;
         }
-    CfTrace foam =
-        readFoamStation(traced / "postProcessing" / "station" / "0" / "wallShearStress", station.t);
+    CfTrace foam = readFoamStation(traced / "postProcessing" / "station" / "0" / "wallShearStress",
+                                   station.weight);
     const std::map<int, double> times = bench::foamExecutionTimes((timed / "log").string());
     for (int it : foam.iteration) {
         const auto at = times.find(it);

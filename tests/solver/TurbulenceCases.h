@@ -36,6 +36,9 @@ struct FlatPlateResult {
     double yPlusMin = 0, yPlusMax = 0;  ///< over the plate from x = 0.1
     double logLawError = 0;  ///< largest |u+ / (ln(y+) / 0.41 + 5) - 1| for 50 < y+ < 500 there
     int logLawPoints = 0;
+    /// The wall faces' centres either side of the station, and the weight of the second in cf.
+    Vec3 before, after;
+    double weight = 0;
     std::string message;
 };
 
@@ -113,6 +116,7 @@ inline FlatPlateResult readFlatPlate(const solver::FlowSolver& solver) {
     struct Station {
         double x, cf, yPlus, uTau;
         std::int32_t cell;
+        Vec3 centre;
     };
     std::vector<Station> plate;
     const std::vector<WallFaceForce> forces = solver.wallFaceForces();
@@ -121,7 +125,7 @@ inline FlatPlateResult readFlatPlate(const solver::FlowSolver& solver) {
         const double tau = length(w.viscous) / length(bf.area);  // rho = 1
         const double uTau = solver.frictionVelocity()[std::size_t(w.face)];
         plate.push_back(
-            {bf.centre.x, tau / (0.5 * U * U), uTau * bf.distance / nu, uTau, bf.owner});
+            {bf.centre.x, tau / (0.5 * U * U), uTau * bf.distance / nu, uTau, bf.owner, bf.centre});
     }
     std::sort(plate.begin(), plate.end(),
               [](const Station& a, const Station& b) { return a.x < b.x; });
@@ -135,6 +139,9 @@ inline FlatPlateResult readFlatPlate(const solver::FlowSolver& solver) {
         if (plate[i].x <= kFlatPlateStation && plate[i + 1].x > kFlatPlateStation) {
             const double t = (kFlatPlateStation - plate[i].x) / (plate[i + 1].x - plate[i].x);
             out.cf = (1 - t) * plate[i].cf + t * plate[i + 1].cf;
+            out.before = plate[i].centre;
+            out.after = plate[i + 1].centre;
+            out.weight = t;
             out.yPlus = (1 - t) * plate[i].yPlus + t * plate[i + 1].yPlus;
             // The column of cells above the nearer face: u+ against the log law.
             const Station& s = t < 0.5 ? plate[i] : plate[i + 1];
