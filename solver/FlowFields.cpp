@@ -56,6 +56,7 @@ FlowFields initialFields(const FvMesh& mesh, const BoundaryFaces& boundary, cons
     f.nut.assign(n, 0.0);
     f.wallViscosity.assign(nb, nu);
     f.frictionVelocity.assign(nb, 0.0);
+    f.wallStress.assign(nb, 1.0);
     for (std::size_t i = 0; i < nf; ++i)
         f.flux[i] = f.interpolatedFlux[i] = dot(velocity, mesh.internal[i].area);
     for (std::size_t b = 0; b < nb; ++b) {

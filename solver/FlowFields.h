@@ -40,6 +40,10 @@ struct FlowFields {
     /// one in laminar flow; the law of the wall's u_tau^2 d / |u_P| in turbulent flow), and
     /// the friction velocity sqrt(tau_w / rho) (0 off walls).
     std::vector<double> wallViscosity, frictionVelocity;
+    /// Per boundary face: the law of the wall's total stress at the cell's height over the
+    /// wall's, 1 + beta (WallTreatment::uPlusWithPressureGradient; 1 off walls and without a
+    /// pressure gradient along the wall).
+    std::vector<double> wallStress;
 };
 
 /// Uniform `velocity`, zero pressure, the fluxes that go with them (prescribed at inlets and

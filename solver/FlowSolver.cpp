@@ -79,8 +79,8 @@ FlowSolver::FlowSolver(FvMesh mesh, FlowSettings settings)
         std::vector<char> wall(mesh_.boundary.size(), 0);
         for (std::size_t b = 0; b < wall.size(); ++b) wall[b] = boundary_.is(b, BoundaryType::Wall);
         wallDistance_ = solver::wallDistance(mesh_, stencil_, wall);
-        walls_.lawOfTheWall(settings_.viscosity, fields_.U, fields_.wallViscosity,
-                            fields_.frictionVelocity);
+        walls_.lawOfTheWall(settings_.viscosity, fields_.U, fields_.p, fields_.wallGradP,
+                            fields_.wallViscosity, fields_.frictionVelocity, fields_.wallStress);
         turbulence_ = makeTurbulenceModel(
             TurbulenceSetup{mesh_, stencil_, boundary_, settings_, fluidVolume_, wallDistance_},
             fields_);
@@ -111,7 +111,8 @@ void FlowSolver::setFields(const std::vector<Vec3>& velocity, const std::vector<
             f.boundaryFlux[b] =
                 dot(f.U[std::size_t(mesh_.boundary[b].owner)], mesh_.boundary[b].area);
     if (turbulence_) {
-        walls_.lawOfTheWall(settings_.viscosity, f.U, f.wallViscosity, f.frictionVelocity);
+        walls_.lawOfTheWall(settings_.viscosity, f.U, f.p, f.wallGradP, f.wallViscosity,
+                            f.frictionVelocity, f.wallStress);
         if (!turbulence.empty()) turbulence_->setVariables(turbulence, f);
     }
 }
@@ -199,8 +200,8 @@ bool FlowSolver::iterate() {
     // the model's equations and the viscosity. This stage runs to its end once the pressure
     // is corrected (its solves are short), so an interrupt waits for it.
     if (turbulence_) {
-        walls_.lawOfTheWall(settings_.viscosity, fields_.U, fields_.wallViscosity,
-                            fields_.frictionVelocity);
+        walls_.lawOfTheWall(settings_.viscosity, fields_.U, fields_.p, fields_.wallGradP,
+                            fields_.wallViscosity, fields_.frictionVelocity, fields_.wallStress);
         turbulence_->correct(fields_, capped ? std::max(1, momentumCap_) : 50, {}, residuals_);
         clock.charge(profile_.turbulence);
     }

@@ -152,7 +152,7 @@ bool KOmegaSST::correct(FlowFields& f, int maxIterations, const std::function<bo
         const std::int32_t b = wallFace_[c];
         if (b >= 0) {
             const double uTau = f.frictionVelocity[std::size_t(b)];
-            const double dudy = uTau * uTau / (nu_ + nut[c]);
+            const double dudy = uTau * uTau * f.wallStress[std::size_t(b)] / (nu_ + nut[c]);
             return nut[c] * dudy * dudy;
         }
         const double omega = vorticityMagnitude(gradU_, c);

@@ -51,8 +51,8 @@ Vec3 MomentumEquation::boundaryVelocity(const FlowFields& f, std::size_t b) cons
         if (!turbulent_) return linear;
         // Along the wall on the law's tangent (lawSlopeRatio); across it, linear.
         const Vec3 along = tangential(linear - cell, bf.wallNormal);
-        const double ratio = WallTreatment::lawSlopeRatio(nu_, f.wallViscosity[b],
-                                                          f.frictionVelocity[b], bf.distance);
+        const double ratio = WallTreatment::lawSlopeRatio(
+            nu_, f.wallViscosity[b], f.frictionVelocity[b], bf.distance, f.wallStress[b]);
         return linear - (1 - ratio) * along;
     }
     case BoundaryType::PressureOutlet: return cell;

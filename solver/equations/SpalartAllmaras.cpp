@@ -114,9 +114,11 @@ bool SpalartAllmaras::correct(FlowFields& f, int maxIterations, const std::funct
         sp = cw1 * fw * v / (d[c] * d[c]) * V[c];
         },
         setup_.settings.relaxTurbulence);
-    // The wall cells hold the law of the wall's nu~ = kappa u_tau d.
+    // The wall cells hold the law of the wall's nu~ = kappa u_tau d, with a pressure gradient
+    // kappa d sqrt(tau / rho) of the stress at the cell's height.
     nuTilda_.holdWallCells(wallFace_, [&](std::size_t, std::size_t b) {
-        return kappa * f.frictionVelocity[b] * mesh.boundary[b].distance;
+        return kappa * f.frictionVelocity[b] * std::sqrt(f.wallStress[b]) *
+               mesh.boundary[b].distance;
     });
     if (!nuTilda_.solve(maxIterations, stop, 0.0, residuals.nuTilda)) return false;
     updateViscosity(f);

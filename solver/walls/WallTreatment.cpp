@@ -188,6 +188,67 @@ const LawOfTheWall& lawOfTheWallTable() {
     return table;
 }
 
+/// The law without a pressure gradient at a given y+ (linear in ln y+ on the table: within
+/// 4e-6 of u+).
+double equilibriumUPlus(double yPlus) {
+    const LawOfTheWall& law = lawOfTheWallTable();
+    const double x = (std::log10(yPlus) - LawOfTheWall::kFirst) * LawOfTheWall::kPerDecade;
+    if (x <= 0) return yPlus;
+    const int last = LawOfTheWall::kPoints - 1;
+    if (x >= last)
+        return law.uPlus.back() +
+               std::log(yPlus / LawOfTheWall::yPlusAt(last)) / WallTreatment::kKarman;
+    const int i = int(x);
+    const double w = x - i;
+    return (1 - w) * law.uPlus[std::size_t(i)] + w * law.uPlus[std::size_t(i + 1)];
+}
+
+/// uPlusWithPressureGradient's table: what the gradient adds to the law without it,
+/// u+(y+, beta) - u+(y+, 0), at y+ = 10^(i / kPerDecade) (i = 0 .. kPoints - 1) and
+/// beta = kMinBeta + j kBetaStep, by Simpson's rule in ln y from y+ = 1 on; below y+ = 1 the
+/// viscous sublayer's beta y+ / 2 (nu_t+ < 1e-5 there). Small and smooth, so bilinear.
+struct PressureGradientLaw {
+    static constexpr double kPerDecade = 50, kBetaStep = 0.05;
+    static constexpr int kPoints = 351;  // to y+ = 1e7
+    static constexpr int kBetas =
+        int((WallTreatment::kMaxBeta - WallTreatment::kMinBeta) / kBetaStep + 1.5);
+    std::vector<double> added;  // [j * kPoints + i]
+
+    static double slope(double y, double stress) {  // tau+ / (1 + nu_t+), nu_t+ of the stress
+        const double chi = WallTreatment::kKarman * y * std::sqrt(std::max(stress, 0.0));
+        const double c3 = chi * chi * chi, cv1 = 7.1;
+        return stress / (1 + chi * c3 / (c3 + cv1 * cv1 * cv1));
+    }
+    static double integrand(double y, double yPlus, double beta) {  // in ln y
+        return y * (slope(y, 1 + beta * y / yPlus) - slope(y, 1));
+    }
+
+    PressureGradientLaw() : added(std::size_t(kBetas) * kPoints) {
+        for (int j = 0; j < kBetas; ++j) {
+            const double beta = WallTreatment::kMinBeta + j * kBetaStep;
+            for (int i = 0; i < kPoints; ++i) {
+                const double logEnd = std::log(10.0) * i / kPerDecade, yPlus = std::exp(logEnd);
+                double u = 0.5 * beta / yPlus;  // y+ < 1: the integral of beta y / y+
+                const int n = std::max(2, 2 * int(std::ceil(3 * logEnd)));  // 6 per e-fold
+                const double h = logEnd / n;
+                for (int k = 0; k < n; ++k) {
+                    const double a = k * h;
+                    u += h / 6 *
+                         (integrand(std::exp(a), yPlus, beta) +
+                          4 * integrand(std::exp(a + h / 2), yPlus, beta) +
+                          integrand(std::exp(a + h), yPlus, beta));
+                }
+                added[std::size_t(j * kPoints + i)] = u;
+            }
+        }
+    }
+};
+
+const PressureGradientLaw& pressureGradientTable() {
+    static const PressureGradientLaw table;
+    return table;
+}
+
 }  // namespace
 
 double WallTreatment::eddyViscosityPlus(double yPlus) {
@@ -230,25 +291,99 @@ double WallTreatment::uPlus(double reynolds) {
     return (1 - w) * u0 + w * u1;
 }
 
+double WallTreatment::uPlusWithPressureGradient(double yPlus, double beta) {
+    if (!(yPlus > 0)) return 0;
+    beta = std::clamp(beta, kMinBeta, kMaxBeta);
+    if (yPlus <= 1) return yPlus * (1 + 0.5 * beta);
+    const PressureGradientLaw& law = pressureGradientTable();
+    // Bilinear in (log10 y+, beta); beyond the table, the log law's slope sqrt(1 + beta) / kappa.
+    const double x = std::log10(yPlus) * PressureGradientLaw::kPerDecade;
+    const double yb = (beta - kMinBeta) / PressureGradientLaw::kBetaStep;
+    const int last = PressureGradientLaw::kPoints - 1;
+    const int i = std::min(int(x), last - 1),
+              j = std::min(int(yb), PressureGradientLaw::kBetas - 2);
+    const double wx = std::min(x - i, 1.0), wy = yb - j;
+    const double* r0 = &law.added[std::size_t(j * PressureGradientLaw::kPoints)];
+    const double* r1 = r0 + PressureGradientLaw::kPoints;
+    double added =
+        (1 - wy) * ((1 - wx) * r0[i] + wx * r0[i + 1]) + wy * ((1 - wx) * r1[i] + wx * r1[i + 1]);
+    if (x > last)
+        added += (std::sqrt(1 + beta) - 1) *
+                 std::log(yPlus / std::pow(10.0, last / PressureGradientLaw::kPerDecade)) / kKarman;
+    return equilibriumUPlus(yPlus) + added;
+}
+
+double WallTreatment::frictionVelocity(double slip, double distance, double nu, double dpds,
+                                       double* stress) {
+    if (stress) *stress = 1;
+    const double reynolds = slip * distance / nu;
+    if (!(reynolds > 1e-12)) return 0;
+    const double equilibrium = slip / uPlus(reynolds);
+    if (dpds == 0) return equilibrium;
+    // g(u_tau) = u_tau u+(u_tau d / nu, d dpds / u_tau^2) - slip; secant steps from the law
+    // without the gradient, kept positive.
+    auto g = [&](double uTau) {
+        return uTau * uPlusWithPressureGradient(uTau * distance / nu,
+                                                distance * dpds / (uTau * uTau)) -
+               slip;
+    };
+    double a = equilibrium, b = equilibrium * 1.01, ga = g(a), gb = g(b);
+    for (int k = 0; k < 20 && gb != ga; ++k) {
+        const double next = std::max(b - gb * (b - a) / (gb - ga), 0.1 * b);
+        a = b, ga = gb, b = next, gb = g(b);
+        if (std::fabs(b - a) <= 1e-10 * b) break;
+    }
+    const double uTau = std::isfinite(b) && b > 0 ? b : equilibrium;
+    if (stress) *stress = 1 + std::clamp(distance * dpds / (uTau * uTau), kMinBeta, kMaxBeta);
+    return uTau;
+}
+
 void WallTreatment::lawOfTheWall(double nu, const std::vector<Vec3>& U,
+                                 const std::vector<double>& p, const std::vector<Vec3>& gradP,
                                  std::vector<double>& wallViscosity,
-                                 std::vector<double>& frictionVelocity) const {
+                                 std::vector<double>& frictionVelocity,
+                                 std::vector<double>& wallStress) const {
     const std::size_t nb = mesh_.boundary.size();
     wallViscosity.resize(nb);
     frictionVelocity.resize(nb);
+    wallStress.resize(nb);
     forFaces(nb, [&](std::size_t b) {
         wallViscosity[b] = nu;
         frictionVelocity[b] = 0;
+        wallStress[b] = 1;
         if (boundary_.type[b] != BoundaryType::Wall) return;
         const FvMesh::BoundaryFace& bf = mesh_.boundary[b];
         const double d = std::max(bf.distance, 1e-30);
-        const double slip =
-            length(tangential(U[std::size_t(bf.owner)] - boundary_.velocity[b], bf.wallNormal));
+        const std::size_t P = std::size_t(bf.owner);
+        const Vec3 along = tangential(U[P] - boundary_.velocity[b], bf.wallNormal);
+        const double slip = length(along);
         const double reynolds = slip * d / nu;
         if (!(reynolds > 1e-12)) return;
-        const double uPlus = WallTreatment::uPlus(reynolds);
-        frictionVelocity[b] = slip / uPlus;
-        wallViscosity[b] = nu * reynolds / (uPlus * uPlus);
+        Vec3 pressureGradient{0, 0, 0};
+        if (p.empty() || gradP.empty()) {
+        } else if (movesAlongWall(b)) {
+            // A cut cell's own gradient, and its pressure, scatter with the cut (small cells'
+            // pressures lie up to a tenth of the dynamic head off their neighbours' on the TMR
+            // bump): the gradients of the cell and its neighbours, weighted by fluid volume.
+            const bool cut = mesh_.fluidVolume.size() == std::size_t(mesh_.cellCount);
+            auto volume = [&](std::size_t c) {
+                return cut ? mesh_.fluidVolume[c] : mesh_.volume[c];
+            };
+            double weight = volume(P);
+            pressureGradient = weight * gradP[P];
+            for (std::int64_t k = stencil_.start[P]; k < stencil_.start[P + 1]; ++k) {
+                const std::size_t o = std::size_t(stencil_.other[std::size_t(k)]);
+                pressureGradient += volume(o) * gradP[o];
+                weight += volume(o);
+            }
+            pressureGradient = (1 / std::max(weight, 1e-300)) * pressureGradient;
+        } else {
+            pressureGradient = gradP[P];
+        }
+        const double dpds = dot(pressureGradient, along) / slip;
+        const double uTau = WallTreatment::frictionVelocity(slip, d, nu, dpds, &wallStress[b]);
+        frictionVelocity[b] = uTau;
+        wallViscosity[b] = uTau * uTau * d / slip;
     });
 }
 

@@ -16,6 +16,7 @@
 #include "solver/fv/Loops.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <vector>
 
@@ -86,16 +87,52 @@ public:
     /// through the cell, not on the straight line to the wall, which in the log layer is up to
     /// seven times too steep (Kalitzin and Iaccarino 2003: no linear interpolation through the log
     /// layer) and pumped a jet along immersed walls.
+    /// With a pressure gradient (wallStress = 1 + beta) the law's slope is tau+ / (1 + nu_t+)
+    /// at the cell, nu_t+ following the local stress.
     static double lawSlopeRatio(double nu, double wallViscosity, double frictionVelocity,
-                                double distance) {
-        return wallViscosity / (nu * (1 + eddyViscosityPlus(frictionVelocity * distance / nu)));
+                                double distance, double wallStress = 1) {
+        const double yPlus = frictionVelocity * distance / nu;
+        return wallViscosity * wallStress /
+               (nu * (1 + eddyViscosityPlus(yPlus * std::sqrt(wallStress))));
     }
 
-    /// Per wall face: the friction velocity from the cell's tangential slip at its distance
-    /// (uPlus), and the viscosity the wall's shear sees, u_tau^2 d / |slip| (the molecular
-    /// one without slip). Other faces: nu and zero.
-    void lawOfTheWall(double nu, const std::vector<Vec3>& U, std::vector<double>& wallViscosity,
-                      std::vector<double>& frictionVelocity) const;
+    /// The law of the wall with a pressure gradient along the wall. The inner layer's total
+    /// stress is not the wall's but grows with height, tau = tau_w + y dp/ds (its momentum
+    /// balance without inertia), and its eddy viscosity follows the local stress, nu_t+ =
+    /// kappa y+ sqrt(tau+) fv1 (a mixing length, which the Spalart–Allmaras inner layer reduces
+    /// to: its nu~ balance holds S~ = sqrt(tau) / (kappa y)):
+    ///     u+(y+) = integral from 0 to y+ of tau+(y) / (1 + nu_t+(y)) dy,
+    ///     tau+(y) = 1 + beta y / y+,
+    /// with beta = d (dp/ds) / u_tau^2 the stress the pressure gradient adds at the cell's height
+    /// over the wall's (= p+ y+, p+ = nu (dp/ds) / u_tau^3). beta = 0 is uPlus's law; beta > 0
+    /// (adverse) steepens the profile, so the same velocity gives less shear. Tabulated for
+    /// beta in [kMinBeta, kMaxBeta], to which it is held: nearer separation the inner layer's
+    /// balance without inertia no longer holds either.
+    /// @param yPlus  u_tau d / nu
+    /// @param beta   d (dp/ds) / u_tau^2
+    static double uPlusWithPressureGradient(double yPlus, double beta);
+    static constexpr double kMinBeta = -0.8, kMaxBeta = 4.0;
+
+    /// The friction velocity the law with the pressure gradient gives for the tangential slip
+    /// `slip` at distance `distance`: u_tau u+(u_tau d / nu, d dpds / u_tau^2) = slip, by the
+    /// secant method from the law without it (uPlus).
+    /// @param dpds  the kinematic pressure gradient along the slip's direction
+    /// @param stress  receives the law's 1 + beta (held to the table's range)
+    static double frictionVelocity(double slip, double distance, double nu, double dpds,
+                                   double* stress = nullptr);
+
+    /// Per wall face: the friction velocity from the cell's tangential slip at its distance and
+    /// the kinematic pressure gradient along the slip (frictionVelocity), and the viscosity the
+    /// wall's shear sees, u_tau^2 d / |slip| (the molecular one without slip). Other faces: nu
+    /// and zero. The gradient along an immersed wall is the wall faces' least squares over the
+    /// pressures of their cells (a cut cell's own gradient scatters from face to face with the
+    /// cut, by 15 % in u_tau on the TMR bump); on plain walls it is the cell's, gradP.
+    /// @param p      the kinematic pressure (empty, with gradP: no pressure gradient)
+    /// @param gradP  its cell gradients
+    /// @param wallStress  receives the law's 1 + beta per face (FlowFields::wallStress)
+    void lawOfTheWall(double nu, const std::vector<Vec3>& U, const std::vector<double>& p,
+                      const std::vector<Vec3>& gradP, std::vector<double>& wallViscosity,
+                      std::vector<double>& frictionVelocity, std::vector<double>& wallStress) const;
 
     struct TractionChange {
         Vec3 shift;         ///< the tangential traction at the centroid less the foot's

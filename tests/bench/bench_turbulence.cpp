@@ -2,6 +2,8 @@
 //   bench_turbulence plate sa|sst [finest level] [every]
 //   bench_turbulence tilted sa|sst|laminar [finest level] [buffer] [angle, degrees] [viscosity]
 //     (laminar at viscosity 1e-4 compares with Blasius, Cf = 0.664 / sqrt(Re_x))
+//   bench_turbulence bump sa|sst [finest level] [buffer]
+//     the TMR's bump in a channel, the bump immersed: Cf at its three stations
 //   bench_turbulence simplefoam sa|sst [finest level]
 //     the plate with FlowSolver and OpenFOAM's simpleFoam on the same mesh (our OpenFOAM
 //     export), serial, each with its own recommended settings: the seconds each needs to bring
@@ -311,6 +313,24 @@ int main(int argc, char** argv) {
                     solver::statusName(r.status), r.iterations,
                     std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
                     r.cf, 100 * (r.cf / ref - 1), ref, r.faces, r.yPlusMin, r.yPlusMax);
+        if (!r.message.empty()) std::printf("%s\n", r.message.c_str());
+        return 0;
+    }
+    if (kase == "bump") {
+        test::BumpRun bump;
+        bump.model = run.model;
+        if (argc > 3) bump.finest = std::atoi(argv[3]);
+        if (argc > 4) bump.buffer = std::atoi(argv[4]);
+        const auto t0 = std::chrono::steady_clock::now();
+        const test::BumpResult r = test::tmrBump(bump);
+        std::printf("bump %s finest %d buffer %d: %d cells, %s after %d iterations (%.1f s)\n",
+                    model.c_str(), bump.finest, bump.buffer, r.cells, solver::statusName(r.status),
+                    r.iterations, since(t0));
+        for (int k = 0; k < 3; ++k)
+            std::printf("  x %.7f: Cf %.7f (%+.2f %% of SA %.7f) from %d faces, y+ %.1f, "
+                        "dp/ds %+.4f, p+ y+ %+.3f\n",
+                        test::kBumpStations[k], r.cf[k], 100 * (r.cf[k] / test::kBumpCfSA[k] - 1),
+                        test::kBumpCfSA[k], r.faces[k], r.yPlus[k], r.dpds[k], r.pPlusYPlus[k]);
         if (!r.message.empty()) std::printf("%s\n", r.message.c_str());
         return 0;
     }

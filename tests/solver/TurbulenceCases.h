@@ -6,6 +6,7 @@
 #include "solver/SolverCases.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -303,6 +304,156 @@ inline TiltedPlateResult tiltedFlatPlate(const TiltedPlateRun& run) {
                 hgt - 0.005, yp, dot(u, along) / uTau, std::log(std::max(yp, 1.0)) / 0.41 + 5,
                 solver.turbulentViscosity()[std::size_t(cc)] / nu,
                 solver.wallDistance().empty() ? 0.0 : solver.wallDistance()[std::size_t(cc)]);
+        }
+    }
+    return out;
+}
+
+/// The TMR's bump in a channel (case 2DBC, https://turbmodels.larc.nasa.gov/bump.html):
+/// Re = 3e6 per unit length, a wall from x = 0 to 1.5 with the bump
+/// y = 0.05 sin^4(pi x / 0.9 - pi / 3) on 0.3 <= x <= 1.2, symmetry ahead of and after it, and
+/// an inviscid top at y = 5. The bump is immersed geometry (a solid below the curve); the flat
+/// wall is a box face patch. The TMR's inflow lies 25 ahead with total-pressure conditions;
+/// here a uniform U = 1 enters at x = -1 and a pressure outlet closes the channel at x = 3 (the
+/// flow is incompressible and the wall starts at x = 0, so only the developing layer's origin
+/// matters, and it is the same). Base cells 0.125; the flat wall is refined in layers as the
+/// flat plate is, the bump to `finest` with `buffer` cells per level.
+struct BumpRun {
+    solver::Turbulence model = solver::Turbulence::SpalartAllmaras;
+    int finest = 7;
+    int buffer = 6;
+    int maxIterations = 6000;
+    double tolerance = 1e-6;
+};
+
+/// The TMR's SA Cf at its three stations (tests/data/validation/tmr_2dbc_bump_sa_cf.csv).
+constexpr double kBumpStations[3] = {0.6321975, 0.75, 0.8678025};
+constexpr double kBumpCfSA[3] = {0.0051852, 0.0061494, 0.0026777};
+constexpr double kBumpViscosity = 1.0 / 3e6;
+
+struct BumpResult {
+    solver::SolverStatus status = solver::SolverStatus::Running;
+    int iterations = 0;
+    std::int32_t cells = 0;
+    /// Cf = tau_w along the wall / (rho U^2 / 2) at each station: the least-squares line through
+    /// the immersed wall faces whose foot lies within `kBumpWindow` of it in x.
+    double cf[3] = {0, 0, 0};
+    int faces[3] = {0, 0, 0};
+    double yPlus[3] = {0, 0, 0};  ///< mean first-cell y+ of those faces
+    /// The wall pressure's gradient along the wall there (the same least squares), and the
+    /// pressure-gradient parameter p+ y+ = nu dp/ds / u_tau^3 * y+ at the first cell.
+    double dpds[3] = {0, 0, 0}, pPlusYPlus[3] = {0, 0, 0};
+    std::string message;
+};
+
+constexpr double kBumpWindow = 0.02;
+
+inline double bumpHeight(double x) {
+    if (x <= 0.3 || x >= 1.2) return 0;
+    const double s = std::sin(kPi * x / 0.9 - kPi / 3);
+    return 0.05 * s * s * s * s;
+}
+
+inline double bumpSlope(double x) {
+    if (x <= 0.3 || x >= 1.2) return 0;
+    const double a = kPi * x / 0.9 - kPi / 3, s = std::sin(a);
+    return 0.05 * 4 * s * s * s * std::cos(a) * kPi / 0.9;
+}
+
+/// The solid under the bump, from y = -0.1 (outside the channel) to the curve, z in [-1, 1].
+inline TriMesh bumpSolid(int segments = 720) {
+    TriMesh m;
+    std::vector<std::array<double, 2>> outline;  // counter-clockwise seen from +z
+    outline.push_back({1.2, -0.1});
+    for (int i = segments; i >= 0; --i) {
+        const double x = 0.3 + 0.9 * i / segments;
+        outline.push_back({x, bumpHeight(x)});
+    }
+    outline.push_back({0.3, -0.1});
+    const std::uint32_t n = std::uint32_t(outline.size());
+    for (double z : {-1.0, 1.0}) {
+        m.vertices.push_back({0.75, -0.1, z});  // the fan's centre: the outline is star-shaped
+        for (const auto& q : outline) m.vertices.push_back({q[0], q[1], z});
+    }
+    const std::uint32_t top = n + 1;  // first vertex of the z = +1 cap
+    for (std::uint32_t i = 0; i < n; ++i) {
+        const std::uint32_t j = (i + 1) % n;
+        m.triangles.push_back({0, 1 + j, 1 + i});
+        m.triangles.push_back({top, top + 1 + i, top + 1 + j});
+        m.triangles.push_back({1 + i, 1 + j, top + 1 + j});
+        m.triangles.push_back({1 + i, top + 1 + j, top + 1 + i});
+    }
+    if (m.signedVolume() < 0)
+        for (auto& tri : m.triangles) std::swap(tri[1], tri[2]);
+    return m;
+}
+
+inline BumpResult tmrBump(const BumpRun& run) {
+    using namespace solver;
+    const double nu = kBumpViscosity, U = 1.0;
+    const double h0 = 0.125, dz = h0, finest = h0 / (1 << run.finest);
+    const LevelSet geometry = LevelSet::fromSurface(bumpSolid(), finest / 2);
+    MesherSettings ms;
+    ms.domain = Aabb{{-1, 0, 0}, {3, 5, dz}};
+    ms.cells = {32, 40, 1};
+    ms.levels = run.finest;
+    ms.buffer = run.buffer;
+    ms.planarAxis = 2;
+    ms.seed = Vec3{-0.9, 4.0, dz / 2};
+    for (int level = run.finest; level >= 1; --level) {
+        const double thickness = 8 * finest * (1 << (run.finest - level));
+        ms.refine.push_back({Aabb{{-0.5, -1.0, -1.0}, {2.5, thickness, 1.0}}, level});
+    }
+    ms.patchNames = {"inlet", "outlet", "bottom", "top", "front", "back"};
+    ms.patchTypes = {"patch", "patch", "symmetry", "symmetry", "symmetry", "symmetry"};
+    ms.facePatches.push_back({"plate", "wall", YMin, Aabb{{0.0, 0, -1}, {1.5, 0, 2}}});
+    FvMesh mesh = buildFvMesh(fluidRegion(buildOctreeMesh(geometry, ms)));
+    if (applyImmersedWallDistances(mesh, "wall", geometry, {},
+                                   run.model == Turbulence::Laminar ? kNearestLaminarWall
+                                                                    : kNearestTurbulentWall) == 0)
+        throw std::runtime_error("tmrBump: no immersed wall faces");
+    FlowSettings fs;
+    fs.viscosity = nu;
+    fs.model = run.model;
+    fs.maxIterations = run.maxIterations;
+    fs.tolerance = run.tolerance;
+    fs.initialVelocity = {U, 0, 0};
+    fs.boundary["inlet"] = tmrInlet({U, 0, 0}, nu);
+    fs.boundary["outlet"] = bc(BoundaryType::PressureOutlet);
+    for (const char* name : {"bottom", "top", "front", "back"})
+        fs.boundary[name] = bc(BoundaryType::Symmetry);
+    fs.boundary["plate"] = bc(BoundaryType::Wall);
+    FlowSolver solver(std::move(mesh), fs);
+    solver.solve();
+    BumpResult out;
+    out.status = solver.status();
+    out.iterations = solver.iteration();
+    out.message = solver.message();
+    const FvMesh& m = solver.mesh();
+    out.cells = m.cellCount;
+    const int wallPatch = m.findPatch("wall");
+    for (int k = 0; k < 3; ++k) {
+        // Least squares: cf = a + b (x - station).
+        double s0 = 0, s1 = 0, s2 = 0, c0 = 0, c1 = 0, yp = 0, p0 = 0, p1 = 0;
+        for (const WallFaceState& w : solver.wallFaceStates()) {
+            const FvMesh::BoundaryFace& bf = m.boundary[std::size_t(w.face)];
+            if (bf.patch != wallPatch) continue;
+            const double dx = bf.wallPoint.x - kBumpStations[k];
+            if (std::fabs(dx) > kBumpWindow) continue;
+            const Vec3 tangent = normalized(Vec3{1, bumpSlope(bf.wallPoint.x), 0});
+            const double cf = dot(w.shear, tangent) / (0.5 * U * U);
+            s0 += 1, s1 += dx, s2 += dx * dx, c0 += cf, c1 += cf * dx, yp += w.yPlus;
+            p0 += w.pressure, p1 += w.pressure * dx;
+        }
+        const double det = s0 * s2 - s1 * s1;
+        out.faces[k] = int(s0);
+        out.cf[k] = det > 0 ? (c0 * s2 - c1 * s1) / det : (s0 > 0 ? c0 / s0 : 0);
+        out.yPlus[k] = s0 > 0 ? yp / s0 : 0;
+        if (det > 0) {
+            const double slope = bumpSlope(kBumpStations[k]);
+            out.dpds[k] = (s0 * p1 - s1 * p0) / det / std::sqrt(1 + slope * slope);
+            const double uTau = std::sqrt(0.5 * std::fabs(out.cf[k])) * U;
+            out.pPlusYPlus[k] = nu * out.dpds[k] / (uTau * uTau * uTau) * out.yPlus[k];
         }
     }
     return out;
