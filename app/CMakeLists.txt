@@ -29,7 +29,7 @@ if(FLOWSCULPT_BUILD_GUI)
     COMMAND ${CMAKE_COMMAND} -DSHADER_DIR=${PROJECT_SOURCE_DIR}/shaders -DOUTPUT=${shader_cpp} -P ${PROJECT_SOURCE_DIR}/cmake/EmbedShaders.cmake
     DEPENDS ${shader_files} ${PROJECT_SOURCE_DIR}/cmake/EmbedShaders.cmake
     COMMENT "Embedding shaders")
-  add_library(flowsculpt_render STATIC render/GlRenderer.cpp render/Headless.cpp render/Png.cpp ${shader_cpp})
+  add_library(flowsculpt_render STATIC render/Annotate.cpp render/GlRenderer.cpp render/Headless.cpp render/Png.cpp ${shader_cpp})
   target_include_directories(flowsculpt_render PUBLIC ${PROJECT_SOURCE_DIR})
   target_link_libraries(flowsculpt_render
     PUBLIC engine glm::glm

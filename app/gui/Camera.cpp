@@ -65,6 +65,28 @@ void Camera::frame(const Aabb& box) {
     distance = std::max(radius / std::sin(0.5 * fovY) * 1.05, 1e-6);
 }
 
+void Camera::fit(const Aabb& box, double margin) {
+    if (box.empty()) return;
+    target = toGlm(box.center());
+    const double aspect = double(std::max(width, 1)) / double(std::max(height, 1));
+    const double tanY = std::tan(0.5 * fovY) * (1 - margin), tanX = tanY * aspect;
+    const glm::dvec3 r = right(), u = up(), f = forward();
+    double needed = 1e-6, depth = 0;
+    for (int k = 0; k < 8; ++k) {
+        const Vec3 corner{(k & 1) ? box.max.x : box.min.x, (k & 2) ? box.max.y : box.min.y,
+                          (k & 4) ? box.max.z : box.min.z};
+        const glm::dvec3 o = toGlm(corner) - target;
+        const double across = std::fabs(glm::dot(o, r)), upward = std::fabs(glm::dot(o, u));
+        const double along = glm::dot(o, f);  // > 0: beyond the target
+        depth = std::max(depth, -along);
+        if (orthographic)
+            needed = std::max({needed, across / tanX, upward / tanY});
+        else
+            needed = std::max({needed, across / tanX - along, upward / tanY - along});
+    }
+    distance = std::max(needed, 1.01 * depth + 1e-6);
+}
+
 void Camera::setView(AxisView v) {
     switch (v) {
     case AxisView::Iso:

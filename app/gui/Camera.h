@@ -39,6 +39,11 @@ public:
     void zoomAt(double steps, double x, double y);
     /// Fits the box in view, keeping the direction.
     void frame(const Aabb& box);
+    /// Frames `box` tightly in the current view: the target at its centre and the distance at
+    /// which its corners just fit the viewport's width and height (a flat box, such as a
+    /// slice's rectangle, fills the picture rather than its bounding sphere).
+    /// @param margin  the fraction of the viewport left free around it
+    void fit(const Aabb& box, double margin = 0.04);
     enum class AxisView { Iso, X, Y, Z, MinusX, MinusY, MinusZ };
     void setView(AxisView v);
 

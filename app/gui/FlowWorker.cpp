@@ -95,6 +95,43 @@ std::int32_t CellLocator::nearest(const Vec3& p) const {
     return best;
 }
 
+void CellLocator::nearest(const Vec3& p, int count,
+                          std::vector<std::pair<double, std::int32_t>>& out) const {
+    out.clear();
+    if (centres_.empty() || count <= 0) return;
+    std::int64_t c[3];
+    for (int a = 0; a < 3; ++a)
+        c[a] = std::clamp<std::int64_t>(std::int64_t((p[a] - box_.min[a]) / cell_), 0,
+                                        dims_[std::size_t(a)] - 1);
+    const std::size_t want = std::min(std::size_t(count), centres_.size());
+    const std::int64_t shells = std::max({dims_[0], dims_[1], dims_[2]});
+    for (std::int64_t r = 0; r <= shells; ++r) {
+        for (std::int64_t k = std::max<std::int64_t>(0, c[2] - r);
+             k <= std::min(dims_[2] - 1, c[2] + r); ++k)
+            for (std::int64_t j = std::max<std::int64_t>(0, c[1] - r);
+                 j <= std::min(dims_[1] - 1, c[1] + r); ++j)
+                for (std::int64_t i = std::max<std::int64_t>(0, c[0] - r);
+                     i <= std::min(dims_[0] - 1, c[0] + r); ++i) {
+                    if (std::max({std::llabs(i - c[0]), std::llabs(j - c[1]),
+                                  std::llabs(k - c[2])}) != r)
+                        continue;
+                    const std::size_t b = std::size_t((k * dims_[1] + j) * dims_[0] + i);
+                    for (std::int32_t s = start_[b]; s < start_[b + 1]; ++s) {
+                        const std::int32_t item = items_[std::size_t(s)];
+                        const Vec3 d = centres_[std::size_t(item)] - p;
+                        const double dd = dot(d, d);
+                        if (out.size() == want && dd >= out.back().first) continue;
+                        if (out.size() == want) out.pop_back();
+                        out.insert(std::upper_bound(out.begin(), out.end(),
+                                                    std::pair<double, std::int32_t>(dd, item)),
+                                   {dd, item});
+                    }
+                }
+        // Done once the shell beyond cannot hold anything nearer than the last kept.
+        if (out.size() == want && std::sqrt(out.back().first) <= double(r) * cell_) break;
+    }
+}
+
 // ---------------------------------------------------------------------------------------------
 // FlowWorker
 // ---------------------------------------------------------------------------------------------

@@ -29,6 +29,8 @@ public:
     explicit CellLocator(const std::vector<Vec3>& centres);
     /// Nearest cell centre to p (-1 when there are no cells).
     std::int32_t nearest(const Vec3& p) const;
+    /// The `count` nearest cell centres to p, nearest first, as (squared distance, cell).
+    void nearest(const Vec3& p, int count, std::vector<std::pair<double, std::int32_t>>& out) const;
     const std::vector<Vec3>& centres() const { return centres_; }
 
 private:

@@ -372,7 +372,7 @@ void flowPanel(Viewer& v) {
     if (!flow) return;
     const ImGuiIO& io = ImGui::GetIO();
     ImGui::SetNextWindowPos(ImVec2(io.DisplaySize.x - 328, 336), ImGuiCond_FirstUseEver);
-    ImGui::SetNextWindowSize(ImVec2(320, 250), ImGuiCond_FirstUseEver);
+    ImGui::SetNextWindowSize(ImVec2(320, 330), ImGuiCond_FirstUseEver);
     ImGui::Begin("Flow");
     bool running = flow->running();
     if (ImGui::Checkbox("run", &running)) flow->setRunning(running);
@@ -400,10 +400,18 @@ void flowPanel(Viewer& v) {
             ImGui::Text("k %.1e omega %.1e", snap->residuals.k, snap->residuals.omega);
         else if (!snap->viscosityRatio.empty())
             ImGui::Text("nuTilda %.1e", snap->residuals.nuTilda);
-        if (!snap->residualHistory.empty())
+        if (!snap->residualHistory.empty()) {
+            // Scaled to whole decades around the history; this ImGui takes a plot's width as
+            // given (no -1 for "the rest of the line").
+            const auto [lo, hi] =
+                std::minmax_element(snap->residualHistory.begin(), snap->residualHistory.end());
+            const float top = std::ceil(*hi), bottom = std::min(std::floor(*lo), top - 1);
+            char title[64];
+            std::snprintf(title, sizeof title, "log10 largest residual, %.0f to %.0f", bottom, top);
             ImGui::PlotLines("##res", snap->residualHistory.data(),
-                             int(snap->residualHistory.size()), 0, "log10 residual", -8.0f, 1.0f,
-                             ImVec2(-1, 70));
+                             int(snap->residualHistory.size()), 0, title, bottom, top,
+                             ImVec2(ImGui::GetContentRegionAvail().x, 70));
+        }
         if (v.editToFirstField > 0) ImGui::Text("edit to first field %.2f s", v.editToFirstField);
         if (v.editToConverged > 0)
             ImGui::SameLine(), ImGui::Text("to converged %.1f s", v.editToConverged);
@@ -522,46 +530,39 @@ void overlays(Viewer& v) {
         dl->AddLine(origin, tip, colours[a], 2.5f);
         dl->AddText(tip, colours[a], names[a]);
     }
-    // Colour legend.
-    if ((v.surfaceColour != SurfaceColour::Plain && v.hasGeometry()) || v.morph()) {
-        const float x = float(cam.width) - 60, y0 = 360,
-                    y1 = std::max(400.0f, float(cam.height) - 190);
-        for (int i = 0; i < 32; ++i) {
-            const float t0 = float(i) / 32, t1 = float(i + 1) / 32;
-            auto cw = [](float t) {
-                const ImVec4 cool(0.230f, 0.299f, 0.754f, 1), mid(0.865f, 0.865f, 0.865f, 1),
-                    warm(0.706f, 0.016f, 0.150f, 1);
-                auto mix = [](ImVec4 a, ImVec4 b, float s) {
-                    return ImVec4(a.x + (b.x - a.x) * s, a.y + (b.y - a.y) * s,
-                                  a.z + (b.z - a.z) * s, 1);
-                };
-                return t < 0.5f ? mix(cool, mid, t * 2) : mix(mid, warm, (t - 0.5f) * 2);
-            };
-            dl->AddRectFilled(ImVec2(x, y1 - (y1 - y0) * t1), ImVec2(x + 18, y1 - (y1 - y0) * t0),
-                              ImGui::ColorConvertFloat4ToU32(cw(0.5f * (t0 + t1))));
+}
+
+// The colour bars of what is shown, in a window of their own (a window, not the background:
+// the panels never hide it), with each field's name, units and range.
+void legendWindow(Viewer& v) {
+    const std::vector<render::ColourBar> bars = v.legends();
+    if (bars.empty()) return;
+    ImGui::SetNextWindowPos(ImVec2(346, 28), ImGuiCond_FirstUseEver);
+    ImGui::SetNextWindowBgAlpha(0.75f);
+    ImGui::Begin("Legend", nullptr,
+                 ImGuiWindowFlags_NoTitleBar | ImGuiWindowFlags_AlwaysAutoResize |
+                     ImGuiWindowFlags_NoFocusOnAppearing | ImGuiWindowFlags_NoNav);
+    const float width = 240, height = 14;
+    for (const render::ColourBar& bar : bars) {
+        ImGui::TextUnformatted(bar.title.c_str());
+        const ImVec2 at = ImGui::GetCursorScreenPos();
+        ImDrawList* dl = ImGui::GetWindowDrawList();
+        const int steps = 48;
+        for (int i = 0; i < steps; ++i) {
+            const auto c = render::mapColour(bar.map, (i + 0.5) / steps);
+            dl->AddRectFilled(
+                ImVec2(at.x + width * i / steps, at.y),
+                ImVec2(at.x + width * (i + 1) / steps + 0.5f, at.y + height),
+                ImGui::ColorConvertFloat4ToU32(ImVec4(float(c[0]), float(c[1]), float(c[2]), 1)));
         }
-        char buf[64];
-        const auto range = v.morph() ? std::pair<double, double>(0.0, 2.0) : v.surfaceRange();
-        std::snprintf(buf, sizeof buf, "%+.3g", range.second);
-        dl->AddText(ImVec2(x - 56, y0 - 6), IM_COL32(230, 230, 230, 255), buf);
-        std::snprintf(buf, sizeof buf, "%+.3g", range.first);
-        dl->AddText(ImVec2(x - 56, y1 - 6), IM_COL32(230, 230, 230, 255), buf);
-        if (v.morph()) {
-            dl->AddText(ImVec2(x - 130, y1 + 8), IM_COL32(230, 230, 230, 255),
-                        "dRPI (node: worst cell)");
-        } else if (v.surfaceColour == SurfaceColour::Distance) {
-            dl->AddText(ImVec2(x - 130, y1 + 8), IM_COL32(230, 230, 230, 255),
-                        "distance to original");
-            dl->AddText(ImVec2(x - 130, y1 + 22), IM_COL32(230, 230, 230, 255),
-                        "(+ added, - removed)");
-        } else {
-            const char* label = v.surfaceColour == SurfaceColour::YPlus ? "wall y+"
-                                : v.surfaceColour == SurfaceColour::WallShear
-                                    ? "wall shear tau/rho [m2/s2]"
-                                    : "surface pressure [Pa]";
-            dl->AddText(ImVec2(x - 130, y1 + 8), IM_COL32(230, 230, 230, 255), label);
-        }
+        ImGui::Dummy(ImVec2(width, height));
+        const std::string lo = render::formatValue(bar.min), hi = render::formatValue(bar.max);
+        const float start = ImGui::GetCursorPosX();
+        ImGui::TextUnformatted(lo.c_str());
+        ImGui::SameLine(start + width - ImGui::CalcTextSize(hi.c_str()).x);
+        ImGui::TextUnformatted(hi.c_str());
     }
+    ImGui::End();
 }
 
 }  // namespace
@@ -581,6 +582,7 @@ void drawPanels(Viewer& v, PanelState& s) {
     helpWindow(s);
     s.dialog.draw();
     overlays(v);
+    legendWindow(v);
 }
 
 }  // namespace flowsculpt::gui

@@ -102,9 +102,6 @@ void HeadlessScreenshots::render(const app::CaseFile& c, const Document& geometr
     for (const app::Screenshot& shot : c.screenshots) {
         viewer.resize(shot.width, shot.height);
         viewer.camera.setView(axisView(shot.view));
-        Aabb framed = viewer.doc.geometry().bounds();
-        if (shot.sliceAxis >= 0 || framed.empty()) framed.expand(c.mesher.domain);
-        viewer.camera.frame(framed);
         viewer.slice.visible = shot.sliceAxis >= 0;
         if (viewer.slice.visible) {
             viewer.slice.axis = shot.sliceAxis;
@@ -112,6 +109,28 @@ void HeadlessScreenshots::render(const app::CaseFile& c, const Document& geometr
             viewer.slice.clip = shot.clip;
         }
         viewer.slice.field = sliceField(shot.field);
+        viewer.slice.resolution = std::clamp(std::max(shot.width, shot.height), 256, 1024);
+        // Framed so that what the picture is of fills it: the slice's rectangle (several
+        // pitches of a cascade) seen along its normal; else the geometry (and the slice).
+        Aabb framed = viewer.doc.geometry().bounds();
+        if (viewer.slice.visible) {
+            const Aabb rectangle = sliceRectangle(viewer.slice, viewer.doc, snap.get());
+            const Camera::AxisView along = axisView(shot.view);
+            const bool normalView =
+                (shot.sliceAxis == 0 &&
+                 (along == Camera::AxisView::X || along == Camera::AxisView::MinusX)) ||
+                (shot.sliceAxis == 1 &&
+                 (along == Camera::AxisView::Y || along == Camera::AxisView::MinusY)) ||
+                (shot.sliceAxis == 2 &&
+                 (along == Camera::AxisView::Z || along == Camera::AxisView::MinusZ));
+            if (normalView || framed.empty())
+                framed = rectangle;
+            else
+                framed.expand(rectangle);
+        } else if (framed.empty()) {
+            framed = c.mesher.domain;
+        }
+        viewer.camera.fit(framed);
         viewer.setSurfaceColour(shot.field == "pressure"     ? SurfaceColour::Pressure
                                 : shot.field == "y_plus"     ? SurfaceColour::YPlus
                                 : shot.field == "wall_shear" ? SurfaceColour::WallShear

@@ -17,21 +17,61 @@ const std::vector<float>* turbulenceValues(SliceField f, const FlowSnapshot& sna
     return v && v->size() == snap.velocity.size() ? v : nullptr;
 }
 
+namespace {
+
+bool flowShown(const SliceSettings& slice, const FlowSnapshot* snap) {
+    return slice.field != SliceField::Distance && snap && snap->cells;
+}
+
+}  // namespace
+
+const char* sliceFieldTitle(SliceField field) {
+    switch (field) {
+    case SliceField::Distance: return "signed distance [m]";
+    case SliceField::Speed: return "speed |U| [m/s]";
+    case SliceField::Ux: return "Ux [m/s]";
+    case SliceField::Uy: return "Uy [m/s]";
+    case SliceField::Uz: return "Uz [m/s]";
+    case SliceField::Pressure: return "pressure p [Pa]";
+    case SliceField::ViscosityRatio: return "eddy viscosity ratio nu_t/nu";
+    case SliceField::K: return "turbulent energy k [m2/s2]";
+    case SliceField::Omega: return "specific dissipation omega [1/s]";
+    }
+    return "";
+}
+
+Aabb sliceRectangle(const SliceSettings& slice, const Document& doc, const FlowSnapshot* snap) {
+    const bool showFlow = flowShown(slice, snap);
+    Aabb box = showFlow && !snap->domain.empty()
+                   ? snap->domain
+                   : doc.geometry().bounds().padded(0.1 * doc.geometry().bounds().largestExtent());
+    if (box.empty()) return box;
+    const int a = std::clamp(slice.axis, 0, 2);
+    if (showFlow && slice.pitches > 1)
+        for (int axis = 0; axis < 3; ++axis) {
+            if (axis == a || !snap->periodic[std::size_t(axis)]) continue;
+            const double period = snap->domain.max[axis] - snap->domain.min[axis];
+            const double side = 0.5 * (slice.pitches - 1) * period;
+            box.min[axis] -= side;
+            box.max[axis] += side;
+        }
+    const double plane =
+        box.min[a] + std::clamp(slice.position, 0.0, 1.0) * (box.max[a] - box.min[a]);
+    box.min[a] = box.max[a] = plane;
+    return box;
+}
+
 SliceSample sampleSlice(const SliceSettings& slice, const Document& doc, const FlowSnapshot* snap) {
     SliceSample out;
     render::SliceImage& img = out.image;
-    const bool showFlow = slice.field != SliceField::Distance && snap && snap->cells;
+    const bool showFlow = flowShown(slice, snap);
     // A flow field shows without a solid (an empty box: the cavity); the distance needs one.
     img.visible = slice.visible && (!doc.geometry().empty() || showFlow);
     if (!img.visible) return out;
-    // Over a flow field the slice spans the flow domain, else the geometry with a margin.
-    const Aabb box =
-        showFlow && !snap->domain.empty()
-            ? snap->domain
-            : doc.geometry().bounds().padded(0.1 * doc.geometry().bounds().largestExtent());
+    const Aabb box = sliceRectangle(slice, doc, snap);
     const int a = std::clamp(slice.axis, 0, 2), u = (a + 1) % 3, v = (a + 2) % 3;
     const Vec3 e = box.extent();
-    const double plane = box.min[a] + std::clamp(slice.position, 0.0, 1.0) * e[a];
+    const double plane = box.min[a];
     const double scale = double(slice.resolution) / std::max(e[u], e[v]);
     img.width = std::max(2, int(e[u] * scale));
     img.height = std::max(2, int(e[v] * scale));
@@ -42,6 +82,15 @@ SliceSample sampleSlice(const SliceSettings& slice, const Document& doc, const F
             p[a] = plane;
             p[u] = box.min[u] + (i + 0.5) / img.width * e[u];
             p[v] = box.min[v] + (j + 0.5) / img.height * e[v];
+            // Beyond the domain along a periodic axis: its image in the domain.
+            if (showFlow)
+                for (int axis = 0; axis < 3; ++axis) {
+                    if (!snap->periodic[std::size_t(axis)]) continue;
+                    const double lo = snap->domain.min[axis], period = snap->domain.max[axis] - lo;
+                    if (period > 0)
+                        p[axis] =
+                            lo + (p[axis] - lo) - period * std::floor((p[axis] - lo) / period);
+                }
             pts[std::size_t(j) * std::size_t(img.width) + std::size_t(i)] = p;
         }
     std::vector<float> d;
@@ -69,24 +118,60 @@ SliceSample sampleSlice(const SliceSettings& slice, const Document& doc, const F
         std::vector<glm::vec2> inPlane(pts.size(), glm::vec2(0.0f));
         double lo = 1e300, hi = -1e300;
         const std::vector<float>* turbulence = turbulenceValues(slice.field, *snap);
-        for (std::size_t k = 0; k < pts.size(); ++k) {
-            if (d[k] < 0) continue;
-            const std::int32_t c = snap->cells->nearest(pts[k]);
-            if (c < 0) continue;
-            const Vec3 vel = snap->velocity[std::size_t(c)];
-            double val = 0;
+        auto cellValue = [&](std::size_t c, Vec3& vel) {
+            vel = snap->velocity[c];
             switch (slice.field) {
-            case SliceField::Speed: val = length(vel); break;
-            case SliceField::Ux: val = vel.x; break;
-            case SliceField::Uy: val = vel.y; break;
-            case SliceField::Uz: val = vel.z; break;
-            case SliceField::Pressure: val = snap->pressure[std::size_t(c)]; break;
+            case SliceField::Speed: return length(vel);
+            case SliceField::Ux: return vel.x;
+            case SliceField::Uy: return vel.y;
+            case SliceField::Uz: return vel.z;
+            case SliceField::Pressure: return double(snap->pressure[c]);
             case SliceField::ViscosityRatio:
             case SliceField::K:
-            case SliceField::Omega:
-                if (turbulence) val = (*turbulence)[std::size_t(c)];
-                break;
+            case SliceField::Omega: return turbulence ? double((*turbulence)[c]) : 0.0;
             case SliceField::Distance: break;
+            }
+            return 0.0;
+        };
+        // Smooth: Franke and Nielson's modified Shepard interpolation over the six nearest
+        // centres, w = ((R - d) / (R d))^2 with R the seventh's distance (continuous as the
+        // set of neighbours changes from pixel to pixel).
+        constexpr int kNeighbours = 6;
+        std::vector<std::pair<double, std::int32_t>> near;
+        for (std::size_t k = 0; k < pts.size(); ++k) {
+            if (d[k] < 0) continue;
+            Vec3 vel;
+            double val = 0;
+            if (slice.smooth) {
+                snap->cells->nearest(pts[k], kNeighbours + 1, near);
+                if (near.empty()) continue;
+                const double R = std::sqrt(near.back().first);
+                double weights = 0, sum = 0;
+                Vec3 velocity{0, 0, 0};
+                for (std::size_t i = 0; i < near.size() && i < std::size_t(kNeighbours); ++i) {
+                    const double di = std::sqrt(near[i].first);
+                    if (di < 1e-12 * (R + 1e-300)) {  // on a centre: its value
+                        weights = 1, sum = cellValue(std::size_t(near[i].second), velocity);
+                        break;
+                    }
+                    const double w = near.size() > std::size_t(kNeighbours)
+                                         ? std::pow(std::max(R - di, 0.0) / (R * di), 2)
+                                         : 1 / (di * di);
+                    Vec3 cv;
+                    sum += w * cellValue(std::size_t(near[i].second), cv);
+                    velocity += w * cv;
+                    weights += w;
+                }
+                if (!(weights > 0)) {  // all six as far as the seventh: the nearest
+                    val = cellValue(std::size_t(near.front().second), vel);
+                } else {
+                    val = sum / weights;
+                    vel = (1 / weights) * velocity;
+                }
+            } else {
+                const std::int32_t c = snap->cells->nearest(pts[k]);
+                if (c < 0) continue;
+                val = cellValue(std::size_t(c), vel);
             }
             inPlane[k] = glm::vec2(float(vel[u]), float(vel[v]));
             const double v = val;
@@ -97,30 +182,14 @@ SliceSample sampleSlice(const SliceSettings& slice, const Document& doc, const F
         }
         if (hi <= lo) hi = lo + 1e-12;
         out.range = {lo, hi};
+        out.map = slice.field == SliceField::Speed || turbulence ? render::ColourMap::Viridis
+                                                                 : render::ColourMap::CoolWarm;
         for (std::size_t k = 0; k < pts.size(); ++k) {
             double r = 0.45, g = 0.47, b = 0.50, alpha = 0.9;
             if (fluid[k]) {
                 const double t = (value[k] - lo) / (hi - lo);
-                if (slice.field == SliceField::Speed || turbulence) {
-                    const double c0[3] = {0.267, 0.005, 0.329}, c1[3] = {0.229, 0.322, 0.546},
-                                 c2[3] = {0.128, 0.567, 0.551}, c3[3] = {0.369, 0.789, 0.383},
-                                 c4[3] = {0.993, 0.906, 0.144};
-                    const double* lo4[4] = {c0, c1, c2, c3};
-                    const double* hi4[4] = {c1, c2, c3, c4};
-                    const int seg = std::min(3, int(t * 4));
-                    const double f = std::clamp(t * 4 - seg, 0.0, 1.0);
-                    r = lo4[seg][0] + f * (hi4[seg][0] - lo4[seg][0]);
-                    g = lo4[seg][1] + f * (hi4[seg][1] - lo4[seg][1]);
-                    b = lo4[seg][2] + f * (hi4[seg][2] - lo4[seg][2]);
-                } else if (t < 0.5) {
-                    r = 0.230 + (0.865 - 0.230) * 2 * t;
-                    g = 0.299 + (0.865 - 0.299) * 2 * t;
-                    b = 0.754 + (0.865 - 0.754) * 2 * t;
-                } else {
-                    r = 0.865 + (0.706 - 0.865) * (2 * t - 1);
-                    g = 0.865 + (0.016 - 0.865) * (2 * t - 1);
-                    b = 0.865 + (0.150 - 0.865) * (2 * t - 1);
-                }
+                const auto c = render::mapColour(out.map, t);
+                r = c[0], g = c[1], b = c[2];
             }
             if (std::fabs(d[k]) < 0.6 * h) {
                 r = g = b = 0.05;
@@ -134,12 +203,15 @@ SliceSample sampleSlice(const SliceSettings& slice, const Document& doc, const F
         if (slice.streamlines) {
             const double seedU = std::clamp(slice.seedAt, 0.0, 1.0) * (img.width - 1);
             std::vector<glm::vec2> seeds;
-            for (int s = 0; s < std::max(1, slice.seeds); ++s)
-                seeds.emplace_back(float(seedU),
-                                   float((s + 0.5) / std::max(1, slice.seeds) * img.height));
+            // As many seeds per pitch as over one.
+            const int count = std::max(1, slice.seeds) *
+                              (snap->periodic[std::size_t(v)] ? std::max(1, slice.pitches) : 1);
+            for (int s = 0; s < count; ++s)
+                seeds.emplace_back(float(seedU), float((s + 0.5) / count * img.height));
             // Periodic along an in-plane axis only where the slice spans exactly the domain.
-            const std::array<bool, 2> wrap{snap->periodic[std::size_t(u)],
-                                           snap->periodic[std::size_t(v)]};
+            const bool one = slice.pitches <= 1;
+            const std::array<bool, 2> wrap{one && snap->periodic[std::size_t(u)],
+                                           one && snap->periodic[std::size_t(v)]};
             for (const auto& line :
                  traceStreamlines(img.width, img.height, inPlane, fluid, seeds, wrap))
                 for (std::size_t i = 1; i < line.size(); ++i)

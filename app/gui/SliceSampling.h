@@ -4,6 +4,7 @@
 #pragma once
 
 #include "app/gui/FlowWorker.h"
+#include "app/render/Annotate.h"
 #include "app/render/Renderer.h"
 
 #include <cstddef>
@@ -44,13 +45,28 @@ struct SliceSettings {
     bool streamlines = true;
     int seeds = 12;
     double seedAt = 0.02;
+    /// Over a flow field with a periodic axis in the slice's plane: how many pitches the slice
+    /// shows (odd; the domain's in the middle), as a cascade is drawn.
+    int pitches = 3;
+    /// Flow fields interpolated between cell centres (a smooth picture); false shows each
+    /// cell's value as a flat patch (the cells themselves).
+    bool smooth = true;
 };
 
 struct SliceSample {
     render::SliceImage image;               ///< not visible when there is nothing to show
     std::pair<double, double> range{0, 0};  ///< of the field shown (the legend)
-    std::size_t streamlinePixels = 0;       ///< pixels covered by streamlines
+    render::ColourMap map = render::ColourMap::CoolWarm;
+    std::size_t streamlinePixels = 0;  ///< pixels covered by streamlines
 };
+
+/// What the slice spans: over a flow field the flow domain, widened to `pitches` periods along
+/// periodic axes in its plane; else the geometry's box with a margin. Its extent along the
+/// slice's axis is a point (the plane).
+Aabb sliceRectangle(const SliceSettings& slice, const Document& doc, const FlowSnapshot* snap);
+
+/// The field's name and units for a legend ("|U| [m/s]").
+const char* sliceFieldTitle(SliceField field);
 
 /// The slice's picture over the document's geometry and, for a flow field, the snapshot's
 /// fields. Over a flow field the slice spans the flow domain (the solid repeats along its

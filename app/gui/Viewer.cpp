@@ -319,7 +319,29 @@ void Viewer::startFlow(const MesherSettings& mesher, const solver::FlowSettings&
     flowShown_.reset();
     vertexCells_.clear();
     pushGeometryToFlow();
+    // The flow on screen with no clicks: a slice through mid-span coloured by speed. The span
+    // is the plane's normal of a planar case, else the axis that is neither periodic nor the
+    // main flow's (z first).
     if (slice.field == SliceField::Distance) slice.field = SliceField::Speed;
+    int span = mesher.planarAxis;
+    if (span < 0) {
+        const Vec3 u = settings.initialVelocity;
+        const int flowAxis = std::fabs(u.x) >= std::max(std::fabs(u.y), std::fabs(u.z)) ? 0
+                             : std::fabs(u.y) >= std::fabs(u.z)                         ? 1
+                                                                                        : 2;
+        std::array<bool, 3> periodic{false, false, false};
+        for (const auto& pair : mesher.periodic) periodic[std::size_t(pair[0] / 2)] = true;
+        span = 2;
+        for (int axis : {2, 1, 0})
+            if (axis != flowAxis && !periodic[std::size_t(axis)]) {
+                span = axis;
+                break;
+            }
+    }
+    slice.visible = true;
+    slice.axis = span;
+    slice.position = 0.5;
+    markSliceChanged();
     info("flow: meshing and solving in the background");
 }
 
@@ -342,6 +364,25 @@ void Viewer::setFlowControls(const FlowControls& controls) {
         flow_->setFlowSettings(s);
         flowControls_ = controls;
     });
+}
+
+std::vector<render::ColourBar> Viewer::legends() const {
+    std::vector<render::ColourBar> out;
+    if (slice.visible && sliceShown_)
+        out.push_back(
+            {sliceFieldTitle(slice.field), sliceRange_.first, sliceRange_.second, sliceMap_});
+    if (morph_) {
+        out.push_back({"dRPI (node: worst cell)", 0.0, 2.0, render::ColourMap::CoolWarm});
+    } else if (surfaceColour != SurfaceColour::Plain && hasGeometry()) {
+        const char* title =
+            surfaceColour == SurfaceColour::Distance    ? "surface: distance to original [m]"
+            : surfaceColour == SurfaceColour::YPlus     ? "surface: wall y+"
+            : surfaceColour == SurfaceColour::WallShear ? "surface: wall shear tau/rho [m2/s2]"
+                                                        : "surface: pressure [Pa]";
+        const auto range = surfaceRange();
+        out.push_back({title, range.first, range.second, render::ColourMap::CoolWarm});
+    }
+    return out;
 }
 
 std::pair<double, double> Viewer::surfaceRange() const {
@@ -397,7 +438,8 @@ void Viewer::refreshSlice() {
     sliceDirty_ = false;
     const SliceSample sample = sampleSlice(slice, doc, flowShown_.get());
     streamlinePixels_ = sample.streamlinePixels;
-    if (sample.image.visible) sliceRange_ = sample.range;
+    if (sample.image.visible) sliceRange_ = sample.range, sliceMap_ = sample.map;
+    sliceShown_ = sample.image.visible;
     if (renderer_) renderer_->setSlice(sample.image);
 }
 
@@ -489,7 +531,8 @@ void Viewer::render() {
         const std::string path = screenshotPath_;
         screenshotPath_.clear();
         guarded("screenshot " + path, [&] {
-            const std::vector<std::uint8_t> pixels = renderer_->renderToImage(p);
+            std::vector<std::uint8_t> pixels = renderer_->renderToImage(p);
+            render::drawColourBars(pixels, p.width, p.height, legends());
             render::writePng(path, p.width, p.height, pixels);
             info("wrote " + path);
         });

@@ -220,6 +220,9 @@ public:
     std::shared_ptr<const FlowSnapshot> flowSnapshot() const { return flowShown_; }
     /// Range of the field the slice / surface shows (for the legend).
     std::pair<double, double> sliceRange() const { return sliceRange_; }
+    /// The colour bars of what is shown (the slice's field, the surface's colouring), with
+    /// titles and units: drawn in the window and onto screenshots.
+    std::vector<render::ColourBar> legends() const;
     /// Pixels of the slice image covered by streamlines (0 when none are drawn).
     std::size_t streamlinePixels() const { return streamlinePixels_; }
     std::pair<double, double> surfaceRange() const;
@@ -283,6 +286,8 @@ private:
     FlowControls flowControls_;
     std::shared_ptr<const FlowSnapshot> flowShown_;
     std::pair<double, double> sliceRange_{0, 0}, surfaceFlowRange_{0, 0};
+    render::ColourMap sliceMap_ = render::ColourMap::CoolWarm;
+    bool sliceShown_ = false;  ///< the last refresh drew a slice
     /// The range of the surface's flow colour over the snapshot on screen.
     void updateSurfaceFlowRange();
     /// Per chunk: the fluid cell nearest each vertex, for the locator it was computed with.

@@ -8,6 +8,8 @@
 #include "app/SolveCommand.h"
 #include "app/gui/FlowWorker.h"
 #include "app/gui/Viewer.h"
+#include "app/render/Annotate.h"
+#include "app/render/Png.h"
 #include "engine/core/Error.h"
 #include "engine/geometry/Document.h"
 #include "engine/geometry/LevelSet.h"
@@ -19,6 +21,7 @@
 #include <chrono>
 #include <filesystem>
 #include <random>
+#include <set>
 #include <thread>
 
 using namespace flowsculpt;
@@ -205,6 +208,22 @@ TEST_CASE("run: the pipeline writes the mesh, the fields and the [output] screen
     for (const char* f : {"mesh.vtu", "fields.vtu", "report.json", "residuals.csv", "speed.png",
                           "surface.stl", "openfoam/constant/polyMesh/owner"})
         CHECK(fs::exists(out + "/" + f));
+    // The picture carries its colour bar in its top-left corner: a row that starts with
+    // viridis' violet at x = 12 and ends with its yellow 119 pixels on (the bar's geometry at
+    // this size: 6-pixel padding, 120 pixels long); the slice alone has no such row.
+    int w = 0, h = 0;
+    const std::vector<std::uint8_t> png = render::readPng(out + "/speed.png", w, h);
+    REQUIRE(w == 320);
+    REQUIRE(h == 200);
+    auto is = [&](int x, int y, double t) {
+        const auto c = render::mapColour(render::ColourMap::Viridis, t);
+        const std::uint8_t* p = &png[4 * (std::size_t(y) * std::size_t(w) + std::size_t(x))];
+        return std::abs(p[0] - int(c[0] * 255)) <= 3 && std::abs(p[1] - int(c[1] * 255)) <= 3 &&
+               std::abs(p[2] - int(c[2] * 255)) <= 3;
+    };
+    int rows = 0;
+    for (int y = 0; y < h / 2; ++y) rows += is(12, y, 0.5 / 120) && is(131, y, 119.5 / 120);
+    CHECK(rows >= 8);  // the bar is 10 pixels tall here
 }
 
 TEST_CASE("run: a bad screenshot is refused before anything runs", "[cli][solve][errors]") {
@@ -516,6 +535,23 @@ TEST_CASE("cell locator: the nearest cell centre, as a brute-force search finds 
         CHECK_THAT(length(centres[std::size_t(found)] - p), test::Near(best, 1e-15, 0));
     }
     CHECK(CellLocator(std::vector<Vec3>{}).nearest({0, 0, 0}) == -1);
+    // The k nearest, nearest first, as sorting all of them gives.
+    std::vector<std::pair<double, std::int32_t>> found;
+    for (int q = 0; q < 200; ++q) {
+        const Vec3 p{1.4 * u(rng) - 0.2, 0.5 * u(rng) - 0.1, 1.2 * u(rng) - 0.1};
+        std::vector<double> all;
+        for (const Vec3& c : centres) all.push_back(dot(c - p, c - p));
+        std::sort(all.begin(), all.end());
+        locator.nearest(p, 7, found);
+        REQUIRE(found.size() == 7);
+        for (std::size_t i = 0; i < 7; ++i) {
+            CHECK_THAT(found[i].first, test::Near(all[i], 1e-15, 0));
+            const Vec3 d = centres[std::size_t(found[i].second)] - p;
+            CHECK(dot(d, d) == found[i].first);
+        }
+    }
+    locator.nearest({0.5, 0.1, 0.5}, 5000, found);  // more than there are: all of them
+    CHECK(found.size() == centres.size());
     // Centres in one plane (a planar mesh) and on one line: still exact.
     for (const double spreadY : {1.0, 0.0}) {
         std::vector<Vec3> flat;
@@ -627,6 +663,98 @@ TEST_CASE("viewer: flow fields on the slice, streamlines along the flow, periodi
     const std::size_t before = mock.scalarUpdates;
     v.setSurfaceColour(SurfaceColour::Pressure);
     CHECK(mock.scalarUpdates > before);
+    // The legends name what is shown, with its range and map.
+    const std::vector<render::ColourBar> bars = v.legends();
+    REQUIRE(bars.size() == 2);
+    CHECK(bars[0].title == "speed |U| [m/s]");
+    CHECK(bars[0].map == render::ColourMap::Viridis);
+    CHECK(bars[0].min == v.sliceRange().first);
+    CHECK(bars[0].max == v.sliceRange().second);
+    CHECK(bars[1].title == "surface: pressure [Pa]");
+    CHECK(bars[1].min == v.surfaceRange().first);
+}
+
+namespace {
+
+/// The slice image's pixels of the solid (the sampler's grey).
+int solidPixels(const render::SliceImage& img) {
+    int n = 0;
+    for (std::size_t k = 0; k + 3 < img.rgba.size(); k += 4)
+        n += img.rgba[k] == 114 && img.rgba[k + 1] == 119 && img.rgba[k + 2] == 127;
+    return n;
+}
+
+}  // namespace
+
+TEST_CASE("viewer: a periodic slice shows three pitches; smooth or cell by cell",
+          "[viewer][flow][slice]") {
+    Tool t;
+    t.shape = ToolShape::Sphere;
+    t.radius = 0.2;
+    t.center = {0.5, 0.5, 0.5};
+    render::MockRenderer mock;
+    Viewer v(&mock);
+    v.resize(400, 300);
+    v.adoptDocument([&] {
+        Document d;
+        d.setBase(LevelSet::fromTool(t, 1.0 / 64), "sphere");
+        return d;
+    }());
+    const Aabb box{{0, 0, 0}, {1, 1, 1}};
+    auto snap = uniformFlow(box, {1, 0, 0}, 12);
+    snap->periodic = {false, true, false};
+    // A field with a gradient, to see the interpolation: p = x + y.
+    const std::vector<Vec3>& centres = snap->cells->centres();
+    for (std::size_t c = 0; c < centres.size(); ++c)
+        snap->pressure[c] = float(centres[c].x + centres[c].y);
+    v.showFlowSnapshot(snap);
+    v.slice.visible = true;
+    v.slice.axis = 2;
+    v.slice.field = SliceField::Pressure;
+    v.slice.streamlines = false;
+    v.slice.pitches = 1;
+    v.markSliceChanged();
+    v.render();
+    REQUIRE(mock.slice.visible);
+    const int one = solidPixels(mock.slice);
+    const auto range = v.sliceRange();
+    CHECK(one > 0);
+    CHECK_THAT(double(mock.slice.corners[2].y), test::Near(1.0, 1e-6, 0));
+    // Three pitches along the periodic y: the rectangle from -1 to 2, the sphere's images in
+    // the two neighbours (about three times the solid at the same pixel size), the same field.
+    v.slice.pitches = 3;
+    v.slice.resolution = 3 * 256;
+    v.markSliceChanged();
+    v.render();
+    CHECK_THAT(double(mock.slice.corners[0].y), test::Near(-1.0, 1e-6, 0));
+    CHECK_THAT(double(mock.slice.corners[2].y), test::Near(2.0, 1e-6, 0));
+    CHECK_THAT(double(mock.slice.corners[2].x), test::Near(1.0, 1e-6, 0));
+    CHECK_THAT(double(solidPixels(mock.slice)), test::NearRel(3.0 * one, 0.05));
+    CHECK_THAT(v.sliceRange().first, test::Near(range.first, 1e-6, 0));
+    CHECK_THAT(v.sliceRange().second, test::Near(range.second, 1e-6, 0));
+    // Smooth against cell by cell: on the linear field the interpolated picture has many more
+    // distinct colours than the 12 x 12 cells' patches, and its range lies inside theirs.
+    auto colours = [](const render::SliceImage& img) {
+        std::set<std::uint32_t> seen;
+        for (std::size_t k = 0; k + 3 < img.rgba.size(); k += 4)
+            seen.insert(std::uint32_t(img.rgba[k]) << 16 | std::uint32_t(img.rgba[k + 1]) << 8 |
+                        img.rgba[k + 2]);
+        return seen.size();
+    };
+    v.slice.pitches = 1;
+    v.slice.resolution = 256;
+    v.markSliceChanged();
+    v.render();
+    const std::size_t smooth = colours(mock.slice);
+    const auto smoothRange = v.sliceRange();
+    v.slice.smooth = false;
+    v.markSliceChanged();
+    v.render();
+    const std::size_t cells = colours(mock.slice);
+    INFO("colours: smooth " << smooth << ", cells " << cells);
+    CHECK(smooth > 3 * cells);
+    CHECK(smoothRange.first >= v.sliceRange().first - 1e-9);
+    CHECK(smoothRange.second <= v.sliceRange().second + 1e-9);
 }
 
 namespace {
@@ -831,8 +959,17 @@ TEST_CASE("viewer: the flow panel's controls act on the open case's boundary con
     solver::FlowSettings first;
     first.viscosity = 0.01;
     first.boundary.insert(inletAt("inlet", {1, 0, 0}));
-    const MesherSettings mesher;  // no geometry is open: the worker waits, nothing is meshed
+    MesherSettings mesher;  // no geometry is open: the worker waits, nothing is meshed
+    mesher.periodic = {{YMin, YMax}};
+    first.initialVelocity = {2, 1, 0};
+    v.slice.visible = false;
     v.startFlow(mesher, first);
+    // The flow is on screen with no clicks: a slice at mid-span (here z: x is the flow's
+    // axis, y periodic) coloured by speed.
+    CHECK(v.slice.visible);
+    CHECK(v.slice.axis == 2);
+    CHECK(v.slice.position == 0.5);
+    CHECK(v.slice.field == SliceField::Speed);
     CHECK(v.flowControls().viscosity == 0.01);
     CHECK(v.flowControls().inletScale == 1.0);
     v.setFlowControls({0.01, 2.0});
@@ -844,7 +981,10 @@ TEST_CASE("viewer: the flow panel's controls act on the open case's boundary con
     solver::FlowSettings second;
     second.viscosity = 0.02;
     second.boundary.insert(inletAt("inflow", {0, 3, 0}));
+    mesher.periodic.clear();
+    mesher.planarAxis = 1;        // a planar case: the slice is the plane's
     v.startFlow(mesher, second);  // as opening a second case does
+    CHECK(v.slice.axis == 1);
     CHECK(v.flowControls().viscosity == 0.02);
     CHECK(v.flowControls().inletScale == 1.0);
     v.setFlowControls({0.03, 1.5});

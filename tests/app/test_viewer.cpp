@@ -5,6 +5,7 @@
 #include "app/gui/Project.h"
 #include "app/gui/Script.h"
 #include "app/gui/Viewer.h"
+#include "app/render/Annotate.h"
 #include "engine/core/Error.h"
 #include "engine/geometry/LevelSet.h"
 #include "engine/io/SurfaceIO.h"
@@ -90,6 +91,75 @@ TEST_CASE("camera: rays, projection, zoom towards the cursor, framing", "[camera
     c.orthographic = true;
     REQUIRE(c.project(toGlm(box.center()), px));
     CHECK_THAT(px.x, test::Near(400, 1e-6, 0));
+    // Fitting a flat rectangle seen along its normal fills the picture: its corners inside,
+    // and it spans the width or the height less the margin (framing takes the bounding sphere,
+    // which left a wide rectangle at a fraction of the picture).
+    for (const bool ortho : {false, true}) {
+        c.orthographic = ortho;
+        c.setView(Camera::AxisView::Z);
+        const Aabb flat{{-3, 0, 0.5}, {5, 2, 0.5}};  // 8 x 2, in a 4:3 picture
+        c.frame(flat);
+        const double framedDistance = c.distance;
+        c.fit(flat, 0.04);
+        CHECK(c.distance < 0.8 * framedDistance);
+        double lo = 1e300, hi = -1e300;
+        for (int i = 0; i < 4; ++i) {
+            const glm::dvec3 q((i & 1) ? 5 : -3, (i & 2) ? 2 : 0, 0.5);
+            REQUIRE(c.project(q, px));
+            CHECK(px.x >= 0);
+            CHECK(px.x <= 800);
+            CHECK(px.y >= 0);
+            CHECK(px.y <= 600);
+            lo = std::min(lo, px.x), hi = std::max(hi, px.x);
+        }
+        CHECK_THAT(hi - lo, test::Near(0.96 * 800, 1.0, 0));
+    }
+}
+
+TEST_CASE("colour bars: the map's colours along the bar, the range's ends as text, on the image",
+          "[render][legend]") {
+    const int w = 640, h = 360;
+    std::vector<std::uint8_t> image(4 * std::size_t(w) * h, 100);
+    render::drawColourBars(image, w, h,
+                           {{"speed |U| [m/s]", 0.0, 3.13, render::ColourMap::Viridis}});
+    auto pixel = [&](int x, int y) {
+        const std::uint8_t* p = &image[4 * (std::size_t(y) * w + std::size_t(x))];
+        return std::array<int, 3>{p[0], p[1], p[2]};
+    };
+    // The bar's row: its left end is viridis' dark violet, its right end the yellow.
+    int row = -1;
+    for (int y = 0; y < h / 2 && row < 0; ++y) {
+        const auto p = pixel(12, y);
+        const auto c = render::mapColour(render::ColourMap::Viridis, 0.0);
+        if (std::abs(p[0] - int(c[0] * 255)) <= 3 && std::abs(p[1] - int(c[1] * 255)) <= 3 &&
+            std::abs(p[2] - int(c[2] * 255)) <= 3)
+            row = y;
+    }
+    REQUIRE(row >= 0);
+    int right = 12;
+    while (right + 1 < w && pixel(right + 1, row) != pixel(5, 5) &&
+           pixel(right + 1, row)[0] > pixel(right, row)[0] - 40)
+        ++right;
+    const auto end = pixel(right, row);
+    const auto yellow = render::mapColour(render::ColourMap::Viridis, 1.0);
+    CHECK(std::abs(end[0] - int(yellow[0] * 255)) <= 8);
+    CHECK(std::abs(end[2] - int(yellow[2] * 255)) <= 8);
+    CHECK(right - 12 >= w / 5 - 4);
+    // Text: near-white pixels above the bar (the title) and below it (the ends).
+    int above = 0, below = 0;
+    for (int y = 0; y < h / 2; ++y)
+        for (int x = 0; x < w / 2; ++x)
+            if (pixel(x, y)[0] > 220 && pixel(x, y)[1] > 220 && pixel(x, y)[2] > 220)
+                (y < row ? above : below) += 1;
+    CHECK(above > 40);
+    CHECK(below > 20);
+    CHECK(render::formatValue(3.13) == "3.13");
+    CHECK(render::formatValue(2.95e-6) == "2.95e-06");
+    CHECK(render::formatValue(0) == "0");
+    // A buffer of the wrong size is left alone.
+    std::vector<std::uint8_t> small(16, 7);
+    render::drawColourBars(small, w, h, {{"x", 0, 1, render::ColourMap::CoolWarm}});
+    CHECK(small == std::vector<std::uint8_t>(16, 7));
 }
 
 TEST_CASE("viewer: opening uploads the chunked surface and frames it", "[viewer]") {
