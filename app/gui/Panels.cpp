@@ -166,6 +166,18 @@ void sculptPanel(Viewer& v) {
             v.markSliceChanged();
         }
         if (v.slice.field != SliceField::Distance) {
+            bool cells = !v.slice.smooth;
+            if (ImGui::Checkbox("show cells (no interpolation)", &cells)) {
+                v.slice.smooth = !cells;
+                v.markSliceChanged();
+            }
+            if (snap && (snap->periodic[0] || snap->periodic[1] || snap->periodic[2])) {
+                int pitch = std::max(1, (v.slice.pitches + 1) / 2);  // 1, 3, 5 ... as 1, 2, 3
+                if (ImGui::SliderInt("pitches (1, 3, 5, 7)", &pitch, 1, 4)) {
+                    v.slice.pitches = 2 * pitch - 1;
+                    v.markSliceChanged();
+                }
+            }
             if (ImGui::Checkbox("streamlines", &v.slice.streamlines)) v.markSliceChanged();
             if (v.slice.streamlines) {
                 float seed = float(v.slice.seedAt);

@@ -309,10 +309,14 @@ bool ScriptRunner::run(const ScriptCommand& c, Viewer& v, int& w, int& h, bool& 
             v.slice.streamlines = c.words[2] == "on";
         else if (c.words[1] == "seed" && c.words.size() == 3)
             v.slice.seedAt = num(2);
+        else if (c.words[1] == "cells" && c.words.size() == 3)
+            v.slice.smooth = c.words[2] != "on";
+        else if (c.words[1] == "pitches" && c.words.size() == 3 && num(2) >= 1 && num(2) <= 9)
+            v.slice.pitches = int(num(2));
         else
             throw InputError(name_, lineRef(c.line),
                              "slice takes on, off, axis x|y|z, position P, clip on|off, "
-                             "streamlines on|off or seed F");
+                             "streamlines on|off, seed F, cells on|off or pitches 1..9");
         v.markSliceChanged();
         return true;
     }
