@@ -7,6 +7,7 @@
 add_library(flowsculpt_app STATIC
   Case.cpp
   ConsoleProgress.cpp
+  Figures.cpp
   MemoryTuning.cpp
   MeshCommand.cpp
   MorphCommand.cpp

@@ -259,6 +259,10 @@ nlohmann::json flowReport(const solver::FlowSolver& flow, const FlowMesh& mesh,
                            {"viscous", toJson(pf.viscousForce)}};
         patches[pf.name] = {
             {"mass_flow", pf.massFlow}, {"mean_pressure", pf.meanPressure}, {"area", pf.area}};
+        if (pf.massFlow != 0)
+            patches[pf.name].update(
+                {{"mass_averaged_velocity", toJson(pf.massAveragedVelocity)},
+                 {"mass_averaged_total_pressure", pf.massAveragedTotalPressure}});
         if (pf.name == "wall") total = f;  // the immersed geometry
     }
     forces["total"] = toJson(total);

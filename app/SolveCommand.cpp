@@ -1,6 +1,7 @@
 #include "app/SolveCommand.h"
 
 #include "app/Case.h"
+#include "app/Figures.h"
 #include "app/Pipeline.h"
 #include "app/Report.h"
 #include "engine/core/Error.h"
@@ -68,6 +69,7 @@ void runSolve(const SolveOptions& o, ScreenshotRenderer* screenshots, Progress* 
 
     nlohmann::json report = flowReport(*flow, mesh, timer.seconds());
     report["case"] = o.caseFile;
+    report["figures"] = toJson(figuresOfMerit(*flow, c.mesher));
     writeJson((out / "report.json").string(), report);
     if (flow->status() == solver::SolverStatus::Diverged)
         throw Error(flow->message() + " (fields of the last iteration written to " + o.outDir +

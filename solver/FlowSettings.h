@@ -63,6 +63,10 @@ struct PatchFlow {
     double meanPressure = 0;           ///< area-weighted, Pa
     Vec3 pressureForce, viscousForce;  ///< on the patch (by the fluid)
     double area = 0;
+    /// Weighted by the mass flux through each face (zero where nothing crosses, as on walls):
+    /// the velocity and the total pressure p + rho |U|^2 / 2 (Pa).
+    Vec3 massAveragedVelocity;
+    double massAveragedTotalPressure = 0;
 };
 
 /// The force the fluid exerts on one wall face (N): pressure and viscous parts.

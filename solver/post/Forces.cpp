@@ -105,7 +105,8 @@ std::vector<PatchFlow> patchFlows(const FlowView& v) {
     for (const auto& patch : v.mesh.patches) {
         PatchFlow pf;
         pf.name = patch.name;
-        double pA = 0;
+        double pA = 0, mass = 0, totalPressure = 0;
+        Vec3 velocity{0, 0, 0};
         for (std::int32_t b : patch.faces) {
             const auto& bf = v.mesh.boundary[std::size_t(b)];
             const double area = length(bf.area);
@@ -115,6 +116,16 @@ std::vector<PatchFlow> patchFlows(const FlowView& v) {
             const double pb = boundaryPressure(v, std::size_t(b));
             pA += pb * area;
             pf.area += area;
+            const double flux = std::fabs(v.fields.boundaryFlux[std::size_t(b)]);
+            if (flux > 0) {
+                // The face's velocity: an inlet's prescribed one, else the cell's (outflow).
+                const Vec3 u = v.boundary.type[std::size_t(b)] == BoundaryType::VelocityInlet
+                                   ? v.boundary.velocity[std::size_t(b)]
+                                   : v.fields.U[std::size_t(bf.owner)];
+                mass += flux;
+                velocity += flux * u;
+                totalPressure += flux * (pb + 0.5 * dot(u, u));
+            }
             if (wallIndex[std::size_t(b)] >= 0) {
                 const WallFaceForce& w = walls[std::size_t(wallIndex[std::size_t(b)])];
                 pf.pressureForce += w.pressure;
@@ -124,8 +135,26 @@ std::vector<PatchFlow> patchFlows(const FlowView& v) {
             }
         }
         pf.meanPressure = pf.area > 0 ? rho * pA / pf.area : 0;
+        if (mass > 0) {
+            pf.massAveragedVelocity = (1 / mass) * velocity;
+            pf.massAveragedTotalPressure = rho * totalPressure / mass;
+        }
         out.push_back(pf);
     }
+    return out;
+}
+
+CascadeFigures cascadeFigures(const PatchFlow& inlet, const PatchFlow& outlet, int axial,
+                              int pitch) {
+    CascadeFigures out;
+    const double degrees = 180 / 3.14159265358979323846;
+    const Vec3 &ui = inlet.massAveragedVelocity, &uo = outlet.massAveragedVelocity;
+    out.inletAngle = std::atan2(ui[pitch], ui[axial]) * degrees;
+    out.exitAngle = std::atan2(uo[pitch], uo[axial]) * degrees;
+    // The inlet's dynamic head from its own mass averages: p0 less its mean static pressure.
+    const double head = inlet.massAveragedTotalPressure - inlet.meanPressure;
+    out.lossCoefficient =
+        head > 0 ? (inlet.massAveragedTotalPressure - outlet.massAveragedTotalPressure) / head : 0;
     return out;
 }
 

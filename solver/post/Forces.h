@@ -40,4 +40,15 @@ std::vector<WallFaceState> wallFaceStates(const FlowView& v);
 /// Per patch: mass flow, mean pressure, area and the force (walls' from wallFaceForces).
 std::vector<PatchFlow> patchFlows(const FlowView& v);
 
+/// A linear cascade's figures from its inlet and outlet patches (mass averages): the
+/// total-pressure loss coefficient (p0,in - p0,out) / (p0,in - p_in) and the inflow and exit
+/// flow angles, atan2(U_pitch, U_axial) in degrees.
+struct CascadeFigures {
+    double lossCoefficient = 0;
+    double inletAngle = 0, exitAngle = 0;  ///< degrees
+};
+/// @param axial, pitch  the axes (0, 1, 2) of the axial and pitchwise directions
+CascadeFigures cascadeFigures(const PatchFlow& inlet, const PatchFlow& outlet, int axial,
+                              int pitch);
+
 }  // namespace flowsculpt::solver

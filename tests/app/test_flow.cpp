@@ -1045,3 +1045,50 @@ TEST_CASE("a case without [geometry]: tools alone make the solid; the applicatio
     // The lid drags the fluid under it along +x.
     CHECK(snap->velocity[std::size_t(snap->cells->nearest({0.5, 0.97, 0.03}))].x > 0.1);
 }
+
+TEST_CASE("figures of merit: a cascade without a blade keeps its angle and loses nothing",
+          "[cli][solve][figures]") {
+    // Uniform flow at 30 degrees through a periodic passage with symmetry hub and tip: the
+    // exact solution is the inflow itself, so the exit angle is the inflow's and the total
+    // pressure is the same at both ends (loss coefficient 0). The solver keeps it to round-off
+    // (measured: loss -6e-16, both angles 30.0000001, the inflow's atan2(0.5, 0.8660254)). The
+    // reference is the inlet's: q = rho U^2 / 2 over its area, pitch times span.
+    test::TempDir dir;
+    test::writeText(dir.file("passage.toml"),
+                    "[domain]\nmin = [0, 0, 0]\nmax = [0.4, 0.2, 0.05]\ncells = [16, 8, 2]\n"
+                    "levels = 0\n\n[domain.patches]\nxmin = \"inlet\"\nxmax = \"outlet\"\n"
+                    "ymin = \"low\"\nymax = \"high\"\nzmin = \"hub\"\nzmax = \"tip\"\n\n"
+                    "[[domain.periodic]]\npair = [\"ymin\", \"ymax\"]\n\n"
+                    "[flow]\nviscosity = 0.001\ndensity = 1.2\n"
+                    "initial_velocity = [0.8660254, 0.5, 0.0]\n"
+                    "[flow.boundary.inlet]\ntype = \"velocity\"\nvalue = [0.8660254, 0.5, 0.0]\n"
+                    "[flow.boundary.outlet]\ntype = \"pressure\"\nvalue = 0.0\n"
+                    "[flow.boundary.hub]\ntype = \"symmetry\"\n"
+                    "[flow.boundary.tip]\ntype = \"symmetry\"\n\n"
+                    "[solver]\nmax_iterations = 300\ntolerance = 1e-9\n");
+    const std::string out = dir.file("out");
+    std::string log;
+    REQUIRE(test::run(kExe + " -q solve " + dir.file("passage.toml") + " --out " + out, &log) == 0);
+    const auto report = nlohmann::json::parse(test::readText(out + "/report.json"));
+    INFO(report.dump(1));
+    const auto& figures = report.at("figures");
+    REQUIRE(figures.contains("cascade"));
+    CHECK(figures["cascade"]["axial_axis"] == "x");
+    CHECK(figures["cascade"]["pitch_axis"] == "y");
+    CHECK_THAT(figures["cascade"]["inlet_angle"].get<double>(), test::Near(30.0, 1e-6, 0));
+    CHECK_THAT(figures["cascade"]["exit_angle"].get<double>(), test::Near(30.0, 1e-6, 0));
+    CHECK_THAT(figures["cascade"]["loss_coefficient"].get<double>(), test::Near(0.0, 1e-9, 0));
+    CHECK_THAT(figures["reference"]["dynamic_pressure"].get<double>(),
+               test::NearRel(0.5 * 1.2 * 1.0, 1e-7));
+    CHECK_THAT(figures["reference"]["area"].get<double>(), test::NearRel(0.2 * 0.05, 1e-9));
+    // The inlet's total pressure: its mean static pressure plus the dynamic head (uniform).
+    const auto& inlet = report.at("patches").at("inlet");
+    const double head = 0.5 * 1.2 * (0.8660254 * 0.8660254 + 0.25);
+    CHECK_THAT(inlet["mass_averaged_total_pressure"].get<double>(),
+               test::NearRel(inlet["mean_pressure"].get<double>() + head, 1e-9));
+    CHECK_THAT(report["patches"]["outlet"]["mass_averaged_velocity"][1].get<double>(),
+               test::Near(0.5, 1e-4, 0));
+    // No geometry: no force, and its coefficient is zero too.
+    CHECK(figures["force"][0].get<double>() == 0.0);
+    CHECK(figures["force_coefficient"][0].get<double>() == 0.0);
+}

@@ -6,6 +6,7 @@
 
 #include "engine/core/Error.h"
 #include "solver/equations/PassiveScalar.h"
+#include "solver/post/Forces.h"
 #include "solver/walls/ImmersedWall.h"
 
 #include <tbb/global_control.h>
@@ -1392,4 +1393,22 @@ TEST_CASE("passive scalar: convection–diffusion at 25 degrees past an immersed
     CHECK(order1 > 1.8);
     CHECK(order2 > 1.8);
     CHECK(runs[2].rmsError < 5e-5);  // 2.9e-5 measured
+}
+
+TEST_CASE("cascade figures: the loss coefficient and the flow angles from two patches",
+          "[solver][figures]") {
+    // Inlet p0 = 10 Pa over a mean static 9.5 Pa (head 0.5 Pa), outlet p0 = 9.8 Pa: loss
+    // (10 - 9.8) / 0.5 = 0.4. Axial z, pitch x: the angles of (1, 0, sqrt 3) and (-sqrt 3, 0, 1).
+    PatchFlow inlet, outlet;
+    inlet.massAveragedTotalPressure = 10, inlet.meanPressure = 9.5;
+    inlet.massAveragedVelocity = {1, 0, std::sqrt(3.0)};
+    outlet.massAveragedTotalPressure = 9.8;
+    outlet.massAveragedVelocity = {-std::sqrt(3.0), 0, 1};
+    const CascadeFigures f = cascadeFigures(inlet, outlet, 2, 0);
+    CHECK_THAT(f.lossCoefficient, test::Near(0.4, 1e-12, 0));
+    CHECK_THAT(f.inletAngle, test::Near(30.0, 1e-12, 0));
+    CHECK_THAT(f.exitAngle, test::Near(-60.0, 1e-12, 0));
+    // No dynamic head at the inlet: no coefficient (rather than a division by zero).
+    inlet.meanPressure = 10;
+    CHECK(cascadeFigures(inlet, outlet, 2, 0).lossCoefficient == 0.0);
 }
