@@ -234,6 +234,28 @@ void FlowWorker::publish(const solver::FlowSolver& s,
     }
     snap->iteration = s.iteration();
     snap->residuals = s.residuals();
+    snap->figures = app::figuresOfMerit(s, mesher_);
+    if (edits_ < 0 || version != historyVersion_) ++edits_, historyVersion_ = version;
+    {
+        FlowSnapshot::FigureSample f;
+        f.iteration = s.iteration();
+        f.edit = edits_;
+        f.force = snap->figures.force;
+        f.forceCoefficient = snap->figures.forceCoefficient;
+        if (snap->figures.cascade) {
+            f.lossCoefficient = snap->figures.cascade->lossCoefficient;
+            f.exitAngle = snap->figures.cascade->exitAngle;
+        }
+        // One sample per iteration: a snapshot published again at the same one replaces it.
+        if (!figureHistory_.empty() && figureHistory_.back().edit == f.edit &&
+            figureHistory_.back().iteration == f.iteration)
+            figureHistory_.back() = f;
+        else
+            figureHistory_.push_back(f);
+        if (figureHistory_.size() > 4096)  // a long session keeps its latest
+            figureHistory_.erase(figureHistory_.begin(), figureHistory_.begin() + 1024);
+    }
+    snap->figureHistory = figureHistory_;
     for (const solver::Residuals& r : s.history())
         snap->residualHistory.push_back(float(std::log10(std::max(r.max(), 1e-30))));
     snap->status = s.status();

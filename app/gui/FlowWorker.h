@@ -4,6 +4,7 @@
 // that the UI thread draws without ever waiting for the solver.
 #pragma once
 
+#include "app/Figures.h"
 #include "engine/geometry/LevelSet.h"
 #include "engine/mesh/OctreeMesher.h"
 #include "solver/FlowSolver.h"
@@ -54,6 +55,16 @@ struct FlowSnapshot {
     int iteration = 0;
     solver::Residuals residuals;
     std::vector<float> residualHistory;  ///< log10 of the largest residual per iteration
+    /// The figures of merit of these fields, and their history over the worker's snapshots
+    /// (across edits and restarts: `edit` counts the geometries).
+    app::FiguresOfMerit figures;
+    struct FigureSample {
+        int iteration = 0;  ///< on its mesh
+        int edit = 0;       ///< 0 for the first geometry, then one more per new geometry
+        Vec3 force, forceCoefficient;
+        double lossCoefficient = 0, exitAngle = 0;
+    };
+    std::vector<FigureSample> figureHistory;
     solver::SolverStatus status = solver::SolverStatus::Running;
     std::string message;
     std::uint64_t geometryVersion = 0;
@@ -125,6 +136,9 @@ private:
         false};  ///< raised with pendingGeometry_: the solver abandons its iteration
     tbb::task_arena* narrow_ = nullptr;  ///< one-thread arena of the worker thread (lives in it)
     std::shared_ptr<const FlowSnapshot> snapshot_;
+    std::vector<FlowSnapshot::FigureSample> figureHistory_;  ///< the worker thread's
+    std::uint64_t historyVersion_ = 0;
+    int edits_ = -1;
     std::string status_;
     std::thread thread_;
 };

@@ -5,6 +5,7 @@
 #include <imgui.h>
 
 #include <algorithm>
+#include <cfloat>
 #include <cmath>
 #include <cstdio>
 
@@ -433,6 +434,61 @@ void flowPanel(Viewer& v) {
     ImGui::End();
 }
 
+// The figures of merit of the live flow, and one of them plotted over the iterations and edits.
+void figuresPanel(Viewer& v, PanelState& s) {
+    const std::shared_ptr<const FlowSnapshot> snap = v.flowSnapshot();
+    if (!v.flow() || !snap) return;
+    const app::FiguresOfMerit& f = snap->figures;
+    ImGui::SetNextWindowPos(ImVec2(600, 28), ImGuiCond_FirstUseEver);
+    ImGui::SetNextWindowSize(ImVec2(340, 270), ImGuiCond_FirstUseEver);
+    ImGui::Begin("Figures of merit");
+    ImGui::Text("force on the geometry [N]  %.4g  %.4g  %.4g", f.force.x, f.force.y, f.force.z);
+    ImGui::Text("coefficients  %.4g  %.4g  %.4g", f.forceCoefficient.x, f.forceCoefficient.y,
+                f.forceCoefficient.z);
+    if (!f.referenceInlet.empty())
+        ImGui::TextDisabled("on q = %.4g Pa and A = %.4g m2 of %s", f.dynamicPressure,
+                            f.referenceArea, f.referenceInlet.c_str());
+    if (f.cascade) {
+        ImGui::Text("loss coefficient %.4f", f.cascade->lossCoefficient);
+        ImGui::Text("flow angle in %.2f deg, out %.2f deg", f.cascade->inletAngle,
+                    f.cascade->exitAngle);
+    }
+    if (ImGui::BeginTable("patches", 3,
+                          ImGuiTableFlags_Borders | ImGuiTableFlags_SizingStretchProp)) {
+        ImGui::TableSetupColumn("patch");
+        ImGui::TableSetupColumn("mass flow [kg/s]");
+        ImGui::TableSetupColumn("mean p [Pa]");
+        ImGui::TableHeadersRow();
+        for (const solver::PatchFlow& pf : f.patches) {
+            if (pf.massFlow == 0) continue;
+            ImGui::TableNextRow();
+            ImGui::TableNextColumn();
+            ImGui::TextUnformatted(pf.name.c_str());
+            ImGui::TableNextColumn();
+            ImGui::Text("%.5g", pf.massFlow);
+            ImGui::TableNextColumn();
+            ImGui::Text("%.5g", pf.meanPressure);
+        }
+        ImGui::EndTable();
+    }
+    const char* names[] = {"force x", "force y", "force z", "loss coefficient", "exit angle"};
+    ImGui::Combo("history", &s.figure, names, f.cascade ? 5 : 3);
+    const int which = std::clamp(s.figure, 0, f.cascade ? 4 : 2);
+    std::vector<float> values;
+    for (const FlowSnapshot::FigureSample& h : snap->figureHistory)
+        values.push_back(float(which < 3    ? h.force[which]
+                               : which == 3 ? h.lossCoefficient
+                                            : h.exitAngle));
+    if (!values.empty()) {
+        const int edits = snap->figureHistory.back().edit;
+        char overlay[64];
+        std::snprintf(overlay, sizeof overlay, "%.4g (%d edits)", double(values.back()), edits);
+        ImGui::PlotLines("##figure", values.data(), int(values.size()), 0, overlay, FLT_MAX,
+                         FLT_MAX, ImVec2(ImGui::GetContentRegionAvail().x, 70));
+    }
+    ImGui::End();
+}
+
 void messagePanel(Viewer& v) {
     const ImGuiIO& io = ImGui::GetIO();
     ImGui::SetNextWindowPos(ImVec2(316, io.DisplaySize.y - 150), ImGuiCond_FirstUseEver);
@@ -588,6 +644,7 @@ void drawPanels(Viewer& v, PanelState& s) {
         editPanel(v);
     }
     flowPanel(v);
+    figuresPanel(v, s);
     messagePanel(v);
     statusBar(v, s);
     progressPopup(v);

@@ -13,6 +13,7 @@ struct PanelState {
     bool showHelp = false;
     bool quit = false;
     double frameMs = 0;
+    int figure = 0;  ///< the figure of merit the history plot shows
 };
 
 void drawPanels(Viewer& v, PanelState& state);

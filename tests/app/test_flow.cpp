@@ -880,6 +880,17 @@ TEST_CASE("worker: an edit on the demo cascade carries the solution over and kee
     CHECK(st.firstIteration > 0);
     CHECK(st.wait + st.mesh + st.walls + st.setup + st.map + st.firstIteration <=
           after.secondsSinceGeometry + 1e-6);
+    // The figures of merit come with the fields: the cascade's, with the inflow's 30 degrees
+    // (the case's inlet velocity), and their history runs over both geometries.
+    REQUIRE(after.figures.cascade.has_value());
+    CHECK_THAT(after.figures.cascade->inletAngle, test::Near(30.0, 0.01, 0));
+    CHECK(after.figures.cascade->exitAngle < 0);  // the blade turns the flow past axial
+    CHECK(after.figures.force.x > 0);             // the flow pushes the blade downstream
+    REQUIRE(!after.figureHistory.empty());
+    CHECK(after.figureHistory.front().edit == 0);
+    CHECK(after.figureHistory.back().edit == 1);
+    CHECK(after.figureHistory.back().iteration == after.iteration);
+    CHECK(after.figureHistory.back().force.x == after.figures.force.x);
 }
 
 TEST_CASE("viewer: a turbulent flow shows nu_t / nu, k and omega on the slice, y+ and wall "
