@@ -1,6 +1,7 @@
 #include "app/gui/FlowWorker.h"
 
 #include "app/Pipeline.h"
+#include "app/Report.h"
 #include "engine/core/Error.h"
 
 #include <tbb/blocked_range.h>
@@ -15,6 +16,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
+#include <filesystem>
 
 namespace flowsculpt::gui {
 
@@ -270,6 +272,81 @@ void FlowWorker::publish(const solver::FlowSolver& s,
     std::atomic_store(&snapshot_, std::shared_ptr<const FlowSnapshot>(std::move(snap)));
 }
 
+void FlowWorker::exportFlow(const std::string& dir, const std::vector<std::string>& formats,
+                            Progress& progress) {
+    for (const std::string& f : formats)
+        if (f != "vtu" && f != "openfoam" && f != "fluent")
+            throw Error("export: unknown mesh format '" + f + "' (vtu, openfoam, fluent)");
+    ExportRequest request{dir, formats, &progress, false, {}};
+    std::unique_lock<std::mutex> lock(mutex_);
+    if (pendingExport_) throw Error("export: another export is waiting");
+    pendingExport_ = &request;
+    wake_.notify_all();
+    // The worker takes it between two iterations; a cancel before then withdraws it.
+    while (!request.done) {
+        if (progress.cancelled() && pendingExport_ == &request) {
+            pendingExport_ = nullptr;
+            throw CancelledError();
+        }
+        exported_.wait_for(lock, std::chrono::milliseconds(50));
+    }
+    if (request.error == "cancelled") throw CancelledError();
+    if (!request.error.empty()) throw Error("export to " + dir + ": " + request.error);
+}
+
+void FlowWorker::finishExport(ExportRequest* request, const std::string& error) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    request->error = error;
+    request->done = true;
+    exported_.notify_all();
+}
+
+void FlowWorker::writeExport(const ExportRequest& r, const solver::FlowSolver& solver,
+                             const LevelSet& geometry) const {
+    namespace fs = std::filesystem;
+    Progress& progress = *r.progress;
+    auto check = [&] {
+        if (progress.cancelled()) throw CancelledError();
+    };
+    const fs::path target = fs::absolute(fs::path(r.dir)).lexically_normal();
+    // A sibling folder, moved in file by file once everything is written.
+    const fs::path part = target.parent_path() / (target.filename().string() + ".part");
+    fs::remove_all(part);
+    fs::create_directories(part);
+    try {
+        progress.stage("mesh");
+        const OctreeMesh octree = app::meshDomain(geometry, mesher_);
+        check();
+        const app::FlowMesh mesh =
+            app::buildFlowMesh(octree, geometry, mesher_, solver.settings().model, true);
+        if (mesh.fv.cellCount != solver.mesh().cellCount)
+            throw Error("the mesh built again has " + std::to_string(mesh.fv.cellCount) +
+                        " cells, the solver's " + std::to_string(solver.mesh().cellCount));
+        check();
+        progress.stage("fields");
+        app::writeFlowFiles(part, mesh, solver);
+        check();
+        progress.stage("mesh files");
+        app::writeMeshFiles(part, r.formats, octree, mesh.fluid, &progress);
+        check();
+        nlohmann::json report = app::flowReport(solver, mesh, nlohmann::json::object());
+        report["figures"] = app::toJson(app::figuresOfMerit(solver, mesher_));
+        report["exported_from"] = "flowsculpt gui";
+        app::writeJson((part / "report.json").string(), report);
+        fs::create_directories(target);
+        for (const auto& entry : fs::directory_iterator(part)) {
+            const fs::path to = target / entry.path().filename();
+            if (fs::is_directory(to) && entry.is_directory()) fs::remove_all(to);
+            fs::rename(entry.path(), to);
+        }
+        fs::remove_all(part);
+    } catch (...) {
+        std::error_code ignored;
+        fs::remove_all(part, ignored);
+        throw;
+    }
+}
+
 void FlowWorker::loop() {
     std::unique_ptr<solver::FlowSolver> solver;
     std::shared_ptr<const CellLocator> cells;
@@ -287,6 +364,7 @@ void FlowWorker::loop() {
         status_ = s;
     };
     while (!stop_) {
+        ExportRequest* exportRequest = nullptr;
         std::unique_ptr<LevelSet> geometry;
         bool reset = false, settings = false;
         solver::FlowSettings flow;
@@ -295,10 +373,12 @@ void FlowWorker::loop() {
             // Idle also once out of iterations: the loop below would otherwise spin a core
             // on a flow that does not converge.
             const bool idle =
-                !pendingGeometry_ && !pendingReset_ && !pendingSettings_ &&
+                !pendingGeometry_ && !pendingReset_ && !pendingSettings_ && !pendingExport_ &&
                 (!solver || !running_ || solver->status() != solver::SolverStatus::Running ||
                  solver->iteration() >= solver->settings().maxIterations);
             if (idle) wake_.wait_for(lock, std::chrono::milliseconds(100));
+            exportRequest = pendingExport_;
+            pendingExport_ = nullptr;
             geometry = std::move(pendingGeometry_);
             geometryWaiting_ = false;
             reset = pendingReset_;
@@ -310,7 +390,24 @@ void FlowWorker::loop() {
                 geometryTime = pendingSince_;
             }
         }
-        if (stop_) break;
+        if (stop_) {
+            if (exportRequest) finishExport(exportRequest, "the flow was closed");
+            break;
+        }
+        // An export first, on the solver as it is (a waiting geometry comes after it).
+        if (exportRequest) {
+            std::string error;
+            try {
+                if (!solver || !lastGeometry)
+                    throw Error("no flow to export yet (the worker is meshing or has no geometry)");
+                writeExport(*exportRequest, *solver, *lastGeometry);
+            } catch (const CancelledError&) {
+                error = "cancelled";
+            } catch (const std::exception& e) {
+                error = e.what();
+            }
+            finishExport(exportRequest, error);
+        }
         try {
             // Laminar and turbulent flow mesh the immersed walls differently (the wall law's
             // nearest sampling distance): a change between them meshes the geometry again.

@@ -5,6 +5,7 @@
 #pragma once
 
 #include "app/Figures.h"
+#include "engine/core/Progress.h"
 #include "engine/geometry/LevelSet.h"
 #include "engine/mesh/OctreeMesher.h"
 #include "solver/FlowSolver.h"
@@ -117,8 +118,30 @@ public:
     /// How often snapshots are published while iterating.
     double publishInterval = 0.25;
 
+    /// Writes the current flow into `dir` as `flowsculpt solve` does: fields.vtu, fields.pvd,
+    /// walls.vtp, residuals.csv, report.json (with the figures of merit) and the volume mesh in
+    /// `formats` (vtu, openfoam, fluent). The worker does it between two iterations: it builds
+    /// the mesh again from the solver's geometry with the exports' cell data, and checks that
+    /// it is the solver's. Everything is written into a sibling folder first and moved in when
+    /// complete, so a cancel or an error leaves `dir` as it was. Blocks until done.
+    /// @param progress  cancels it (between stages)
+    /// @throws Error: no flow yet, a mesh that differs from the solver's, a failed write, or
+    ///         cancelled
+    void exportFlow(const std::string& dir, const std::vector<std::string>& formats,
+                    Progress& progress);
+
 private:
+    struct ExportRequest {
+        std::string dir;
+        std::vector<std::string> formats;
+        Progress* progress = nullptr;
+        bool done = false;
+        std::string error;  ///< empty: written
+    };
     void loop();
+    void writeExport(const ExportRequest& request, const solver::FlowSolver& solver,
+                     const LevelSet& geometry) const;
+    void finishExport(ExportRequest* request, const std::string& error);
     void publish(const solver::FlowSolver& s, const std::shared_ptr<const CellLocator>& cells,
                  std::uint64_t version, double sinceGeometry, double iterationsPerSecond,
                  const FlowSnapshot::Stages& stages);
@@ -136,6 +159,8 @@ private:
         false};  ///< raised with pendingGeometry_: the solver abandons its iteration
     tbb::task_arena* narrow_ = nullptr;  ///< one-thread arena of the worker thread (lives in it)
     std::shared_ptr<const FlowSnapshot> snapshot_;
+    ExportRequest* pendingExport_ = nullptr;  ///< under mutex_; the caller owns it and waits
+    std::condition_variable exported_;
     std::vector<FlowSnapshot::FigureSample> figureHistory_;  ///< the worker thread's
     std::uint64_t historyVersion_ = 0;
     int edits_ = -1;

@@ -57,6 +57,14 @@ void menus(Viewer& v, PanelState& s) {
             s.dialog.open(
                 "Export tool file", true, {".cfg", ".toml"},
                 [&v](const std::string& p) { v.exportToolFile(p); }, "tools.cfg");
+        if (ImGui::MenuItem("Export flow (fields, walls, report, mesh)...", nullptr, false,
+                            v.flowSnapshot() != nullptr))
+            s.dialog.open(
+                "Export flow into a folder", true, {},
+                [&v](const std::string& p) {
+                v.exportFlow(p, {"vtu", "openfoam", "fluent"});
+                },
+                "flow");
         if (ImGui::MenuItem("Screenshot...", "F12"))
             s.dialog.open(
                 "Screenshot", true, {".png"},

@@ -34,6 +34,7 @@ const std::map<std::string, Arity>& commandTable() {
         {"slice-field", {1, 1}},    {"wait-flow", {1, 1}},
         {"flow", {1, 1}},           {"wireframe", {1, 1}},
         {"view", {1, 1}},           {"morph", {1, 4}},
+        {"export-flow", {1, 2}},
     };
     return table;
 }
@@ -451,6 +452,16 @@ bool ScriptRunner::run(const ScriptCommand& c, Viewer& v, int& w, int& h, bool& 
     if (cmd == "wait-idle") {
         waitIdle_ = true;
         return false;
+    }
+    if (cmd == "export-flow") {
+        // export-flow DIR [vtu,openfoam,fluent]: a background job; wait-idle waits for it.
+        std::vector<std::string> formats;
+        if (c.words.size() == 3) {
+            std::stringstream list(c.words[2]);
+            for (std::string f; std::getline(list, f, ',');) formats.push_back(f);
+        }
+        v.exportFlow(c.words[1], formats);
+        return true;
     }
     if (cmd == "save-project") {
         v.saveProject(c.words[1]);

@@ -121,6 +121,10 @@ public:
     void exportStl(const std::string& path);
     void exportVdb(const std::string& path);
     void exportToolFile(const std::string& path);
+    /// The live flow's exports into `dir` (FlowWorker::exportFlow), as a background job with
+    /// progress and cancel: fields, walls, residuals, report.json and the volume mesh in
+    /// `formats` (vtu, openfoam, fluent).
+    void exportFlow(const std::string& dir, const std::vector<std::string>& formats);
     /// The next render() writes the viewport to a PNG.
     void requestScreenshot(const std::string& path);
 

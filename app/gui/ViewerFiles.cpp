@@ -206,4 +206,17 @@ void Viewer::exportToolFile(const std::string& path) {
 
 void Viewer::requestScreenshot(const std::string& path) { screenshotPath_ = path; }
 
+void Viewer::exportFlow(const std::string& dir, const std::vector<std::string>& formats) {
+    guarded("export flow", [&] {
+        if (!flow_) throw Error("no flow to export: open a case with a [flow] table");
+        FlowWorker* worker = flow_.get();
+        startJob(
+            "export flow to " + dir,
+            [worker, dir, formats](Progress& p) { worker->exportFlow(dir, formats, p); },
+            [this, dir] {
+            info("wrote the flow's fields, walls, residuals, report.json and mesh to " + dir);
+            });
+    });
+}
+
 }  // namespace flowsculpt::gui

@@ -1103,3 +1103,78 @@ TEST_CASE("figures of merit: a cascade without a blade keeps its angle and loses
     CHECK(figures["force"][0].get<double>() == 0.0);
     CHECK(figures["force_coefficient"][0].get<double>() == 0.0);
 }
+
+namespace {
+
+/// Progress that cancels once a stage of the given name starts.
+class CancelAtStage : public Progress {
+public:
+    explicit CancelAtStage(std::string stage) : stage_(std::move(stage)) {}
+    void stage(const std::string& name) override { hit_ = hit_ || name == stage_; }
+    bool cancelled() const override { return hit_; }
+
+private:
+    std::string stage_;
+    bool hit_ = false;
+};
+
+}  // namespace
+
+TEST_CASE("viewer: the live flow exports its fields, walls, report and mesh; a cancel or an "
+          "error leaves nothing",
+          "[flow][viewer][export]") {
+    test::TempDir dir;
+    test::writeText(dir.file("cavity.toml"),
+                    "[domain]\nmin = [0.0, 0.0, 0.0]\nmax = [1.0, 1.0, 0.0625]\n"
+                    "cells = [16, 16, 1]\nlevels = 1\nplanar = \"z\"\n"
+                    "seed = [0.1, 0.1, 0.03]\n[domain.patches]\nymax = \"lid\"\n"
+                    "[flow]\nviscosity = 0.01\n[flow.boundary.lid]\ntype = \"wall\"\n"
+                    "velocity = [1.0, 0.0, 0.0]\n[flow.boundary.zmin]\ntype = \"symmetry\"\n"
+                    "[flow.boundary.zmax]\ntype = \"symmetry\"\n");
+    render::MockRenderer mock;
+    Viewer v(&mock);
+    v.resize(200, 200);
+    v.open(dir.file("cavity.toml"), true);
+    REQUIRE(v.flow() != nullptr);
+    REQUIRE(pump(v, 200, [&] { return v.flowSnapshot() && v.flowSnapshot()->iteration >= 5; }));
+    const std::string out = dir.file("exported");
+    v.exportFlow(out, {"vtu", "openfoam"});
+    v.waitForJob();
+    REQUIRE(!v.messages.empty());
+    INFO(v.messages.back().text);
+    CHECK(v.messages.back().level == Message::Level::Info);
+    for (const char* f : {"fields.vtu", "fields.pvd", "walls.vtp", "residuals.csv", "report.json",
+                          "mesh.vtu", "openfoam/constant/polyMesh/owner"})
+        CHECK(fs::exists(out + "/" + f));
+    CHECK_FALSE(fs::exists(out + ".part"));
+    const auto report = nlohmann::json::parse(test::readText(out + "/report.json"));
+    CHECK(report.at("iterations").get<int>() >= 5);
+    CHECK(report.at("cells").get<int>() == 16 * 16);
+    CHECK(report.contains("figures"));
+    // The fields are the live solver's: as many cells as its mesh, and the lid's drag.
+    CHECK(test::readText(out + "/fields.vtu").find("NumberOfCells=\"256\"") != std::string::npos);
+
+    // A wrong format is refused before anything is written.
+    v.exportFlow(dir.file("bad"), {"stl"});
+    v.waitForJob();
+    CHECK(v.messages.back().level == Message::Level::Error);
+    CHECK(v.messages.back().text.find("unknown mesh format 'stl'") != std::string::npos);
+    CHECK_FALSE(fs::exists(dir.file("bad")));
+    // Cancelled before the worker takes it: withdrawn.
+    CancellableProgress early;
+    early.cancel();
+    CHECK_THROWS_AS(v.flow()->exportFlow(dir.file("early"), {"vtu"}, early), CancelledError);
+    CHECK_FALSE(fs::exists(dir.file("early")));
+    // Cancelled while it writes (once the fields are out): the partial folder goes, the target
+    // is never made.
+    CancelAtStage late("mesh files");
+    CHECK_THROWS_AS(v.flow()->exportFlow(dir.file("late"), {"vtu"}, late), CancelledError);
+    CHECK_FALSE(fs::exists(dir.file("late")));
+    CHECK_FALSE(fs::exists(dir.file("late.part")));
+    // The flow goes on after the exports.
+    const int before = v.flowSnapshot()->iteration;
+    CHECK(pump(v, 60, [&] {
+        return v.flowSnapshot()->iteration > before ||
+               v.flowSnapshot()->status != solver::SolverStatus::Running;
+    }));
+}
