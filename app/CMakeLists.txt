@@ -12,6 +12,7 @@ add_library(flowsculpt_app STATIC
   MeshCommand.cpp
   MorphCommand.cpp
   MorphSession.cpp
+  NewFlowCase.cpp
   Pipeline.cpp
   Report.cpp
   SculptCommand.cpp

@@ -8,6 +8,7 @@
 #include <cfloat>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 
 namespace flowsculpt::gui {
 
@@ -93,6 +94,11 @@ void menus(Viewer& v, PanelState& s) {
                                    ? SurfaceColour::Plain
                                    : SurfaceColour::Distance);
         if (ImGui::MenuItem("Slice plane", nullptr, &v.slice.visible)) v.markSliceChanged();
+        ImGui::EndMenu();
+    }
+    if (ImGui::BeginMenu("Flow")) {
+        if (ImGui::MenuItem("New flow case from the surface...", nullptr, false, v.hasGeometry()))
+            s.showNewCase = true, s.estimateStale = true;
         ImGui::EndMenu();
     }
     if (ImGui::BeginMenu("Help")) {
@@ -442,6 +448,98 @@ void flowPanel(Viewer& v) {
     ImGui::End();
 }
 
+// A flow case around the open surface: fluid, speed or Reynolds number, direction, the domain
+// in body lengths, a cascade's pitch, refinement with the cell and memory estimate, each face's
+// condition and the model; it writes the case (and the sculpted surface) and starts the flow.
+void newCasePanel(Viewer& v, PanelState& s) {
+    if (!s.showNewCase) return;
+    app::NewFlowCase& c = s.newCase;
+    if (s.caseFolder.empty())
+        s.caseFolder =
+            (std::filesystem::path(v.doc.sourcePath()).parent_path() / "flowcase").string();
+    ImGui::SetNextWindowPos(ImVec2(346, 60), ImGuiCond_FirstUseEver);
+    ImGui::SetNextWindowSize(ImVec2(420, 600), ImGuiCond_FirstUseEver);
+    if (!ImGui::Begin("New flow case", &s.showNewCase)) {
+        ImGui::End();
+        return;
+    }
+    bool changed = false;
+    int fluid = int(c.fluid);
+    const char* fluids[] = {"air (1.2 kg/m3, 1.5e-5 m2/s)", "water (998 kg/m3, 1.0e-6 m2/s)",
+                            "custom"};
+    changed |= ImGui::Combo("fluid", &fluid, fluids, 3);
+    c.fluid = app::NewFlowCase::Fluid(fluid);
+    if (c.fluid == app::NewFlowCase::Fluid::Custom) {
+        changed |= ImGui::InputDouble("density [kg/m3]", &c.density, 0, 0, "%.4g");
+        changed |= ImGui::InputDouble("viscosity [m2/s]", &c.viscosity, 0, 0, "%.4g");
+    }
+    changed |= ImGui::InputDouble("speed [m/s]", &c.speed, 0, 0, "%.4g");
+    changed |= ImGui::InputDouble("or Reynolds number", &c.reynolds, 0, 0, "%.4g");
+    changed |= ImGui::InputDouble("reference length [m] (0: along the flow)", &c.referenceLength, 0,
+                                  0, "%.4g");
+    const char* axes[] = {"x", "y", "z"};
+    changed |= ImGui::Combo("flow along", &c.flowAxis, axes, 3);
+    changed |= ImGui::Combo("turning towards", &c.turnAxis, axes, 3);
+    float angle = float(c.angle);
+    if (ImGui::SliderFloat("angle [deg]", &angle, -80.0f, 80.0f)) c.angle = angle, changed = true;
+    changed |= ImGui::Checkbox("linear cascade (periodic across the turn axis)", &c.cascade);
+    if (c.cascade) changed |= ImGui::InputDouble("pitch [m]", &c.pitch, 0, 0, "%.4g");
+    ImGui::TextDisabled("domain in reference lengths beyond the geometry");
+    changed |= ImGui::InputDouble("upstream", &c.upstream, 0, 0, "%.3g");
+    changed |= ImGui::InputDouble("downstream", &c.downstream, 0, 0, "%.3g");
+    if (!c.cascade) changed |= ImGui::InputDouble("sides", &c.sides, 0, 0, "%.3g");
+    changed |= ImGui::SliderInt("base cells per length", &c.cellsAcross, 1, 64);
+    changed |= ImGui::SliderInt("refinement levels", &c.levels, 0, 8);
+    changed |= ImGui::SliderInt("cells per level kept", &c.buffer, 1, 8);
+    int model = c.model == "sa" ? 1 : c.model == "sst" ? 2 : 0;
+    const char* models[] = {"laminar", "Spalart-Allmaras", "k-omega SST"};
+    if (ImGui::Combo("model", &model, models, 3)) {
+        c.model = model == 1 ? "sa" : model == 2 ? "sst" : "laminar";
+        changed = true;
+    }
+    if (ImGui::TreeNode("boundary conditions of the box faces")) {
+        const char* faces[] = {"xmin", "xmax", "ymin", "ymax", "zmin", "zmax"};
+        const char* types[] = {"default", "velocity", "pressure", "symmetry", "wall"};
+        for (int f = 0; f < 6; ++f) {
+            std::string& t = c.faceTypes[std::size_t(f)];
+            int k = 0;
+            for (int i = 1; i < 5; ++i)
+                if (t == types[i]) k = i;
+            if (ImGui::Combo(faces[f], &k, types, 5)) {
+                t = k == 0 ? "" : types[k];
+                changed = true;
+            }
+        }
+        ImGui::TextDisabled("default: inlet at the flow's min face, outlet at its max, symmetry\n"
+                            "elsewhere; a cascade's periodic pair and hub and tip walls");
+        ImGui::TreePop();
+    }
+    if (changed || s.estimateStale) {
+        s.estimateStale = false;
+        try {
+            const app::FlowCaseSetup setup =
+                app::makeFlowCase(c, v.doc.geometry(), "surface.stl", v.doc.voxelSize());
+            char buf[256];
+            std::snprintf(buf, sizeof buf,
+                          "about %.3g cells, %.0f MiB to mesh; finest cell %.3g m; %.4g m/s, "
+                          "Re %.3g",
+                          setup.cells, double(setup.bytes) / (1 << 20), setup.finestCell,
+                          setup.speed, setup.reynolds);
+            s.estimate = buf;
+        } catch (const std::exception& e) {
+            s.estimate = std::string("cannot build it: ") + e.what();
+        }
+    }
+    ImGui::TextWrapped("%s", s.estimate.c_str());
+    char folder[512];
+    std::snprintf(folder, sizeof folder, "%s", s.caseFolder.c_str());
+    if (ImGui::InputText("folder", folder, sizeof folder)) s.caseFolder = folder;
+    if (ImGui::Button("Write the case and start the flow", ImVec2(-1, 0)) &&
+        !v.startNewFlowCase(c, s.caseFolder).empty())
+        s.showNewCase = false;
+    ImGui::End();
+}
+
 // The figures of merit of the live flow, and one of them plotted over the iterations and edits.
 void figuresPanel(Viewer& v, PanelState& s) {
     const std::shared_ptr<const FlowSnapshot> snap = v.flowSnapshot();
@@ -653,6 +751,7 @@ void drawPanels(Viewer& v, PanelState& s) {
     }
     flowPanel(v);
     figuresPanel(v, s);
+    newCasePanel(v, s);
     messagePanel(v);
     statusBar(v, s);
     progressPopup(v);

@@ -2,6 +2,7 @@
 // progress, and the viewport overlays (brush cursor, tool handle, axis triad, colour legend).
 #pragma once
 
+#include "app/NewFlowCase.h"
 #include "app/gui/FileDialog.h"
 
 namespace flowsculpt::gui {
@@ -14,6 +15,12 @@ struct PanelState {
     bool quit = false;
     double frameMs = 0;
     int figure = 0;  ///< the figure of merit the history plot shows
+    /// The new-flow-case panel: its choices, the folder the case goes to, the last estimate.
+    bool showNewCase = false;
+    app::NewFlowCase newCase;
+    std::string caseFolder;
+    std::string estimate;
+    bool estimateStale = true;
 };
 
 void drawPanels(Viewer& v, PanelState& state);

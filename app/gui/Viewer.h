@@ -4,6 +4,7 @@
 // script), drawing goes through render::Renderer, so all of it is tested headless.
 #pragma once
 
+#include "app/NewFlowCase.h"
 #include "app/gui/Camera.h"
 #include "app/gui/FlowWorker.h"
 #include "app/gui/MorphView.h"
@@ -125,6 +126,10 @@ public:
     /// progress and cancel: fields, walls, residuals, report.json and the volume mesh in
     /// `formats` (vtu, openfoam, fluent).
     void exportFlow(const std::string& dir, const std::vector<std::string>& formats);
+    /// A flow case from the open geometry (app::makeFlowCase): writes `folder`/surface.stl
+    /// (the sculpted surface) and `folder`/case.toml, which `flowsculpt run` reproduces, reads
+    /// the case back and starts the live flow on it. @return the case file ("" on failure)
+    std::string startNewFlowCase(const app::NewFlowCase& choice, const std::string& folder);
     /// The next render() writes the viewport to a PNG.
     void requestScreenshot(const std::string& path);
 

@@ -5,6 +5,7 @@
 
 #include "app/Case.h"
 #include "app/Pipeline.h"
+#include "engine/core/AtomicFile.h"
 #include "engine/core/Error.h"
 #include "engine/core/TomlSupport.h"
 #include "engine/io/SurfaceIO.h"
@@ -205,6 +206,29 @@ void Viewer::exportToolFile(const std::string& path) {
 }
 
 void Viewer::requestScreenshot(const std::string& path) { screenshotPath_ = path; }
+
+std::string Viewer::startNewFlowCase(const app::NewFlowCase& choice, const std::string& folder) {
+    std::string written;
+    guarded("new flow case", [&] {
+        if (!hasGeometry()) throw Error("open a surface first: the case is built around it");
+        if (busy()) throw Error("busy: " + job.stage());
+        const fs::path dir(folder);
+        const app::FlowCaseSetup setup =
+            app::makeFlowCase(choice, doc.geometry(), "surface.stl", doc.voxelSize());
+        fs::create_directories(dir);
+        writeStlBinary((dir / "surface.stl").string(), doc.geometry().extractSurface());
+        const std::string path = (dir / "case.toml").string();
+        writeFileAtomically(
+            path, [&](std::ostream& o) { o << setup.text; }, false);
+        const app::CaseFile c = app::readCase(path);
+        startFlow(c.mesher, c.flow);
+        written = path;
+        info("wrote " + path + " (with surface.stl; `flowsculpt run` reproduces it): about " +
+             std::to_string(std::int64_t(setup.cells)) + " cells, Re " +
+             std::to_string(std::int64_t(std::llround(setup.reynolds))));
+    });
+    return written;
+}
 
 void Viewer::exportFlow(const std::string& dir, const std::vector<std::string>& formats) {
     guarded("export flow", [&] {

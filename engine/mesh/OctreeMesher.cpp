@@ -475,6 +475,10 @@ std::string mib(double bytes) { return std::to_string(std::int64_t(bytes / 10485
 }  // namespace
 
 std::uint64_t estimateMeshMemory(const LevelSet& geometry, const MesherSettings& s) {
+    return std::uint64_t(estimateMeshCells(geometry, s) * kBytesPerCell);
+}
+
+double estimateMeshCells(const LevelSet& geometry, const MesherSettings& s) {
     // Base cells, plus per refinement level: the cells the surface cuts (about 1.5 per cell
     // area for a plane in general orientation) grown by the buffer, times the children each
     // adds (7 in an octree, 3 in a planar quadtree).
@@ -521,7 +525,7 @@ std::uint64_t estimateMeshMemory(const LevelSet& geometry, const MesherSettings&
         const double f = double(1 << std::min(r.level, 20));
         cells += e.x * e.y * e.z / (size0.x * size0.y * size0.z) * f * f * (planar < 0 ? f : 1.0);
     }
-    return std::uint64_t(cells * kBytesPerCell);
+    return cells;
 }
 
 std::vector<Vec3> periodicShifts(const MesherSettings& s) {

@@ -91,6 +91,8 @@ struct OctreeMesh {
 /// Bytes the mesher will need for these settings (an estimate from the surface area and the
 /// refinement; made before any meshing work).
 std::uint64_t estimateMeshMemory(const LevelSet& geometry, const MesherSettings& settings);
+/// The cells that estimate counts (all of them, fluid and solid).
+double estimateMeshCells(const LevelSet& geometry, const MesherSettings& settings);
 
 /// The translations between periodic images: ± the period along each periodic pair's axis.
 /// The mesher takes the solid as the union of the geometry and its images under these (a

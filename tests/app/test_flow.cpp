@@ -4,6 +4,7 @@
 #include "support/TestSupport.h"
 
 #include "app/Case.h"
+#include "app/NewFlowCase.h"
 #include "app/Pipeline.h"
 #include "app/SolveCommand.h"
 #include "app/gui/FlowWorker.h"
@@ -13,6 +14,7 @@
 #include "engine/core/Error.h"
 #include "engine/geometry/Document.h"
 #include "engine/geometry/LevelSet.h"
+#include "engine/io/SurfaceIO.h"
 #include "solver/SolverCases.h"
 
 #include <nlohmann/json.hpp>
@@ -1177,4 +1179,129 @@ TEST_CASE("viewer: the live flow exports its fields, walls, report and mesh; a c
         return v.flowSnapshot()->iteration > before ||
                v.flowSnapshot()->status != solver::SolverStatus::Running;
     }));
+}
+
+TEST_CASE("new flow case: the panel's choices make a case file that reads back as built and "
+          "runs",
+          "[flow][new_case]") {
+    test::TempDir dir;
+    Tool t;
+    t.shape = ToolShape::Sphere;
+    t.radius = 0.1;
+    t.center = {0, 0, 0};
+    const LevelSet sphere = LevelSet::fromTool(t, 0.01);
+    writeStlBinary(dir.file("surface.stl"), sphere.extractSurface());
+    app::NewFlowCase choice;
+    choice.speed = 5;
+    choice.cellsAcross = 4;
+    choice.levels = 1;
+    choice.maxIterations = 5;
+    const app::FlowCaseSetup setup = app::makeFlowCase(choice, sphere, "surface.stl", 0.01);
+    test::writeText(dir.file("case.toml"), setup.text);
+    INFO(setup.text);
+    const app::CaseFile c = app::readCase(dir.file("case.toml"));
+    // What the file says is what the panel built (and estimated on).
+    for (int k = 0; k < 3; ++k) {
+        CHECK_THAT(c.mesher.domain.min[k], test::Near(setup.mesher.domain.min[k], 1e-9, 0));
+        CHECK_THAT(c.mesher.domain.max[k], test::Near(setup.mesher.domain.max[k], 1e-9, 0));
+        CHECK(c.mesher.cells[std::size_t(k)] == setup.mesher.cells[std::size_t(k)]);
+    }
+    CHECK(c.mesher.patchNames == setup.mesher.patchNames);
+    CHECK(c.mesher.levels == 1);
+    CHECK(c.mesher.periodic.empty());
+    // Two body lengths to the sides and upstream, four downstream, 4 base cells per length.
+    const double L = sphere.bounds().max.x - sphere.bounds().min.x;
+    CHECK_THAT(c.mesher.domain.min.x, test::Near(sphere.bounds().min.x - 2 * L, 1e-9, 0));
+    CHECK_THAT(c.mesher.domain.max.x, test::Near(sphere.bounds().max.x + 4 * L, 1e-9, 0));
+    CHECK(c.mesher.cells[0] == 28);
+    CHECK(c.voxel == 0.01);
+    CHECK(c.flow.density == 1.2);
+    CHECK(c.flow.viscosity == 1.5e-5);
+    REQUIRE(c.flow.boundary.count("inlet") == 1);
+    CHECK(c.flow.boundary.at("inlet").velocity({0, 0, 0}) == Vec3{5, 0, 0});
+    CHECK(c.flow.boundary.at("outlet").type == solver::BoundaryType::PressureOutlet);
+    CHECK(c.flow.boundary.at("side_ymin").type == solver::BoundaryType::Symmetry);
+    CHECK(setup.cells > 28 * 12 * 12);  // the base cells and the refinement at the sphere
+    CHECK(setup.bytes > 0);
+    CHECK_THAT(setup.reynolds, test::NearRel(5 * L / 1.5e-5, 1e-12));
+    // It runs as `flowsculpt solve` (five iterations).
+    std::string log;
+    CHECK(test::run(kExe + " -q solve " + dir.file("case.toml") + " --out " + dir.file("out"),
+                    &log) == 0);
+    CHECK(fs::exists(dir.file("out/report.json")));
+
+    // Water at a Reynolds number: the speed follows from it; a cascade: periodic across the
+    // turn axis with the pitch, walls at the geometry's ends along the third axis.
+    choice.fluid = app::NewFlowCase::Fluid::Water;
+    choice.reynolds = 1e5;
+    choice.referenceLength = 0.2;
+    choice.cascade = true;
+    choice.pitch = 0.3;
+    choice.angle = 30;
+    choice.model = "sa";
+    const app::FlowCaseSetup cascade = app::makeFlowCase(choice, sphere, "surface.stl", 0.01);
+    CHECK_THAT(cascade.speed, test::NearRel(0.5, 1e-12));
+    test::writeText(dir.file("cascade.toml"), cascade.text);
+    const app::CaseFile k = app::readCase(dir.file("cascade.toml"));
+    REQUIRE(k.mesher.periodic.size() == 1);
+    CHECK(k.mesher.periodic[0] == std::array<int, 2>{YMin, YMax});
+    CHECK_THAT(k.mesher.domain.max.y - k.mesher.domain.min.y, test::Near(0.3, 1e-9, 0));
+    CHECK_THAT(k.mesher.domain.min.z, test::Near(sphere.bounds().min.z, 1e-9, 0));
+    CHECK(k.flow.model == solver::Turbulence::SpalartAllmaras);
+    CHECK(k.flow.boundary.at("hub_wall").type == solver::BoundaryType::Wall);
+    const Vec3 u = k.flow.boundary.at("inlet").velocity({0, 0, 0});
+    CHECK_THAT(u.x, test::Near(0.5 * std::sqrt(3.0) / 2, 1e-8, 0));
+    CHECK_THAT(u.y, test::Near(0.25, 1e-8, 0));
+    // Choices that cannot be met name themselves.
+    auto refusal = [&] {
+        try {
+            app::makeFlowCase(choice, sphere, "surface.stl", 0.01);
+        } catch (const std::exception& e) {
+            return std::string(e.what());
+        }
+        return std::string();
+    };
+    choice.pitch = 0;
+    CHECK(refusal().find("pitch") != std::string::npos);
+    choice.pitch = 0.3;
+    choice.turnAxis = 0;
+    CHECK(refusal().find("turn axis") != std::string::npos);
+    choice.turnAxis = 1;
+    choice.faceTypes[2] = "wall";  // ymin is periodic in the cascade
+    CHECK(refusal().find("periodic") != std::string::npos);
+}
+
+TEST_CASE("viewer: a new flow case from an open surface writes the case and the sculpted "
+          "surface and starts the flow",
+          "[flow][viewer][new_case]") {
+    test::TempDir dir;
+    Tool t;
+    t.shape = ToolShape::Sphere;
+    t.radius = 0.1;
+    writeStlBinary(dir.file("ball.stl"), LevelSet::fromTool(t, 0.01).extractSurface());
+    render::MockRenderer mock;
+    Viewer v(&mock);
+    v.resize(200, 200);
+    // Without a surface there is nothing to build around.
+    CHECK(v.startNewFlowCase({}, dir.file("none")).empty());
+    CHECK(v.messages.back().level == Message::Level::Error);
+    v.open(dir.file("ball.stl"), true);
+    REQUIRE(v.hasGeometry());
+    REQUIRE(v.flow() == nullptr);
+    app::NewFlowCase choice;
+    choice.speed = 2;
+    choice.cellsAcross = 4;
+    choice.levels = 1;
+    const std::string path = v.startNewFlowCase(choice, dir.file("case"));
+    INFO(v.messages.back().text);
+    REQUIRE(path == dir.file("case") + "/case.toml");
+    CHECK(fs::exists(dir.file("case/surface.stl")));
+    REQUIRE(v.flow() != nullptr);
+    CHECK(v.slice.visible);  // the flow on screen
+    REQUIRE(pump(v, 120, [&] { return v.flowSnapshot() && v.flowSnapshot()->iteration >= 3; }));
+    // The live flow runs the case as written: its inlet's speed ahead of the ball.
+    const auto snap = v.flowSnapshot();
+    const Vec3 ahead = snap->velocity[std::size_t(snap->cells->nearest({-0.25, 0, 0}))];
+    CHECK_THAT(ahead.x, test::Near(2.0, 0.3, 0));
+    CHECK(app::readCase(path).flow.boundary.at("inlet").velocity({0, 0, 0}) == Vec3{2, 0, 0});
 }
