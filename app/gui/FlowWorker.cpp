@@ -178,6 +178,11 @@ void FlowWorker::setGeometry(const LevelSet& geometry, std::uint64_t version) {
     wake_.notify_all();
 }
 
+void FlowWorker::setStartingSolution(FlowSolution solution) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    startingSolution_ = std::make_unique<FlowSolution>(std::move(solution));
+}
+
 void FlowWorker::setRunning(bool running) {
     running_ = running;
     wake_.notify_all();
@@ -223,6 +228,7 @@ void FlowWorker::publish(const solver::FlowSolver& s,
         const double nu = s.settings().viscosity;
         for (double nut : s.turbulentViscosity()) snap->viscosityRatio.push_back(float(nut / nu));
         for (const solver::NamedField& v : s.turbulenceVariables()) {
+            snap->turbulence.push_back(*v.values);
             if (v.name == "k") snap->k.assign(v.values->begin(), v.values->end());
             if (v.name == "omega") snap->omega.assign(v.values->begin(), v.values->end());
         }
@@ -431,6 +437,21 @@ void FlowWorker::loop() {
                         for (const solver::NamedField& v : solver->turbulenceVariables())
                             oldTurbulence.push_back(*v.values);
                 }
+                // No solver yet, but a project's saved solution: it is the old field.
+                std::shared_ptr<const CellLocator> mapFrom = cells;
+                if (!solver) {
+                    std::unique_ptr<FlowSolution> saved;
+                    {
+                        std::lock_guard<std::mutex> lock(mutex_);
+                        saved = std::move(startingSolution_);
+                    }
+                    if (saved && !saved->centres.empty()) {
+                        oldU = std::move(saved->velocity);
+                        oldP = std::move(saved->pressure);
+                        oldTurbulence = std::move(saved->turbulence);
+                        mapFrom = std::make_shared<CellLocator>(saved->centres);
+                    }
+                }
                 solver.reset();
                 auto t = Clock::now();
                 const OctreeMesh octree = app::meshDomain(*geometry, mesher_);
@@ -453,7 +474,9 @@ void FlowWorker::loop() {
                 next->capInnerSolves(1, 6, 3);
                 stages.setup = secondsSince(t);
                 t = Clock::now();
-                if (cells && !oldU.empty()) {
+                if (oldTurbulence.size() != next->turbulenceVariables().size())
+                    oldTurbulence.clear();  // another model's (a saved solution): start afresh
+                if (mapFrom && !oldU.empty()) {
                     // Carry the solution over: each new cell takes its nearest old cell's values.
                     const solver::FvMesh& m = next->mesh();
                     std::vector<Vec3> u(std::size_t(m.cellCount));
@@ -465,7 +488,7 @@ void FlowWorker::loop() {
                     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, u.size(), 4096),
                                       [&](const tbb::blocked_range<std::size_t>& r) {
                         for (std::size_t c = r.begin(); c < r.end(); ++c) {
-                            const std::int32_t o = cells->nearest(m.centre[c]);
+                            const std::int32_t o = mapFrom->nearest(m.centre[c]);
                             u[c] = oldU[std::size_t(o)];
                             p[c] = oldP[std::size_t(o)];
                             for (std::size_t v = 0; v < turbulence.size(); ++v)

@@ -5,6 +5,7 @@
 #pragma once
 
 #include "app/Figures.h"
+#include "app/gui/Project.h"
 #include "engine/core/Progress.h"
 #include "engine/geometry/LevelSet.h"
 #include "engine/mesh/OctreeMesher.h"
@@ -50,6 +51,8 @@ struct FlowSnapshot {
     std::vector<float> pressure;
     /// Turbulent flow (empty in laminar flow): nu_t / nu per cell, and SST's k and omega.
     std::vector<float> viscosityRatio, k, omega;
+    /// The model's variables as the solver has them (its order; a project saves them).
+    std::vector<std::vector<double>> turbulence;
     /// Per cell: y+ and |tau_w / rho| (m^2/s^2) at its walls, the largest of its wall faces
     /// (0 in cells without walls).
     std::vector<float> yPlus, wallShear;
@@ -94,6 +97,9 @@ public:
     /// A new geometry (copied); the worker remeshes and carries the old solution over.
     void setGeometry(const LevelSet& geometry, std::uint64_t version);
     void setRunning(bool running);
+    /// A solution to start from (a project's): mapped onto the first mesh by nearest cell
+    /// centre, as an edit maps the old one; its turbulence variables only if the model's.
+    void setStartingSolution(FlowSolution solution);
     bool running() const { return running_.load(); }
     /// Starts again from the initial fields on the current mesh.
     void reset();
@@ -151,6 +157,7 @@ private:
     mutable std::mutex mutex_;
     std::condition_variable wake_;
     std::unique_ptr<LevelSet> pendingGeometry_;
+    std::unique_ptr<FlowSolution> startingSolution_;
     std::uint64_t pendingVersion_ = 0;
     std::chrono::steady_clock::time_point pendingSince_;
     bool pendingReset_ = false, pendingSettings_ = false;

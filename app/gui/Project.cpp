@@ -4,6 +4,9 @@
 #include "engine/core/Error.h"
 #include "engine/core/TomlSupport.h"
 
+#include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <filesystem>
 #include <sstream>
 
@@ -70,9 +73,78 @@ void writeProject(const std::string& path, const Project& p) {
         << "\nyaw = " << formatNumber(p.view.yaw) << "\npitch = " << formatNumber(p.view.pitch)
         << "\northographic = " << (p.view.orthographic ? "true" : "false") << "\n\n"
         << formatEdits(p.edits);
-    const std::string text = out.str();
+    std::string text = out.str();
+    auto relative = [&](const std::string& file) {
+        const fs::path r = fs::relative(fs::absolute(file), dir, ec);
+        return !ec && !r.empty() && r.native().rfind("..", 0) != 0 ? r.string() : file;
+    };
+    if (!p.flowCase.empty() || !p.solution.empty()) {
+        // In [project], before the [view] table.
+        std::string extra;
+        if (!p.flowCase.empty()) extra += "case = " + quoted(relative(p.flowCase)) + "\n";
+        if (!p.solution.empty()) extra += "solution = " + quoted(relative(p.solution)) + "\n";
+        text.insert(text.find("\n[view]"), extra);
+    }
     writeFileAtomically(
         path, [&](std::ostream& o) { o << text; }, false);
+}
+
+namespace {
+constexpr char kSolutionMagic[8] = {'F', 'S', 'F', 'L', 'O', 'W', '0', '1'};
+}
+
+void writeFlowSolution(const std::string& path, const FlowSolution& s) {
+    const std::uint64_t n = s.centres.size(), k = s.turbulence.size();
+    if (s.velocity.size() != n || s.pressure.size() != n)
+        throw Error(path + ": a solution's fields must all have one value per cell");
+    for (const auto& t : s.turbulence)
+        if (t.size() != n) throw Error(path + ": a turbulence variable has the wrong size");
+    writeFileAtomically(path, [&](std::ostream& o) {
+        o.write(kSolutionMagic, 8);
+        o.write(reinterpret_cast<const char*>(&n), 8);
+        o.write(reinterpret_cast<const char*>(&k), 8);
+        o.write(reinterpret_cast<const char*>(s.centres.data()), std::streamsize(n * 24));
+        o.write(reinterpret_cast<const char*>(s.velocity.data()), std::streamsize(n * 24));
+        o.write(reinterpret_cast<const char*>(s.pressure.data()), std::streamsize(n * 8));
+        for (const auto& t : s.turbulence)
+            o.write(reinterpret_cast<const char*>(t.data()), std::streamsize(n * 8));
+    });
+}
+
+FlowSolution readFlowSolution(const std::string& path) {
+    const std::string bytes = readFileBytes(path);
+    auto fail = [&](const std::string& why) { throw InputError(path, "", why); };
+    if (bytes.size() < 24 || bytes.compare(0, 8, std::string(kSolutionMagic, 8)) != 0)
+        fail("not a FlowSculpt flow solution");
+    std::uint64_t n = 0, k = 0;
+    std::memcpy(&n, bytes.data() + 8, 8);
+    std::memcpy(&k, bytes.data() + 16, 8);
+    // Sizes checked before anything is allocated: a huge count in a short file is refused.
+    if (k > 8 || n > (bytes.size() - 24) / 8)
+        fail("the header's counts (" + std::to_string(n) + " cells, " + std::to_string(k) +
+             " variables) do not fit the file");
+    const std::uint64_t expected = 24 + n * (24 + 24 + 8 + 8 * k);
+    if (bytes.size() != expected)
+        fail("truncated or too long: " + std::to_string(bytes.size()) + " bytes, expected " +
+             std::to_string(expected));
+    FlowSolution s;
+    const char* at = bytes.data() + 24;
+    auto take = [&](void* into, std::uint64_t size) {
+        std::memcpy(into, at, size);
+        at += size;
+    };
+    s.centres.resize(n);
+    s.velocity.resize(n);
+    s.pressure.resize(n);
+    take(s.centres.data(), n * 24);
+    take(s.velocity.data(), n * 24);
+    take(s.pressure.data(), n * 8);
+    s.turbulence.assign(k, std::vector<double>(n));
+    for (auto& t : s.turbulence) take(t.data(), n * 8);
+    for (const Vec3& v : s.velocity)
+        if (!std::isfinite(v.x) || !std::isfinite(v.y) || !std::isfinite(v.z))
+            fail("a velocity is not finite");
+    return s;
 }
 
 bool isProjectFile(const std::string& path) {
@@ -92,7 +164,7 @@ Project readProject(const std::string& path) {
     if (!pn || !pn->as_table())
         throw InputError(path, "", "not a FlowSculpt project: no [project] table");
     const TableReader pr(*pn->as_table(), path, "project");
-    pr.allowOnly({"format", "surface", "voxel", "applied"});
+    pr.allowOnly({"format", "surface", "voxel", "applied", "case", "solution"});
     Project p;
     const auto format = pr.integer("format");
     if (!format || *format != 1) pr.fail("format", "must be 1");
@@ -101,6 +173,13 @@ Project readProject(const std::string& path) {
     p.surface = fs::path(*surface).is_relative()
                     ? (fs::path(path).parent_path() / *surface).lexically_normal().string()
                     : *surface;
+    auto resolved = [&](const std::string& file) {
+        return fs::path(file).is_relative()
+                   ? (fs::path(path).parent_path() / file).lexically_normal().string()
+                   : file;
+    };
+    if (const auto c = pr.string("case")) p.flowCase = resolved(*c);
+    if (const auto s = pr.string("solution")) p.solution = resolved(*s);
     p.voxel = pr.requireNumber("voxel");
     if (!(p.voxel > 0)) pr.fail("voxel", "must be positive");
     if (const toml::node* vn = top.node("view")) {

@@ -21,7 +21,22 @@ struct Project {
     std::vector<Edit> edits;  ///< all edits, the first `applied` of them in effect
     std::size_t applied = 0;
     ProjectView view;
+    /// The flow case the live flow runs (absolute after reading; empty: none), and the file of
+    /// its latest solution (empty: none), which reopening maps onto the new mesh.
+    std::string flowCase, solution;
 };
+
+/// A flow solution kept with a project: per cell its centre, velocity, pressure (Pa) and the
+/// turbulence model's variables, in the solver's order.
+struct FlowSolution {
+    std::vector<Vec3> centres, velocity;
+    std::vector<double> pressure;
+    std::vector<std::vector<double>> turbulence;
+};
+/// Binary, atomically. @throws Error
+void writeFlowSolution(const std::string& path, const FlowSolution& s);
+/// @throws InputError naming the file on a truncated, mismatched or foreign file
+FlowSolution readFlowSolution(const std::string& path);
 
 /// @throws InputError naming the file, line and key
 Project readProject(const std::string& path);

@@ -312,8 +312,10 @@ void Viewer::showFlowSnapshot(std::shared_ptr<const FlowSnapshot> snap) {
     recolourSurface();
 }
 
-void Viewer::startFlow(const MesherSettings& mesher, const solver::FlowSettings& settings) {
+void Viewer::startFlow(const MesherSettings& mesher, const solver::FlowSettings& settings,
+                       FlowSolution* start) {
     flow_ = std::make_unique<FlowWorker>(mesher, settings);
+    if (start) flow_->setStartingSolution(std::move(*start));  // before the first geometry
     flowBase_ = settings;
     flowControls_ = {settings.viscosity, 1.0, settings.model};
     flowShown_.reset();

@@ -130,6 +130,8 @@ public:
     /// (the sculpted surface) and `folder`/case.toml, which `flowsculpt run` reproduces, reads
     /// the case back and starts the live flow on it. @return the case file ("" on failure)
     std::string startNewFlowCase(const app::NewFlowCase& choice, const std::string& folder);
+    /// The case file the live flow runs (opened, or written by startNewFlowCase); "" if none.
+    const std::string& flowCasePath() const { return flowCasePath_; }
     /// The next render() writes the viewport to a PNG.
     void requestScreenshot(const std::string& path);
 
@@ -211,7 +213,9 @@ public:
     /// Shows fixed flow fields (a finished solve) without a worker.
     void showFlowSnapshot(std::shared_ptr<const FlowSnapshot> snapshot);
     /// Starts the background flow worker for the current geometry (cases with [flow] do it on open).
-    void startFlow(const MesherSettings& mesher, const solver::FlowSettings& flow);
+    /// @param start  a solution to start from (a project's), mapped onto the first mesh
+    void startFlow(const MesherSettings& mesher, const solver::FlowSettings& flow,
+                   FlowSolution* start = nullptr);
     FlowWorker* flow() { return flow_.get(); }
     /// The flow panel's controls: the viscosity and a factor on every inlet velocity, applied
     /// to the settings the flow was started with (the open case's), so that a control never
@@ -296,6 +300,7 @@ private:
     std::shared_ptr<const FlowSnapshot> flowShown_;
     std::pair<double, double> sliceRange_{0, 0}, surfaceFlowRange_{0, 0};
     render::ColourMap sliceMap_ = render::ColourMap::CoolWarm;
+    std::string flowCasePath_;
     bool sliceShown_ = false;  ///< the last refresh drew a slice
     /// The range of the surface's flow colour over the snapshot on screen.
     void updateSurfaceFlowRange();

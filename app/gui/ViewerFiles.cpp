@@ -78,16 +78,18 @@ void Viewer::open(const std::string& path, bool wait) {
     }
     auto loaded = std::make_shared<Document>();
     auto view = std::make_shared<std::optional<ProjectView>>();
+    auto project = std::make_shared<std::optional<Project>>();
     auto caseFile = std::make_shared<std::optional<app::CaseFile>>();
     std::function<void(Progress&)> work;
     if (ext == ".toml" && isProjectFile(path)) {
-        work = [loaded, view, path](Progress& p) {
-            const Project project = readProject(path);
+        work = [loaded, view, project, path](Progress& p) {
+            *project = readProject(path);
+            const Project& pr = **project;
             loaded->baseDirectory = fs::path(path).parent_path().string();
-            loaded->loadBase(project.surface, project.voxel, &p);
-            loaded->pushAll(project.edits, &p);
-            loaded->goTo(project.applied, &p);
-            *view = project.view;
+            loaded->loadBase(pr.surface, pr.voxel, &p);
+            loaded->pushAll(pr.edits, &p);
+            loaded->goTo(pr.applied, &p);
+            *view = pr.view;
         };
         projectPath = path;
     } else if (ext == ".toml") {
@@ -108,7 +110,7 @@ void Viewer::open(const std::string& path, bool wait) {
         };
     }
     startJob("open " + fs::path(path).filename().string(), work,
-             [this, loaded, view, caseFile, path] {
+             [this, loaded, view, caseFile, project, path] {
         closeMorph();
         flow_.reset();
         flowShown_.reset();
@@ -117,8 +119,30 @@ void Viewer::open(const std::string& path, bool wait) {
         afterLoad();
         if (caseFile->has_value() && (*caseFile)->hasDomain && !hasGeometry())
             camera.frame((*caseFile)->mesher.domain);  // an empty box: frame the box
-        if (caseFile->has_value() && (*caseFile)->hasFlow && (*caseFile)->hasDomain)
+        flowCasePath_.clear();
+        if (caseFile->has_value() && (*caseFile)->hasFlow && (*caseFile)->hasDomain) {
             startFlow((*caseFile)->mesher, (*caseFile)->flow);
+            flowCasePath_ = path;
+        }
+        // A project's flow: its case again, from its saved solution.
+        if (project->has_value() && !(*project)->flowCase.empty()) {
+            const Project& pr = **project;
+            guarded("the project's flow case " + pr.flowCase, [&] {
+                const app::CaseFile c = app::readCase(pr.flowCase);
+                if (!c.hasFlow || !c.hasDomain) throw Error("the case has no [flow] or [domain]");
+                std::optional<FlowSolution> saved;
+                if (!pr.solution.empty()) {
+                    try {
+                        saved = readFlowSolution(pr.solution);
+                    } catch (const Error& e) {
+                        error(std::string(e.what()) + " (the flow starts afresh)");
+                    }
+                }
+                startFlow(c.mesher, c.flow, saved ? &*saved : nullptr);
+                flowCasePath_ = pr.flowCase;
+                if (saved) info("flow: starting from the project's solution " + pr.solution);
+            });
+        }
         if (view->has_value()) {
             const ProjectView& v = **view;
             camera.target = toGlm(v.target);
@@ -165,6 +189,23 @@ void Viewer::saveProject(const std::string& path) {
         p.applied = doc.appliedCount();
         p.view = {fromGlm(camera.target), camera.distance, camera.yaw, camera.pitch,
                   camera.orthographic};
+        // The flow: its case, and its latest solution beside the project (PROJECT.solution).
+        if (flow_ && !flowCasePath_.empty()) {
+            p.flowCase = fs::absolute(flowCasePath_).string();
+            if (const std::shared_ptr<const FlowSnapshot> snap = flow_->snapshot();
+                snap && snap->cells) {
+                FlowSolution s;
+                s.centres = snap->cells->centres();
+                s.velocity = snap->velocity;
+                s.pressure.assign(snap->pressure.begin(), snap->pressure.end());
+                s.turbulence = snap->turbulence;
+                const std::string file =
+                    (fs::path(path).parent_path() / (fs::path(path).stem().string() + ".solution"))
+                        .string();
+                writeFlowSolution(file, s);
+                p.solution = fs::absolute(file).string();
+            }
+        }
         writeProject(path, p);
         projectPath = path;
         info("saved project " + path);
@@ -222,7 +263,7 @@ std::string Viewer::startNewFlowCase(const app::NewFlowCase& choice, const std::
             path, [&](std::ostream& o) { o << setup.text; }, false);
         const app::CaseFile c = app::readCase(path);
         startFlow(c.mesher, c.flow);
-        written = path;
+        flowCasePath_ = written = path;
         info("wrote " + path + " (with surface.stl; `flowsculpt run` reproduces it): about " +
              std::to_string(std::int64_t(setup.cells)) + " cells, Re " +
              std::to_string(std::int64_t(std::llround(setup.reynolds))));

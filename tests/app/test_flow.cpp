@@ -1305,3 +1305,50 @@ TEST_CASE("viewer: a new flow case from an open surface writes the case and the 
     CHECK_THAT(ahead.x, test::Near(2.0, 0.3, 0));
     CHECK(app::readCase(path).flow.boundary.at("inlet").velocity({0, 0, 0}) == Vec3{2, 0, 0});
 }
+
+TEST_CASE("viewer: a project keeps its flow case and solution; reopened, the flow starts from it",
+          "[flow][viewer][project]") {
+    test::TempDir dir;
+    Tool t;
+    t.shape = ToolShape::Sphere;
+    t.radius = 0.1;
+    writeStlBinary(dir.file("ball.stl"), LevelSet::fromTool(t, 0.01).extractSurface());
+    app::NewFlowCase choice;
+    choice.speed = 2;
+    choice.cellsAcross = 4;
+    choice.levels = 1;
+    const Vec3 wake{0.14, 0, 0};
+    Vec3 saved;
+    {
+        render::MockRenderer mock;
+        Viewer v(&mock);
+        v.resize(200, 200);
+        v.open(dir.file("ball.stl"), true);
+        REQUIRE_FALSE(v.startNewFlowCase(choice, dir.file("case")).empty());
+        // Converged (or nearly), so that an iteration more changes little.
+        REQUIRE(pump(v, 200, [&] {
+            return v.flowSnapshot() &&
+                   (v.flowSnapshot()->status == solver::SolverStatus::Converged ||
+                    v.flowSnapshot()->iteration >= 1500);
+        }));
+        v.saveProject(dir.file("session.toml"));
+        const auto snap = v.flowSnapshot();
+        saved = snap->velocity[std::size_t(snap->cells->nearest(wake))];
+        REQUIRE(fs::exists(dir.file("session.solution")));
+    }
+    // Behind the ball the flow has slowed well below the inlet's 2 m/s.
+    REQUIRE(saved.x < 1.5);
+    render::MockRenderer mock;
+    Viewer v(&mock);
+    v.resize(200, 200);
+    v.open(dir.file("session.toml"), true);
+    REQUIRE(v.flow() != nullptr);
+    CHECK(v.flowCasePath() == dir.file("case/case.toml"));
+    REQUIRE(pump(v, 120, [&] { return v.flowSnapshot() != nullptr; }));
+    // Its first field is the saved one after an iteration or so, not a fresh start's.
+    const auto first = v.flowSnapshot();
+    CHECK(first->iteration <= 3);
+    const Vec3 now = first->velocity[std::size_t(first->cells->nearest(wake))];
+    INFO("saved " << saved.x << ", reopened " << now.x);
+    CHECK_THAT(now.x, test::Near(saved.x, 0.1 * 2.0, 0));
+}

@@ -11,6 +11,8 @@
 #include "engine/io/SurfaceIO.h"
 #include "engine/io/ToolFile.h"
 
+#include <cmath>
+#include <cstring>
 #include <filesystem>
 
 using namespace flowsculpt;
@@ -431,4 +433,63 @@ TEST_CASE("scripts: unknown commands and wrong arguments are errors with the lin
                       Catch::Contains("s.txt:line 2") && Catch::Contains("unknown command 'fly'"));
     CHECK_THROWS_WITH(parseScript("move 1\n", "s.txt"),
                       Catch::Contains("s.txt:line 1") && Catch::Contains("takes 2"));
+}
+
+TEST_CASE("project files: the flow case and its saved solution; broken solutions are refused",
+          "[project][solution][errors]") {
+    test::TempDir dir;
+    Project p;
+    p.surface = dir.file("s.stl");
+    p.voxel = 0.05;
+    p.flowCase = dir.file("flow/case.toml");
+    p.solution = dir.file("p.solution");
+    writeProject(dir.file("p.toml"), p);
+    const Project back = readProject(dir.file("p.toml"));
+    CHECK(back.flowCase == p.flowCase);
+    CHECK(back.solution == p.solution);
+    INFO(test::readText(dir.file("p.toml")));
+    CHECK(test::readText(dir.file("p.toml")).find("case = 'flow/case.toml'") !=
+          std::string::npos);  // relative beside the project
+
+    FlowSolution s;
+    s.centres = {{0, 0, 0}, {1, 0, 0}, {2, 0, 0}};
+    s.velocity = {{1, 2, 3}, {4, 5, 6}, {7, 8, 9}};
+    s.pressure = {0.5, -1.25, 3};
+    s.turbulence = {{1e-5, 2e-5, 3e-5}};
+    writeFlowSolution(dir.file("p.solution"), s);
+    const FlowSolution r = readFlowSolution(dir.file("p.solution"));
+    CHECK(r.centres == s.centres);
+    CHECK(r.velocity == s.velocity);
+    CHECK(r.pressure == s.pressure);
+    CHECK(r.turbulence == s.turbulence);
+    // Broken files: each refused with the file's name, none allocates what its header claims.
+    const std::string good = test::readText(dir.file("p.solution"));
+    auto refused = [&](const std::string& bytes, const std::string& why) {
+        test::writeText(dir.file("bad.solution"), bytes);
+        try {
+            readFlowSolution(dir.file("bad.solution"));
+        } catch (const InputError& e) {
+            const std::string m = e.what();
+            INFO(m);
+            CHECK(m.find("bad.solution") != std::string::npos);
+            CHECK(m.find(why) != std::string::npos);
+            return true;
+        }
+        return false;
+    };
+    CHECK(refused(good.substr(0, good.size() - 5), "truncated"));
+    CHECK(refused("garbage garbage garbage garbage", "not a FlowSculpt flow solution"));
+    CHECK(refused("", "not a FlowSculpt flow solution"));
+    std::string huge = good;
+    const std::uint64_t count = std::uint64_t(1) << 60;
+    std::memcpy(&huge[8], &count, 8);
+    CHECK(refused(huge, "do not fit"));
+    std::string nan = good;
+    const double bad = std::nan("");
+    std::memcpy(&nan[24 + 3 * 24], &bad, 8);  // the first velocity's x
+    CHECK(refused(nan, "not finite"));
+    // Fields of different lengths are not written.
+    s.pressure.pop_back();
+    CHECK_THROWS_AS(writeFlowSolution(dir.file("q.solution"), s), Error);
+    CHECK_FALSE(fs::exists(dir.file("q.solution")));
 }
