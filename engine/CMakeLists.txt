@@ -12,6 +12,7 @@ add_library(engine STATIC
   geometry/LevelSet.cpp
   geometry/MeshRepair.cpp
   geometry/RayCaster.cpp
+  geometry/Resolvability.cpp
   geometry/SurfaceChunks.cpp
   geometry/Tool.cpp
   geometry/TriMesh.cpp

@@ -206,9 +206,10 @@ void sculptPanel(Viewer& v) {
     }
     {
         int colour = int(v.surfaceColour);
-        const char* colours[] = {"plain", "distance to original", "pressure (flow)", "y+ (flow)",
-                                 "wall shear (flow)"};
-        if (ImGui::Combo("surface colour", &colour, colours, 5))
+        const char* colours[] = {
+            "plain",     "distance to original", "pressure (flow)",
+            "y+ (flow)", "wall shear (flow)",    "resolvability (cells across)"};
+        if (ImGui::Combo("surface colour", &colour, colours, 6))
             v.setSurfaceColour(SurfaceColour(colour));
     }
     ImGui::Checkbox("wireframe", &v.wireframe);

@@ -332,9 +332,12 @@ bool ScriptRunner::run(const ScriptCommand& c, Viewer& v, int& w, int& h, bool& 
             v.setSurfaceColour(SurfaceColour::YPlus);
         else if (c.words[1] == "shear")
             v.setSurfaceColour(SurfaceColour::WallShear);
+        else if (c.words[1] == "resolvability")
+            v.setSurfaceColour(SurfaceColour::Resolvability);
         else
             throw InputError(name_, lineRef(c.line),
-                             "colour takes plain, distance, pressure, yplus or shear");
+                             "colour takes plain, distance, pressure, yplus, shear or "
+                             "resolvability");
         return true;
     }
     if (cmd == "slice-field") {

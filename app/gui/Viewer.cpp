@@ -5,6 +5,7 @@
 #include "app/render/Png.h"
 #include "engine/core/Error.h"
 #include "engine/core/TomlSupport.h"
+#include "engine/geometry/Resolvability.h"
 #include "engine/io/SurfaceIO.h"
 #include "engine/io/ToolFile.h"
 
@@ -12,6 +13,7 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -284,6 +286,8 @@ void Viewer::uploadAll() {
 void Viewer::geometryChanged(const Aabb& region) {
     syncSurface(region);
     sliceDirty_ = true;
+    // Thickness and gaps reach across chunks: all of them again once a stroke is done.
+    if (surfaceColour == SurfaceColour::Resolvability && !doc.strokeActive()) recolourSurface();
     if (!doc.strokeActive()) pushGeometryToFlow();
 }
 
@@ -315,6 +319,7 @@ void Viewer::showFlowSnapshot(std::shared_ptr<const FlowSnapshot> snap) {
 void Viewer::startFlow(const MesherSettings& mesher, const solver::FlowSettings& settings,
                        FlowSolution* start) {
     flow_ = std::make_unique<FlowWorker>(mesher, settings);
+    flowMesher_ = mesher;
     if (start) flow_->setStartingSolution(std::move(*start));  // before the first geometry
     flowBase_ = settings;
     flowControls_ = {settings.viscosity, 1.0, settings.model};
@@ -380,14 +385,29 @@ std::vector<render::ColourBar> Viewer::legends() const {
             surfaceColour == SurfaceColour::Distance    ? "surface: distance to original [m]"
             : surfaceColour == SurfaceColour::YPlus     ? "surface: wall y+"
             : surfaceColour == SurfaceColour::WallShear ? "surface: wall shear tau/rho [m2/s2]"
-                                                        : "surface: pressure [Pa]";
+            : surfaceColour == SurfaceColour::Resolvability
+                ? "surface: cells across the solid or gap (under 2: lost)"
+                : "surface: pressure [Pa]";
         const auto range = surfaceRange();
         out.push_back({title, range.first, range.second, render::ColourMap::CoolWarm});
     }
     return out;
 }
 
+double Viewer::resolvabilityCell() const {
+    if (flowMesher_) {
+        const MesherSettings& m = *flowMesher_;
+        double h = 1e300;
+        for (int a = 0; a < 3; ++a)
+            if (a != m.planarAxis)
+                h = std::min(h, (m.domain.max[a] - m.domain.min[a]) / m.cells[std::size_t(a)]);
+        return h / double(1 << std::clamp(m.levels, 0, 30));
+    }
+    return doc.voxelSize();
+}
+
 std::pair<double, double> Viewer::surfaceRange() const {
+    if (surfaceColour == SurfaceColour::Resolvability) return {0.0, 4.0};
     if (surfaceFlowValues()) return surfaceFlowRange_;
     return {-fieldRange(), fieldRange()};
 }
@@ -413,9 +433,17 @@ void Viewer::updateSurfaceFlowRange() {
 
 void Viewer::recolourSurface() {
     if (!renderer_) return;
+    const double cell = resolvabilityCell();
+    std::size_t vertices = 0, thin = 0;
     for (const auto& [key, mesh] : chunks_.chunks()) {
         std::vector<float> scalars;
-        if (const std::vector<float>* values = surfaceFlowValues()) {
+        if (surfaceColour == SurfaceColour::Resolvability) {
+            // Rays no further than four cells: beyond, the colour scale is full anyway.
+            scalars =
+                cellsAcross(localSizes(mesh, picker_, 4 * cell, 0.02 * doc.voxelSize()), cell);
+            for (float s : scalars) thin += s < 2.0f;
+            vertices += scalars.size();
+        } else if (const std::vector<float>* values = surfaceFlowValues()) {
             VertexCells& vc = vertexCells_[key];
             if (vc.locator != flowShown_->cells.get() || vc.cell.size() != mesh.vertices.size()) {
                 vc.locator = flowShown_->cells.get();
@@ -433,6 +461,15 @@ void Viewer::recolourSurface() {
             doc.baseGeometry().signedDistances(mesh.vertices, scalars);
         }
         renderer_->setChunkScalars(key, scalars);
+    }
+    if (surfaceColour == SurfaceColour::Resolvability) {
+        unresolved_ = vertices ? double(thin) / double(vertices) : 0.0;
+        char text[200];
+        std::snprintf(text, sizeof text,
+                      "resolvability: %.1f %% of the surface is thinner than two cells of %.3g m "
+                      "or faces a gap narrower than that (red: the mesh cannot carry it)",
+                      100 * unresolved_, cell);
+        info(text);
     }
 }
 

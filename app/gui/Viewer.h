@@ -78,8 +78,11 @@ enum class SurfaceColour {
     Plain,
     Distance,
     Pressure,
-    YPlus,     ///< the wall cells' y+ (flow)
-    WallShear  ///< |tau_w / rho| at the walls (flow)
+    YPlus,      ///< the wall cells' y+ (flow)
+    WallShear,  ///< |tau_w / rho| at the walls (flow)
+    /// Cells across the solid or the gap at each vertex (min of thickness and gap over the
+    /// live flow's finest cell, or the voxel without a flow): below 2 the mesh cannot carry it
+    Resolvability
 };
 
 /// A long operation on a worker thread, with progress and cancel.
@@ -132,6 +135,12 @@ public:
     std::string startNewFlowCase(const app::NewFlowCase& choice, const std::string& folder);
     /// The case file the live flow runs (opened, or written by startNewFlowCase); "" if none.
     const std::string& flowCasePath() const { return flowCasePath_; }
+    /// The cell size resolvability is judged by: the live flow's finest cell at the surface,
+    /// else the voxel.
+    double resolvabilityCell() const;
+    /// The fraction of the surface's vertices under two cells across (thin or in a narrow
+    /// gap), as the last resolvability colouring found it.
+    double unresolvedFraction() const { return unresolved_; }
     /// The next render() writes the viewport to a PNG.
     void requestScreenshot(const std::string& path);
 
@@ -301,6 +310,8 @@ private:
     std::pair<double, double> sliceRange_{0, 0}, surfaceFlowRange_{0, 0};
     render::ColourMap sliceMap_ = render::ColourMap::CoolWarm;
     std::string flowCasePath_;
+    std::optional<MesherSettings> flowMesher_;
+    double unresolved_ = 0;
     bool sliceShown_ = false;  ///< the last refresh drew a slice
     /// The range of the surface's flow colour over the snapshot on screen.
     void updateSurfaceFlowRange();

@@ -493,3 +493,44 @@ TEST_CASE("project files: the flow case and its saved solution; broken solutions
     CHECK_THROWS_AS(writeFlowSolution(dir.file("q.solution"), s), Error);
     CHECK_FALSE(fs::exists(dir.file("q.solution")));
 }
+
+TEST_CASE("viewer: resolvability colours what the flow's mesh cannot carry and says how much",
+          "[viewer][resolvability]") {
+    render::MockRenderer mock;
+    Viewer v(&mock);
+    v.resize(200, 200);
+    Tool ball;
+    ball.shape = ToolShape::Sphere;
+    ball.radius = 0.3;
+    ball.center = {0.5, 0.5, 0.5};
+    v.adoptDocument([&] {
+        Document d;
+        d.setBase(LevelSet::fromTool(ball, 0.01), "ball");
+        return d;
+    }());
+    // Without a flow the voxel is the measure; with one, its finest cell: 1 / 10 here.
+    CHECK(v.resolvabilityCell() == 0.01);
+    MesherSettings mesher;
+    mesher.domain = Aabb{{-0.5, -0.5, -0.5}, {1.5, 1.5, 1.5}};
+    mesher.cells = {10, 10, 10};
+    mesher.levels = 1;
+    v.startFlow(mesher, solver::FlowSettings{});
+    CHECK_THAT(v.resolvabilityCell(), test::Near(0.1, 1e-12, 0));
+    v.setSurfaceColour(SurfaceColour::Resolvability);
+    CHECK(v.unresolvedFraction() == 0.0);  // 0.6 across: six cells
+    CHECK(v.messages.back().text.find("resolvability: 0.0 %") != std::string::npos);
+    CHECK(v.legends().back().title.find("cells across") != std::string::npos);
+    // A plate 0.04 thick (y) and 0.9 wide through it, its corners out of it: under half a cell.
+    Tool plate;
+    plate.shape = ToolShape::Box;
+    plate.center = {0.5, 0.5, 0.5};
+    plate.radius = 0.45;
+    plate.length = 0.04;
+    plate.operation = ToolOperation::Add;
+    v.pushEdit(plate);
+    v.waitForJob();
+    v.update();
+    INFO(v.messages.back().text);
+    CHECK(v.unresolvedFraction() > 0.05);
+    CHECK(v.unresolvedFraction() < 0.9);
+}

@@ -5,6 +5,7 @@
 #include "engine/core/Error.h"
 #include "engine/geometry/LevelSet.h"
 #include "engine/geometry/RayCaster.h"
+#include "engine/geometry/Resolvability.h"
 #include "engine/geometry/SurfaceChunks.h"
 #include "engine/geometry/TriMesh.h"
 #include "engine/io/SurfaceIO.h"
@@ -449,4 +450,68 @@ TEST_CASE("surface chunks: a local edit re-extracts only nearby chunks, same as 
     for (const auto& [key, mesh] : chunks.chunks()) picker.remove(key);
     picker.commit();
     CHECK_FALSE(picker.firstHit({2, 0, 0}, {-1, 0, 0}).has_value());
+}
+
+namespace {
+
+/// An axis-aligned box whose six faces each have a vertex at their centre (a fan of four
+/// triangles), so those vertices' normals are the faces' own.
+TriMesh centredBox(const Vec3& lo, const Vec3& hi) {
+    TriMesh m;
+    for (int axis = 0; axis < 3; ++axis)
+        for (int side = 0; side < 2; ++side) {
+            const int u = (axis + 1) % 3, v = (axis + 2) % 3;
+            const double at = side ? hi[axis] : lo[axis];
+            auto point = [&](double a, double b) {
+                Vec3 p;
+                p[axis] = at;
+                p[u] = a;
+                p[v] = b;
+                return p;
+            };
+            const std::uint32_t base = std::uint32_t(m.vertices.size());
+            m.vertices.push_back(point(0.5 * (lo[u] + hi[u]), 0.5 * (lo[v] + hi[v])));
+            m.vertices.push_back(point(lo[u], lo[v]));
+            m.vertices.push_back(point(hi[u], lo[v]));
+            m.vertices.push_back(point(hi[u], hi[v]));
+            m.vertices.push_back(point(lo[u], hi[v]));
+            for (std::uint32_t k = 0; k < 4; ++k) {
+                std::array<std::uint32_t, 3> t{base, base + 1 + k, base + 1 + (k + 1) % 4};
+                if (!side) std::swap(t[1], t[2]);  // outward: -axis on the low side
+                m.triangles.push_back(t);
+            }
+        }
+    return m;
+}
+
+}  // namespace
+
+TEST_CASE("resolvability: thickness and gap along the vertex normals, in cells",
+          "[geometry][resolvability]") {
+    // Two plates 0.1 thick with a gap of 0.05 between them.
+    TriMesh both = centredBox({0, 0, 0}, {1, 1, 0.1});
+    const TriMesh upper = centredBox({0, 0, 0.15}, {1, 1, 0.25});
+    const std::uint32_t offset = std::uint32_t(both.vertices.size());
+    both.vertices.insert(both.vertices.end(), upper.vertices.begin(), upper.vertices.end());
+    for (auto t : upper.triangles)
+        both.triangles.push_back({t[0] + offset, t[1] + offset, t[2] + offset});
+    REQUIRE(both.signedVolume() > 0);
+    DynamicRayCaster caster;
+    caster.set(0, both);
+    caster.commit();
+    const LocalSizes s = localSizes(both, caster, 0.5, 1e-6);
+    // The centre vertices: faces z (axis 2) come last: low side then high side of each box.
+    const std::size_t lowerBottom = 20, lowerTop = 25, upperBottom = offset + 20,
+                      upperTop = offset + 25;
+    CHECK_THAT(s.thickness[lowerTop], test::Near(0.1, 1e-6, 0));  // float values
+    CHECK_THAT(s.gap[lowerTop], test::Near(0.05, 1e-6, 0));
+    CHECK_THAT(s.gap[upperBottom], test::Near(0.05, 1e-6, 0));
+    CHECK_THAT(s.thickness[upperTop], test::Near(0.1, 1e-6, 0));  // float values
+    CHECK(s.gap[upperTop] == 0.5f);                               // nothing within reach above
+    CHECK(s.gap[lowerBottom] == 0.5f);
+    // In cells of 0.03: the gap is 1.7 cells across (lost), the top plate's far face 3.3.
+    const std::vector<float> cells = cellsAcross(s, 0.03);
+    CHECK_THAT(double(cells[lowerTop]), test::Near(0.05 / 0.03, 1e-5, 0));
+    CHECK(cells[lowerTop] < 2);
+    CHECK_THAT(double(cells[upperTop]), test::Near(0.1 / 0.03, 1e-5, 0));
 }
