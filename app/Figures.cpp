@@ -1,5 +1,8 @@
 #include "app/Figures.h"
 
+#include <algorithm>
+#include <cmath>
+
 namespace flowsculpt::app {
 
 namespace {
@@ -11,6 +14,33 @@ int boxFace(const MesherSettings& mesher, const std::string& name) {
     for (int f = 0; f < 6; ++f)
         if (mesher.patchNames[std::size_t(f)] == name) return f;
     return -1;
+}
+
+void bladeLoading(const solver::FlowSolver& flow, const MesherSettings& mesher,
+                  const solver::PatchFlow& inlet, FiguresOfMerit& out) {
+    const int axial = out.axialAxis, span = 3 - out.axialAxis - out.pitchAxis;
+    const Aabb& d = mesher.domain;
+    out.loadingSpan = 0.5 * (d.min[span] + d.max[span]);
+    const double finest = (d.max[span] - d.min[span]) / mesher.cells[std::size_t(span)] /
+                          double(1 << std::clamp(mesher.levels, 0, 30));
+    const solver::FvMesh& m = flow.mesh();
+    const int wall = m.findPatch("wall");
+    const double q = out.dynamicPressure;
+    if (wall < 0 || !(q > 0)) return;
+    double lo = 1e300, hi = -1e300;
+    for (const solver::WallFaceState& w : flow.wallFaceStates()) {
+        const auto& bf = m.boundary[std::size_t(w.face)];
+        if (bf.patch != wall || std::fabs(bf.wallPoint[span] - out.loadingSpan) > finest) continue;
+        out.bladeLoading.push_back({bf.wallPoint[axial], (w.pressure - inlet.meanPressure) / q});
+        lo = std::min(lo, bf.wallPoint[axial]);
+        hi = std::max(hi, bf.wallPoint[axial]);
+    }
+    if (!(hi > lo)) {
+        out.bladeLoading.clear();
+        return;
+    }
+    for (auto& point : out.bladeLoading) point[0] = (point[0] - lo) / (hi - lo);
+    std::sort(out.bladeLoading.begin(), out.bladeLoading.end());
 }
 
 }  // namespace
@@ -53,6 +83,7 @@ FiguresOfMerit figuresOfMerit(const solver::FlowSolver& flow, const MesherSettin
             out.axialAxis = in / 2;
             out.pitchAxis = pitch;
             out.cascade = solver::cascadeFigures(*inlet, *outlet, out.axialAxis, out.pitchAxis);
+            bladeLoading(flow, mesher, *inlet, out);
         }
     }
     return out;
@@ -72,6 +103,9 @@ nlohmann::json toJson(const FiguresOfMerit& f) {
                         {"exit_angle", f.cascade->exitAngle},
                         {"axial_axis", std::string(1, axes[f.axialAxis])},
                         {"pitch_axis", std::string(1, axes[f.pitchAxis])}};
+        nlohmann::json x = nlohmann::json::array(), cp = nlohmann::json::array();
+        for (const auto& point : f.bladeLoading) x.push_back(point[0]), cp.push_back(point[1]);
+        j["cascade"]["blade_loading"] = {{"span", f.loadingSpan}, {"x_over_chord", x}, {"cp", cp}};
     }
     return j;
 }

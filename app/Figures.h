@@ -10,6 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <array>
 #include <optional>
 #include <string>
 #include <vector>
@@ -27,6 +28,11 @@ struct FiguresOfMerit {
     /// A linear cascade (a periodic pair, an inlet and an outlet on box faces).
     std::optional<solver::CascadeFigures> cascade;
     int axialAxis = -1, pitchAxis = -1;
+    /// A cascade's blade loading at mid-span: Cp = (p - p_in) / q of the immersed wall faces
+    /// within a finest cell of that span, against (x - x_le) / (x_te - x_le) along the axial
+    /// axis, sorted by it (both surfaces).
+    double loadingSpan = 0;
+    std::vector<std::array<double, 2>> bladeLoading;
 };
 
 /// The figures of the solver's current fields. @param mesher the box faces' patch names and

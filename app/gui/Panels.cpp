@@ -560,6 +560,25 @@ void figuresPanel(Viewer& v, PanelState& s) {
         ImGui::Text("flow angle in %.2f deg, out %.2f deg", f.cascade->inletAngle,
                     f.cascade->exitAngle);
     }
+    if (!f.bladeLoading.empty() &&
+        ImGui::TreeNodeEx("blade loading", ImGuiTreeNodeFlags_DefaultOpen)) {
+        // Cp against x / chord at mid-span, the Cp axis downwards (suction side on top).
+        double lo = 1e300, hi = -1e300;
+        for (const auto& p : f.bladeLoading) lo = std::min(lo, p[1]), hi = std::max(hi, p[1]);
+        if (!(hi > lo)) hi = lo + 1;
+        const float w = ImGui::GetContentRegionAvail().x, h = 110;
+        const ImVec2 at = ImGui::GetCursorScreenPos();
+        ImDrawList* dl = ImGui::GetWindowDrawList();
+        dl->AddRectFilled(at, ImVec2(at.x + w, at.y + h), IM_COL32(25, 28, 36, 255));
+        for (const auto& p : f.bladeLoading)
+            dl->AddCircleFilled(ImVec2(at.x + 4 + float(p[0]) * (w - 8),
+                                       at.y + 4 + float((p[1] - lo) / (hi - lo)) * (h - 8)),
+                                1.8f, IM_COL32(120, 200, 255, 230));
+        ImGui::Dummy(ImVec2(w, h));
+        ImGui::TextDisabled("Cp %.3g (top) to %.3g (bottom) against x / chord, at %.4g m", lo, hi,
+                            f.loadingSpan);
+        ImGui::TreePop();
+    }
     if (ImGui::BeginTable("patches", 3,
                           ImGuiTableFlags_Borders | ImGuiTableFlags_SizingStretchProp)) {
         ImGui::TableSetupColumn("patch");

@@ -58,7 +58,7 @@ void renderHeadless(const RenderOptions& o) {
     throwFirstError(viewer);
     if (!viewer.hasGeometry()) throw Error(o.file + ": nothing to render");
     viewer.camera.setView(view);
-    viewer.camera.frame(viewer.doc.geometry().bounds());
+    viewer.camera.fit(viewer.doc.geometry().bounds());  // the geometry fills the picture
     if (o.colourByField) viewer.setSurfaceColour(SurfaceColour::Distance);
     viewer.wireframe = o.wireframe;
     if (sliceAxis >= 0) {

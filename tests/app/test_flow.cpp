@@ -893,6 +893,19 @@ TEST_CASE("worker: an edit on the demo cascade carries the solution over and kee
     CHECK(after.figureHistory.back().edit == 1);
     CHECK(after.figureHistory.back().iteration == after.iteration);
     CHECK(after.figureHistory.back().force.x == after.figures.force.x);
+    // The blade loading at mid-span: x / chord over [0, 1], a stagnation point (Cp above
+    // 0.5) and accelerated flow (Cp below 0). Five iterations after the edit the values are
+    // far from settled (Cp up to 2.2 read here; 1.21 on the converged demo, at Re about 200),
+    // so only their signs are checked.
+    REQUIRE(after.figures.bladeLoading.size() > 50);
+    double lo = 1e300, hi = -1e300;
+    for (const auto& p : after.figures.bladeLoading) {
+        CHECK(p[0] >= 0.0);
+        CHECK(p[0] <= 1.0);
+        lo = std::min(lo, p[1]), hi = std::max(hi, p[1]);
+    }
+    CHECK(hi > 0.5);
+    CHECK(lo < 0.0);
 }
 
 TEST_CASE("viewer: a turbulent flow shows nu_t / nu, k and omega on the slice, y+ and wall "
