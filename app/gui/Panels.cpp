@@ -193,6 +193,14 @@ void sculptPanel(Viewer& v) {
                     v.markSliceChanged();
                 }
             }
+            if (ImGui::Checkbox("probe line", &v.slice.probe)) v.markSliceChanged();
+            if (v.slice.probe) {
+                float at = float(v.slice.probeAt);
+                if (ImGui::SliderFloat("probe at", &at, 0.0f, 1.0f)) {
+                    v.slice.probeAt = at;
+                    v.markSliceChanged();
+                }
+            }
             if (ImGui::Checkbox("streamlines", &v.slice.streamlines)) v.markSliceChanged();
             if (v.slice.streamlines) {
                 float seed = float(v.slice.seedAt);
@@ -541,6 +549,39 @@ void newCasePanel(Viewer& v, PanelState& s) {
     ImGui::End();
 }
 
+// The slice's field along its probe line, with gaps where the line crosses the solid.
+void probePanel(Viewer& v) {
+    const ProbeLine& line = v.probe();
+    if (line.value.size() < 2) return;
+    double lo = 1e300, hi = -1e300;
+    for (double x : line.value)
+        if (std::isfinite(x)) lo = std::min(lo, x), hi = std::max(hi, x);
+    if (!(hi >= lo)) return;
+    if (hi == lo) hi = lo + 1e-12;
+    ImGui::SetNextWindowPos(ImVec2(346, 420), ImGuiCond_FirstUseEver);
+    ImGui::SetNextWindowSize(ImVec2(420, 170), ImGuiCond_FirstUseEver);
+    ImGui::Begin("Probe line");
+    const float w = ImGui::GetContentRegionAvail().x,
+                h = std::max(60.0f, ImGui::GetContentRegionAvail().y - 24);
+    const ImVec2 at = ImGui::GetCursorScreenPos();
+    ImDrawList* dl = ImGui::GetWindowDrawList();
+    dl->AddRectFilled(at, ImVec2(at.x + w, at.y + h), IM_COL32(25, 28, 36, 255));
+    const std::size_t n = line.value.size();
+    auto point = [&](std::size_t i) {
+        return ImVec2(at.x + 4 + (w - 8) * float(i) / float(n - 1),
+                      at.y + h - 4 - (h - 8) * float((line.value[i] - lo) / (hi - lo)));
+    };
+    for (std::size_t i = 1; i < n; ++i)
+        if (std::isfinite(line.value[i - 1]) && std::isfinite(line.value[i]))
+            dl->AddLine(point(i - 1), point(i), IM_COL32(255, 150, 40, 255), 1.5f);
+    ImGui::Dummy(ImVec2(w, h));
+    const char* axes = "xyz";
+    ImGui::TextDisabled("%s: %.4g to %.4g along %c from %.4g to %.4g m",
+                        sliceFieldTitle(v.slice.field), lo, hi, axes[line.axis],
+                        line.position.front(), line.position.back());
+    ImGui::End();
+}
+
 // The figures of merit of the live flow, and one of them plotted over the iterations and edits.
 void figuresPanel(Viewer& v, PanelState& s) {
     const std::shared_ptr<const FlowSnapshot> snap = v.flowSnapshot();
@@ -771,6 +812,7 @@ void drawPanels(Viewer& v, PanelState& s) {
     }
     flowPanel(v);
     figuresPanel(v, s);
+    probePanel(v);
     newCasePanel(v, s);
     messagePanel(v);
     statusBar(v, s);

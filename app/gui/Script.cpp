@@ -314,10 +314,15 @@ bool ScriptRunner::run(const ScriptCommand& c, Viewer& v, int& w, int& h, bool& 
             v.slice.smooth = c.words[2] != "on";
         else if (c.words[1] == "pitches" && c.words.size() == 3 && num(2) >= 1 && num(2) <= 9)
             v.slice.pitches = int(num(2));
+        else if (c.words[1] == "probe" && c.words.size() == 3 && c.words[2] == "off")
+            v.slice.probe = false;
+        else if (c.words[1] == "probe" && c.words.size() == 3)
+            v.slice.probe = true, v.slice.probeAt = num(2);
         else
             throw InputError(name_, lineRef(c.line),
                              "slice takes on, off, axis x|y|z, position P, clip on|off, "
-                             "streamlines on|off, seed F, cells on|off or pitches 1..9");
+                             "streamlines on|off, seed F, cells on|off, pitches 1..9 or "
+                             "probe F|off");
         v.markSliceChanged();
         return true;
     }

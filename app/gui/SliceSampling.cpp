@@ -23,7 +23,103 @@ bool flowShown(const SliceSettings& slice, const FlowSnapshot* snap) {
     return slice.field != SliceField::Distance && snap && snap->cells;
 }
 
+double cellValue(const SliceSettings& slice, const FlowSnapshot& snap,
+                 const std::vector<float>* turbulence, std::size_t c, Vec3& vel) {
+    vel = snap.velocity[c];
+    switch (slice.field) {
+    case SliceField::Speed: return length(vel);
+    case SliceField::Ux: return vel.x;
+    case SliceField::Uy: return vel.y;
+    case SliceField::Uz: return vel.z;
+    case SliceField::Pressure: return double(snap.pressure[c]);
+    case SliceField::ViscosityRatio:
+    case SliceField::K:
+    case SliceField::Omega: return turbulence ? double((*turbulence)[c]) : 0.0;
+    case SliceField::Distance: break;
+    }
+    return 0.0;
+}
+
 }  // namespace
+
+bool fieldAt(const SliceSettings& slice, const FlowSnapshot& snap, const Vec3& p,
+             std::vector<std::pair<double, std::int32_t>>& near, double& value, Vec3& velocity) {
+    const std::vector<float>* turbulence = turbulenceValues(slice.field, snap);
+    if (!slice.smooth) {
+        const std::int32_t c = snap.cells->nearest(p);
+        if (c < 0) return false;
+        value = cellValue(slice, snap, turbulence, std::size_t(c), velocity);
+        return true;
+    }
+    // Franke and Nielson's modified Shepard interpolation over the six nearest centres,
+    // w = ((R - d) / (R d))^2 with R the seventh's distance (continuous as the set of
+    // neighbours changes from point to point).
+    constexpr int kNeighbours = 6;
+    snap.cells->nearest(p, kNeighbours + 1, near);
+    if (near.empty()) return false;
+    const double R = std::sqrt(near.back().first);
+    double weights = 0, sum = 0;
+    Vec3 u{0, 0, 0};
+    for (std::size_t i = 0; i < near.size() && i < std::size_t(kNeighbours); ++i) {
+        const double di = std::sqrt(near[i].first);
+        if (di < 1e-12 * (R + 1e-300)) {  // on a centre: its value
+            value = cellValue(slice, snap, turbulence, std::size_t(near[i].second), velocity);
+            return true;
+        }
+        const double w = near.size() > std::size_t(kNeighbours)
+                             ? std::pow(std::max(R - di, 0.0) / (R * di), 2)
+                             : 1 / (di * di);
+        Vec3 cv;
+        sum += w * cellValue(slice, snap, turbulence, std::size_t(near[i].second), cv);
+        u += w * cv;
+        weights += w;
+    }
+    if (!(weights > 0)) {  // all six as far as the seventh: the nearest
+        value = cellValue(slice, snap, turbulence, std::size_t(near.front().second), velocity);
+    } else {
+        value = sum / weights;
+        velocity = (1 / weights) * u;
+    }
+    return true;
+}
+
+ProbeLine probeLine(const SliceSettings& slice, const Document& doc, const FlowSnapshot* snap,
+                    double at, int points) {
+    ProbeLine out;
+    if (!flowShown(slice, snap) || points < 2) return out;
+    const Aabb box = sliceRectangle(slice, doc, snap);
+    const int a = std::clamp(slice.axis, 0, 2), u = (a + 1) % 3, v = (a + 2) % 3;
+    out.axis = u;
+    std::vector<Vec3> pts(static_cast<std::size_t>(points));
+    for (int i = 0; i < points; ++i) {
+        Vec3 p;
+        p[a] = box.min[a];
+        p[u] = box.min[u] + (box.max[u] - box.min[u]) * i / (points - 1);
+        p[v] = box.min[v] + std::clamp(at, 0.0, 1.0) * (box.max[v] - box.min[v]);
+        out.position.push_back(p[u]);
+        for (int k = 0; k < 3; ++k) {  // its image in the domain along a periodic axis
+            if (!snap->periodic[std::size_t(k)]) continue;
+            const double lo = snap->domain.min[k], period = snap->domain.max[k] - lo;
+            if (period > 0) p[k] = lo + (p[k] - lo) - period * std::floor((p[k] - lo) / period);
+        }
+        pts[std::size_t(i)] = p;
+    }
+    std::vector<float> d;
+    if (!doc.geometry().empty()) doc.geometry().signedDistances(pts, d);
+    std::vector<std::pair<double, std::int32_t>> near;
+    for (std::size_t i = 0; i < pts.size(); ++i) {
+        double value = std::nan("");
+        Vec3 vel;
+        if (!(d.size() == pts.size() && d[i] < 0)) {
+            double val = 0;
+            if (fieldAt(slice, *snap, pts[i], near, val, vel)) value = val;
+        }
+        out.value.push_back(value);
+    }
+    return out;
+}
+
+namespace {}  // namespace
 
 const char* sliceFieldTitle(SliceField field) {
     switch (field) {
@@ -118,61 +214,12 @@ SliceSample sampleSlice(const SliceSettings& slice, const Document& doc, const F
         std::vector<glm::vec2> inPlane(pts.size(), glm::vec2(0.0f));
         double lo = 1e300, hi = -1e300;
         const std::vector<float>* turbulence = turbulenceValues(slice.field, *snap);
-        auto cellValue = [&](std::size_t c, Vec3& vel) {
-            vel = snap->velocity[c];
-            switch (slice.field) {
-            case SliceField::Speed: return length(vel);
-            case SliceField::Ux: return vel.x;
-            case SliceField::Uy: return vel.y;
-            case SliceField::Uz: return vel.z;
-            case SliceField::Pressure: return double(snap->pressure[c]);
-            case SliceField::ViscosityRatio:
-            case SliceField::K:
-            case SliceField::Omega: return turbulence ? double((*turbulence)[c]) : 0.0;
-            case SliceField::Distance: break;
-            }
-            return 0.0;
-        };
-        // Smooth: Franke and Nielson's modified Shepard interpolation over the six nearest
-        // centres, w = ((R - d) / (R d))^2 with R the seventh's distance (continuous as the
-        // set of neighbours changes from pixel to pixel).
-        constexpr int kNeighbours = 6;
         std::vector<std::pair<double, std::int32_t>> near;
         for (std::size_t k = 0; k < pts.size(); ++k) {
             if (d[k] < 0) continue;
             Vec3 vel;
             double val = 0;
-            if (slice.smooth) {
-                snap->cells->nearest(pts[k], kNeighbours + 1, near);
-                if (near.empty()) continue;
-                const double R = std::sqrt(near.back().first);
-                double weights = 0, sum = 0;
-                Vec3 velocity{0, 0, 0};
-                for (std::size_t i = 0; i < near.size() && i < std::size_t(kNeighbours); ++i) {
-                    const double di = std::sqrt(near[i].first);
-                    if (di < 1e-12 * (R + 1e-300)) {  // on a centre: its value
-                        weights = 1, sum = cellValue(std::size_t(near[i].second), velocity);
-                        break;
-                    }
-                    const double w = near.size() > std::size_t(kNeighbours)
-                                         ? std::pow(std::max(R - di, 0.0) / (R * di), 2)
-                                         : 1 / (di * di);
-                    Vec3 cv;
-                    sum += w * cellValue(std::size_t(near[i].second), cv);
-                    velocity += w * cv;
-                    weights += w;
-                }
-                if (!(weights > 0)) {  // all six as far as the seventh: the nearest
-                    val = cellValue(std::size_t(near.front().second), vel);
-                } else {
-                    val = sum / weights;
-                    vel = (1 / weights) * velocity;
-                }
-            } else {
-                const std::int32_t c = snap->cells->nearest(pts[k]);
-                if (c < 0) continue;
-                val = cellValue(std::size_t(c), vel);
-            }
+            if (!fieldAt(slice, *snap, pts[k], near, val, vel)) continue;
             inPlane[k] = glm::vec2(float(vel[u]), float(vel[v]));
             const double v = val;
             value[k] = v;
@@ -199,6 +246,11 @@ SliceSample sampleSlice(const SliceSettings& slice, const Document& doc, const F
             img.rgba[4 * k + 1] = std::uint8_t(std::clamp(g, 0.0, 1.0) * 255);
             img.rgba[4 * k + 2] = std::uint8_t(std::clamp(b, 0.0, 1.0) * 255);
             img.rgba[4 * k + 3] = std::uint8_t(alpha * 255);
+        }
+        if (slice.probe) {  // the probe line, orange, across the picture
+            const float y = float(std::clamp(slice.probeAt, 0.0, 1.0) * (img.height - 1));
+            drawLine(img, glm::vec2(0.0f, y), glm::vec2(float(img.width - 1), y),
+                     {255, 150, 40, 255});
         }
         if (slice.streamlines) {
             const double seedU = std::clamp(slice.seedAt, 0.0, 1.0) * (img.width - 1);

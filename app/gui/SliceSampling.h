@@ -9,6 +9,7 @@
 
 #include <cstddef>
 #include <utility>
+#include <vector>
 
 namespace flowsculpt {
 class Document;
@@ -51,6 +52,10 @@ struct SliceSettings {
     /// Flow fields interpolated between cell centres (a smooth picture); false shows each
     /// cell's value as a flat patch (the cells themselves).
     bool smooth = true;
+    /// A probe line across the slice (drawn on it, its values plotted): along the first in-plane
+    /// axis at the fraction `probeAt` of the second.
+    bool probe = false;
+    double probeAt = 0.5;
 };
 
 struct SliceSample {
@@ -64,6 +69,21 @@ struct SliceSample {
 /// periodic axes in its plane; else the geometry's box with a margin. Its extent along the
 /// slice's axis is a point (the plane).
 Aabb sliceRectangle(const SliceSettings& slice, const Document& doc, const FlowSnapshot* snap);
+
+/// The slice's field at p (a flow field: interpolated, or the nearest cell's with smooth off),
+/// and the velocity there. @param near scratch. @return false where there are no cells
+bool fieldAt(const SliceSettings& slice, const FlowSnapshot& snap, const Vec3& p,
+             std::vector<std::pair<double, std::int32_t>>& near, double& value, Vec3& velocity);
+
+/// The slice's flow field along a line across it: along its first in-plane axis, at the
+/// fraction `at` of the second (the line the probe plot shows). NaN inside the solid.
+struct ProbeLine {
+    int axis = 0;                  ///< the world axis the positions are along
+    std::vector<double> position;  ///< m
+    std::vector<double> value;
+};
+ProbeLine probeLine(const SliceSettings& slice, const Document& doc, const FlowSnapshot* snap,
+                    double at, int points);
 
 /// The field's name and units for a legend ("|U| [m/s]").
 const char* sliceFieldTitle(SliceField field);

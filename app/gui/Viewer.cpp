@@ -479,6 +479,9 @@ void Viewer::refreshSlice() {
     streamlinePixels_ = sample.streamlinePixels;
     if (sample.image.visible) sliceRange_ = sample.range, sliceMap_ = sample.map;
     sliceShown_ = sample.image.visible;
+    probe_ = slice.visible && slice.probe
+                 ? probeLine(slice, doc, flowShown_.get(), slice.probeAt, 200)
+                 : ProbeLine{};
     if (renderer_) renderer_->setSlice(sample.image);
 }
 

@@ -242,6 +242,8 @@ public:
     std::shared_ptr<const FlowSnapshot> flowSnapshot() const { return flowShown_; }
     /// Range of the field the slice / surface shows (for the legend).
     std::pair<double, double> sliceRange() const { return sliceRange_; }
+    /// The slice's probe line as the last refresh sampled it (empty without a probe).
+    const ProbeLine& probe() const { return probe_; }
     /// The colour bars of what is shown (the slice's field, the surface's colouring), with
     /// titles and units: drawn in the window and onto screenshots.
     std::vector<render::ColourBar> legends() const;
@@ -310,6 +312,7 @@ private:
     std::pair<double, double> sliceRange_{0, 0}, surfaceFlowRange_{0, 0};
     render::ColourMap sliceMap_ = render::ColourMap::CoolWarm;
     std::string flowCasePath_;
+    ProbeLine probe_;
     std::optional<MesherSettings> flowMesher_;
     double unresolved_ = 0;
     bool sliceShown_ = false;  ///< the last refresh drew a slice

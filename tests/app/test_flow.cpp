@@ -1365,3 +1365,65 @@ TEST_CASE("viewer: a project keeps its flow case and solution; reopened, the flo
     INFO("saved " << saved.x << ", reopened " << now.x);
     CHECK_THAT(now.x, test::Near(saved.x, 0.1 * 2.0, 0));
 }
+
+TEST_CASE("viewer: a probe line across the slice samples the field, with gaps in the solid",
+          "[viewer][flow][probe]") {
+    Tool t;
+    t.shape = ToolShape::Sphere;
+    t.radius = 0.2;
+    t.center = {0.5, 0.5, 0.5};
+    render::MockRenderer mock;
+    Viewer v(&mock);
+    v.resize(400, 300);
+    v.adoptDocument([&] {
+        Document d;
+        d.setBase(LevelSet::fromTool(t, 1.0 / 64), "sphere");
+        return d;
+    }());
+    auto snap = uniformFlow(Aabb{{0, 0, 0}, {1, 1, 1}}, {1, 0, 0}, 12);
+    const std::vector<Vec3>& centres = snap->cells->centres();
+    for (std::size_t c = 0; c < centres.size(); ++c)
+        snap->pressure[c] = float(centres[c].x + centres[c].y);
+    v.showFlowSnapshot(snap);
+    v.slice.visible = true;
+    v.slice.axis = 2;
+    v.slice.field = SliceField::Pressure;
+    v.slice.streamlines = false;
+    v.slice.probe = true;
+    v.slice.probeAt = 0.5;  // y = 0.5, through the sphere's middle
+    v.markSliceChanged();
+    v.render();
+    const ProbeLine& line = v.probe();
+    REQUIRE(line.value.size() == 200);
+    CHECK(line.axis == 0);
+    CHECK_THAT(line.position.front(), test::Near(0.0, 1e-12, 0));
+    CHECK_THAT(line.position.back(), test::Near(1.0, 1e-12, 0));
+    int solid = 0;
+    for (std::size_t i = 0; i < line.value.size(); ++i) {
+        const double x = line.position[i];
+        if (std::fabs(x - 0.5) < 0.19) {
+            CHECK(std::isnan(line.value[i]));  // inside the sphere
+            ++solid;
+        } else if (std::fabs(x - 0.5) > 0.21) {
+            INFO("x " << x);
+            REQUIRE(std::isfinite(line.value[i]));
+            // p = x + y on a lattice of 1/12: Shepard interpolation has flat spots at the
+            // centres, so it is within half a spacing of the field (0.042 at this slope;
+            // clamped at the ends, where no centre lies beyond).
+            CHECK_THAT(line.value[i],
+                       test::Near(std::clamp(x, 1.0 / 24, 23.0 / 24) + 0.5, 0.045, 0));
+        }
+    }
+    CHECK(solid > 60);
+    CHECK(line.value[180] - line.value[20] > 0.7);  // it follows the gradient across
+    // The line is drawn on the slice, orange, across its middle row.
+    int orange = 0;
+    for (std::size_t k = 0; k + 3 < mock.slice.rgba.size(); k += 4)
+        orange += mock.slice.rgba[k] == 255 && mock.slice.rgba[k + 1] == 150 &&
+                  mock.slice.rgba[k + 2] == 40;
+    CHECK(orange >= mock.slice.width - 2);
+    v.slice.probe = false;
+    v.markSliceChanged();
+    v.render();
+    CHECK(v.probe().value.empty());
+}
