@@ -193,6 +193,7 @@ void sculptPanel(Viewer& v) {
                     v.markSliceChanged();
                 }
             }
+            if (ImGui::Checkbox("mesh edges", &v.slice.meshEdges)) v.markSliceChanged();
             if (ImGui::Checkbox("probe line", &v.slice.probe)) v.markSliceChanged();
             if (v.slice.probe) {
                 float at = float(v.slice.probeAt);

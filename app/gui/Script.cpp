@@ -314,6 +314,8 @@ bool ScriptRunner::run(const ScriptCommand& c, Viewer& v, int& w, int& h, bool& 
             v.slice.smooth = c.words[2] != "on";
         else if (c.words[1] == "pitches" && c.words.size() == 3 && num(2) >= 1 && num(2) <= 9)
             v.slice.pitches = int(num(2));
+        else if (c.words[1] == "mesh" && c.words.size() == 3)
+            v.slice.meshEdges = c.words[2] == "on";
         else if (c.words[1] == "probe" && c.words.size() == 3 && c.words[2] == "off")
             v.slice.probe = false;
         else if (c.words[1] == "probe" && c.words.size() == 3)
@@ -321,8 +323,8 @@ bool ScriptRunner::run(const ScriptCommand& c, Viewer& v, int& w, int& h, bool& 
         else
             throw InputError(name_, lineRef(c.line),
                              "slice takes on, off, axis x|y|z, position P, clip on|off, "
-                             "streamlines on|off, seed F, cells on|off, pitches 1..9 or "
-                             "probe F|off");
+                             "streamlines on|off, seed F, cells on|off, pitches 1..9, "
+                             "mesh on|off or probe F|off");
         v.markSliceChanged();
         return true;
     }

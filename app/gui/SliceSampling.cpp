@@ -247,6 +247,24 @@ SliceSample sampleSlice(const SliceSettings& slice, const Document& doc, const F
             img.rgba[4 * k + 2] = std::uint8_t(std::clamp(b, 0.0, 1.0) * 255);
             img.rgba[4 * k + 3] = std::uint8_t(alpha * 255);
         }
+        if (slice.meshEdges) {
+            // Each pixel's nearest cell centre; a pixel whose right or lower neighbour has
+            // another is on a face between them.
+            std::vector<std::int32_t> owner(pts.size(), -1);
+            for (std::size_t k = 0; k < pts.size(); ++k)
+                if (fluid[k]) owner[k] = snap->cells->nearest(pts[k]);
+            const std::size_t W = std::size_t(img.width);
+            for (std::size_t k = 0; k < pts.size(); ++k) {
+                if (owner[k] < 0) continue;
+                const bool right = (k % W) + 1 < W && owner[k + 1] >= 0 && owner[k + 1] != owner[k];
+                const bool below =
+                    k + W < pts.size() && owner[k + W] >= 0 && owner[k + W] != owner[k];
+                if (!right && !below) continue;
+                for (int c = 0; c < 3; ++c)
+                    img.rgba[4 * k + std::size_t(c)] =
+                        std::uint8_t(img.rgba[4 * k + std::size_t(c)] / 3);
+            }
+        }
         if (slice.probe) {  // the probe line, orange, across the picture
             const float y = float(std::clamp(slice.probeAt, 0.0, 1.0) * (img.height - 1));
             drawLine(img, glm::vec2(0.0f, y), glm::vec2(float(img.width - 1), y),

@@ -56,6 +56,9 @@ struct SliceSettings {
     /// axis at the fraction `probeAt` of the second.
     bool probe = false;
     double probeAt = 0.5;
+    /// Over a flow field: the mesh's cells outlined (where the nearest cell centre changes from
+    /// pixel to pixel: the cells' own faces on a uniform patch, close to them at a level change).
+    bool meshEdges = false;
 };
 
 struct SliceSample {

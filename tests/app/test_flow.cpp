@@ -1427,3 +1427,41 @@ TEST_CASE("viewer: a probe line across the slice samples the field, with gaps in
     v.render();
     CHECK(v.probe().value.empty());
 }
+
+TEST_CASE("viewer: mesh edges on the slice outline the cells", "[viewer][flow][mesh_edges]") {
+    render::MockRenderer mock;
+    Viewer v(&mock);
+    v.resize(400, 300);
+    v.showFlowSnapshot(uniformFlow(Aabb{{0, 0, 0}, {1, 1, 1}}, {1, 0, 0}, 12));
+    v.slice.visible = true;
+    v.slice.axis = 2;
+    v.slice.position = 0.52;  // off the mid-plane between two layers of centres (no ties)
+    v.slice.field = SliceField::Speed;
+    v.slice.streamlines = false;
+    v.markSliceChanged();
+    v.render();
+    const render::SliceImage plain = mock.slice;
+    v.slice.meshEdges = true;
+    v.markSliceChanged();
+    v.render();
+    const render::SliceImage& edged = mock.slice;
+    REQUIRE(edged.width == plain.width);
+    // 12 x 12 cells in the picture: 11 faces across each way, each a line of changed pixels.
+    auto changed = [&](int i, int j) {
+        const std::size_t k = 4 * (std::size_t(j) * std::size_t(plain.width) + std::size_t(i));
+        return edged.rgba[k] != plain.rgba[k];
+    };
+    int columns = 0, rows = 0;
+    for (int i = 0; i < plain.width; ++i) {
+        int n = 0;
+        for (int j = 0; j < plain.height; ++j) n += changed(i, j);
+        columns += n > 0.8 * plain.height;
+    }
+    for (int j = 0; j < plain.height; ++j) {
+        int n = 0;
+        for (int i = 0; i < plain.width; ++i) n += changed(i, j);
+        rows += n > 0.8 * plain.width;
+    }
+    CHECK(columns == 11);
+    CHECK(rows == 11);
+}
