@@ -639,6 +639,31 @@ void figuresPanel(Viewer& v, PanelState& s) {
         }
         ImGui::EndTable();
     }
+    // Comparison with a pinned baseline.
+    if (ImGui::Button("pin as baseline")) v.pinBaseline();
+    if (v.baseline()) {
+        ImGui::SameLine();
+        if (ImGui::Button("clear")) v.clearBaseline();
+    }
+    if (const std::shared_ptr<const FlowSnapshot>& base = v.baseline()) {
+        int mode = int(v.compare);
+        bool changed = ImGui::RadioButton("current", &mode, 0);
+        ImGui::SameLine();
+        changed |= ImGui::RadioButton("baseline", &mode, 1);
+        ImGui::SameLine();
+        changed |= ImGui::RadioButton("difference", &mode, 2);
+        if (changed) {
+            v.compare = Viewer::Compare(mode);
+            v.markSliceChanged();
+        }
+        const app::FiguresOfMerit& b = base->figures;
+        ImGui::Text("change: force %+.4g %+.4g %+.4g N", f.force.x - b.force.x,
+                    f.force.y - b.force.y, f.force.z - b.force.z);
+        if (f.cascade && b.cascade)
+            ImGui::Text("loss %+.4f, exit angle %+.2f deg",
+                        f.cascade->lossCoefficient - b.cascade->lossCoefficient,
+                        f.cascade->exitAngle - b.cascade->exitAngle);
+    }
     const char* names[] = {"force x", "force y", "force z", "loss coefficient", "exit angle"};
     ImGui::Combo("history", &s.figure, names, f.cascade ? 5 : 3);
     const int which = std::clamp(s.figure, 0, f.cascade ? 4 : 2);

@@ -34,7 +34,7 @@ const std::map<std::string, Arity>& commandTable() {
         {"slice-field", {1, 1}},    {"wait-flow", {1, 1}},
         {"flow", {1, 1}},           {"wireframe", {1, 1}},
         {"view", {1, 1}},           {"morph", {1, 4}},
-        {"export-flow", {1, 2}},
+        {"export-flow", {1, 2}},    {"compare", {1, 1}},
     };
     return table;
 }
@@ -462,6 +462,22 @@ bool ScriptRunner::run(const ScriptCommand& c, Viewer& v, int& w, int& h, bool& 
     if (cmd == "wait-idle") {
         waitIdle_ = true;
         return false;
+    }
+    if (cmd == "compare") {
+        const std::string& w = c.words[1];
+        if (w == "pin")
+            v.pinBaseline();
+        else if (w == "clear")
+            v.clearBaseline();
+        else if (w == "current" || w == "baseline" || w == "difference")
+            v.compare = w == "current"    ? Viewer::Compare::Current
+                        : w == "baseline" ? Viewer::Compare::Baseline
+                                          : Viewer::Compare::Difference;
+        else
+            throw InputError(name_, lineRef(c.line),
+                             "compare takes pin, clear, current, baseline or difference");
+        v.markSliceChanged();
+        return true;
     }
     if (cmd == "export-flow") {
         // export-flow DIR [vtu,openfoam,fluent]: a background job; wait-idle waits for it.

@@ -157,7 +157,8 @@ Aabb sliceRectangle(const SliceSettings& slice, const Document& doc, const FlowS
     return box;
 }
 
-SliceSample sampleSlice(const SliceSettings& slice, const Document& doc, const FlowSnapshot* snap) {
+SliceSample sampleSlice(const SliceSettings& slice, const Document& doc, const FlowSnapshot* snap,
+                        const FlowSnapshot* reference) {
     SliceSample out;
     render::SliceImage& img = out.image;
     const bool showFlow = flowShown(slice, snap);
@@ -220,6 +221,12 @@ SliceSample sampleSlice(const SliceSettings& slice, const Document& doc, const F
             Vec3 vel;
             double val = 0;
             if (!fieldAt(slice, *snap, pts[k], near, val, vel)) continue;
+            if (reference && reference->cells) {
+                double before = 0;
+                Vec3 velBefore;
+                if (!fieldAt(slice, *reference, pts[k], near, before, velBefore)) continue;
+                val -= before;
+            }
             inPlane[k] = glm::vec2(float(vel[u]), float(vel[v]));
             const double v = val;
             value[k] = v;
@@ -227,10 +234,16 @@ SliceSample sampleSlice(const SliceSettings& slice, const Document& doc, const F
             lo = std::min(lo, v);
             hi = std::max(hi, v);
         }
+        if (reference && reference->cells) {  // a difference: symmetric about zero
+            const double m = std::max(std::fabs(lo), std::fabs(hi));
+            lo = -m, hi = m;
+        }
         if (hi <= lo) hi = lo + 1e-12;
         out.range = {lo, hi};
-        out.map = slice.field == SliceField::Speed || turbulence ? render::ColourMap::Viridis
-                                                                 : render::ColourMap::CoolWarm;
+        out.map =
+            (slice.field == SliceField::Speed || turbulence) && !(reference && reference->cells)
+                ? render::ColourMap::Viridis
+                : render::ColourMap::CoolWarm;
         for (std::size_t k = 0; k < pts.size(); ++k) {
             double r = 0.45, g = 0.47, b = 0.50, alpha = 0.9;
             if (fluid[k]) {

@@ -94,6 +94,10 @@ const char* sliceFieldTitle(SliceField field);
 /// The slice's picture over the document's geometry and, for a flow field, the snapshot's
 /// fields. Over a flow field the slice spans the flow domain (the solid repeats along its
 /// periodic axes), else the geometry's box with a margin.
-SliceSample sampleSlice(const SliceSettings& slice, const Document& doc, const FlowSnapshot* snap);
+/// @param reference  a baseline's snapshot: the picture shows snap's field less the reference's
+///        at each point (the baseline mapped onto today's geometry by interpolating its own
+///        cells), on a symmetric cool-warm range
+SliceSample sampleSlice(const SliceSettings& slice, const Document& doc, const FlowSnapshot* snap,
+                        const FlowSnapshot* reference = nullptr);
 
 }  // namespace flowsculpt::gui

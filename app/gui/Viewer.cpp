@@ -375,9 +375,13 @@ void Viewer::setFlowControls(const FlowControls& controls) {
 
 std::vector<render::ColourBar> Viewer::legends() const {
     std::vector<render::ColourBar> out;
-    if (slice.visible && sliceShown_)
-        out.push_back(
-            {sliceFieldTitle(slice.field), sliceRange_.first, sliceRange_.second, sliceMap_});
+    if (slice.visible && sliceShown_) {
+        std::string title = sliceFieldTitle(slice.field);
+        if (baseline_ && compare == Compare::Difference)
+            title = "difference from the baseline: " + title;
+        if (baseline_ && compare == Compare::Baseline) title = "baseline: " + title;
+        out.push_back({title, sliceRange_.first, sliceRange_.second, sliceMap_});
+    }
     if (morph_) {
         out.push_back({"dRPI (node: worst cell)", 0.0, 2.0, render::ColourMap::CoolWarm});
     } else if (surfaceColour != SurfaceColour::Plain && hasGeometry()) {
@@ -392,6 +396,29 @@ std::vector<render::ColourBar> Viewer::legends() const {
         out.push_back({title, range.first, range.second, render::ColourMap::CoolWarm});
     }
     return out;
+}
+
+void Viewer::pinBaseline() {
+    guarded("pin baseline", [&] {
+        if (!flowShown_ || !flowShown_->cells) throw Error("no flow on screen to pin");
+        std::unique_ptr<Document> geometry;
+        if (hasGeometry()) {
+            geometry = std::make_unique<Document>();
+            geometry->setBase(doc.geometry(), "baseline");
+        }
+        baselineDoc_ = std::move(geometry);
+        baseline_ = flowShown_;
+        info("baseline pinned: iteration " + std::to_string(baseline_->iteration) + ", " +
+             std::to_string(baseline_->cellCount) + " cells");
+        sliceDirty_ = true;
+    });
+}
+
+void Viewer::clearBaseline() {
+    baseline_.reset();
+    baselineDoc_.reset();
+    compare = Compare::Current;
+    sliceDirty_ = true;
 }
 
 double Viewer::resolvabilityCell() const {
@@ -475,7 +502,13 @@ void Viewer::recolourSurface() {
 
 void Viewer::refreshSlice() {
     sliceDirty_ = false;
-    const SliceSample sample = sampleSlice(slice, doc, flowShown_.get());
+    const bool comparing = baseline_ && flowShown_ && slice.field != SliceField::Distance;
+    const SliceSample sample =
+        comparing && compare == Compare::Baseline
+            ? sampleSlice(slice, baselineDoc_ ? *baselineDoc_ : doc, baseline_.get())
+        : comparing && compare == Compare::Difference
+            ? sampleSlice(slice, doc, flowShown_.get(), baseline_.get())
+            : sampleSlice(slice, doc, flowShown_.get());
     streamlinePixels_ = sample.streamlinePixels;
     if (sample.image.visible) sliceRange_ = sample.range, sliceMap_ = sample.map;
     sliceShown_ = sample.image.visible;

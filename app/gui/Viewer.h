@@ -221,6 +221,16 @@ public:
     void adoptDocument(Document&& d);
     /// Shows fixed flow fields (a finished solve) without a worker.
     void showFlowSnapshot(std::shared_ptr<const FlowSnapshot> snapshot);
+
+    /// Comparison with a baseline design: pin the flow on screen (and its geometry) as the
+    /// baseline, then show the current design, the baseline, or their difference on the slice
+    /// (the baseline's field interpolated from its own cells onto today's geometry, so it
+    /// survives topology changes); the figures panel shows the figures' differences.
+    enum class Compare { Current, Baseline, Difference };
+    Compare compare = Compare::Current;
+    void pinBaseline();
+    void clearBaseline();
+    const std::shared_ptr<const FlowSnapshot>& baseline() const { return baseline_; }
     /// Starts the background flow worker for the current geometry (cases with [flow] do it on open).
     /// @param start  a solution to start from (a project's), mapped onto the first mesh
     void startFlow(const MesherSettings& mesher, const solver::FlowSettings& flow,
@@ -312,6 +322,8 @@ private:
     std::pair<double, double> sliceRange_{0, 0}, surfaceFlowRange_{0, 0};
     render::ColourMap sliceMap_ = render::ColourMap::CoolWarm;
     std::string flowCasePath_;
+    std::shared_ptr<const FlowSnapshot> baseline_;
+    std::unique_ptr<Document> baselineDoc_;
     ProbeLine probe_;
     std::optional<MesherSettings> flowMesher_;
     double unresolved_ = 0;

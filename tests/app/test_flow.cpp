@@ -1465,3 +1465,55 @@ TEST_CASE("viewer: mesh edges on the slice outline the cells", "[viewer][flow][m
     CHECK(columns == 11);
     CHECK(rows == 11);
 }
+
+TEST_CASE("viewer: a pinned baseline is shown, or its difference from the current design",
+          "[viewer][flow][compare]") {
+    Tool t;
+    t.shape = ToolShape::Sphere;
+    t.radius = 0.1;
+    t.center = {0.5, 0.5, 0.5};
+    render::MockRenderer mock;
+    Viewer v(&mock);
+    v.resize(400, 300);
+    v.adoptDocument([&] {
+        Document d;
+        d.setBase(LevelSet::fromTool(t, 1.0 / 64), "sphere");
+        return d;
+    }());
+    const Aabb box{{0, 0, 0}, {1, 1, 1}};
+    v.slice.visible = true;
+    v.slice.axis = 2;
+    v.slice.field = SliceField::Ux;
+    v.slice.streamlines = false;
+    // Nothing to pin yet: refused with a message.
+    v.pinBaseline();
+    CHECK(v.messages.back().level == Message::Level::Error);
+    CHECK_FALSE(v.baseline());
+    v.showFlowSnapshot(uniformFlow(box, {1, 0, 0}, 12));
+    v.render();
+    v.pinBaseline();
+    REQUIRE(v.baseline());
+    // A new design on a mesh of other cells (the baseline's are mapped, not matched).
+    v.showFlowSnapshot(uniformFlow(box, {2.5, 0, 0}, 10));
+    v.compare = Viewer::Compare::Current;
+    v.markSliceChanged();
+    v.render();
+    CHECK_THAT(v.sliceRange().first, test::Near(2.5, 1e-9, 0));
+    v.compare = Viewer::Compare::Baseline;
+    v.markSliceChanged();
+    v.render();
+    CHECK_THAT(v.sliceRange().first, test::Near(1.0, 1e-9, 0));
+    CHECK(v.legends().front().title.rfind("baseline: ", 0) == 0);
+    v.compare = Viewer::Compare::Difference;
+    v.markSliceChanged();
+    v.render();
+    // 2.5 - 1 everywhere, on a range symmetric about zero.
+    CHECK_THAT(v.sliceRange().second, test::Near(1.5, 1e-9, 0));
+    CHECK_THAT(v.sliceRange().first, test::Near(-1.5, 1e-9, 0));
+    CHECK(v.legends().front().title.find("difference from the baseline") != std::string::npos);
+    CHECK(v.legends().front().map == render::ColourMap::CoolWarm);
+    v.clearBaseline();
+    v.render();
+    CHECK(v.compare == Viewer::Compare::Current);
+    CHECK_THAT(v.sliceRange().first, test::Near(2.5, 1e-9, 0));
+}
