@@ -774,6 +774,11 @@ bool pump(Viewer& v, double seconds, Done done) {
     return false;
 }
 
+/// Updates and renders for `seconds` (a wait, not a check).
+void settle(Viewer& v, double seconds) {
+    pump(v, seconds, [] { return false; });
+}
+
 }  // namespace
 
 TEST_CASE(
@@ -801,9 +806,9 @@ TEST_CASE(
 
     // Pause: the iteration count stops.
     v.flow()->setRunning(false);
-    REQUIRE(pump(v, 5, [&] { return false; }) == false);
+    settle(v, 5);  // the iteration in flight ends and is published
     const int paused = v.flowSnapshot()->iteration;
-    REQUIRE(pump(v, 1, [&] { return false; }) == false);
+    settle(v, 1);
     CHECK(v.flowSnapshot()->iteration == paused);
     v.flow()->setRunning(true);
 
@@ -816,17 +821,22 @@ TEST_CASE(
     grow.length = 0.2;
     grow.operation = ToolOperation::Add;
     const std::uint64_t before = v.doc.version();
+    const auto edited = std::chrono::steady_clock::now();
     v.pushEdit(grow);
     REQUIRE(pump(v, 60,
                  [&] { return v.flowSnapshot() && v.flowSnapshot()->geometryVersion > before; }));
+    const double seen =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - edited).count();
     // Held: the viewer's next snapshot replaces this one while the test still reads it.
     const std::shared_ptr<const FlowSnapshot> held = v.flowSnapshot();
     const FlowSnapshot& after = *held;
     CHECK(after.cellCount != first.cellCount);
     CHECK(after.iteration <= 5);  // a new solver, started from the mapped fields
     CHECK(after.velocity[std::size_t(after.cells->nearest({0.8, 0.2, 0.025}))].x > 0.5);
+    // The viewer's figure is the time from this edit to the field (no more than the test saw
+    // pass; its speed is the benchmarks' business, bench_edit_latency and bench_live_flow).
     CHECK(v.editToFirstField > 0);
-    CHECK(v.editToFirstField < 30);
+    CHECK(v.editToFirstField <= seen);
     // And it goes on iterating from the mapped fields (no blow-up from the carried-over state).
     REQUIRE(pump(v, 60, [&] {
         return v.flowSnapshot()->iteration >= 20 ||
