@@ -17,7 +17,8 @@ int boxFace(const MesherSettings& mesher, const std::string& name) {
 }
 
 void bladeLoading(const solver::FlowSolver& flow, const MesherSettings& mesher,
-                  const solver::PatchFlow& inlet, FiguresOfMerit& out) {
+                  const solver::PatchFlow& inlet, const std::vector<solver::WallFaceState>& walls,
+                  FiguresOfMerit& out) {
     const int axial = out.axialAxis, span = 3 - out.axialAxis - out.pitchAxis;
     const Aabb& d = mesher.domain;
     out.loadingSpan = 0.5 * (d.min[span] + d.max[span]);
@@ -28,7 +29,7 @@ void bladeLoading(const solver::FlowSolver& flow, const MesherSettings& mesher,
     const double q = out.dynamicPressure;
     if (wall < 0 || !(q > 0)) return;
     double lo = 1e300, hi = -1e300;
-    for (const solver::WallFaceState& w : flow.wallFaceStates()) {
+    for (const solver::WallFaceState& w : walls) {
         const auto& bf = m.boundary[std::size_t(w.face)];
         if (bf.patch != wall || std::fabs(bf.wallPoint[span] - out.loadingSpan) > finest) continue;
         out.bladeLoading.push_back({bf.wallPoint[axial], (w.pressure - inlet.meanPressure) / q});
@@ -45,7 +46,8 @@ void bladeLoading(const solver::FlowSolver& flow, const MesherSettings& mesher,
 
 }  // namespace
 
-FiguresOfMerit figuresOfMerit(const solver::FlowSolver& flow, const MesherSettings& mesher) {
+FiguresOfMerit figuresOfMerit(const solver::FlowSolver& flow, const MesherSettings& mesher,
+                              const std::vector<solver::WallFaceState>* walls) {
     FiguresOfMerit out;
     out.patches = flow.patchFlows();
     const auto& boundary = flow.settings().boundary;
@@ -83,7 +85,7 @@ FiguresOfMerit figuresOfMerit(const solver::FlowSolver& flow, const MesherSettin
             out.axialAxis = in / 2;
             out.pitchAxis = pitch;
             out.cascade = solver::cascadeFigures(*inlet, *outlet, out.axialAxis, out.pitchAxis);
-            bladeLoading(flow, mesher, *inlet, out);
+            bladeLoading(flow, mesher, *inlet, walls ? *walls : flow.wallFaceStates(), out);
         }
     }
     return out;

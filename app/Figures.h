@@ -36,8 +36,10 @@ struct FiguresOfMerit {
 };
 
 /// The figures of the solver's current fields. @param mesher the box faces' patch names and
-/// the periodic pairs (which make a case a cascade)
-FiguresOfMerit figuresOfMerit(const solver::FlowSolver& flow, const MesherSettings& mesher);
+/// the periodic pairs (which make a case a cascade). @param walls the solver's
+/// wallFaceStates() where the caller has them already (null: computed here)
+FiguresOfMerit figuresOfMerit(const solver::FlowSolver& flow, const MesherSettings& mesher,
+                              const std::vector<solver::WallFaceState>* walls = nullptr);
 
 /// report.json's "figures".
 nlohmann::json toJson(const FiguresOfMerit& f);

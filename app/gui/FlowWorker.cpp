@@ -62,50 +62,12 @@ CellLocator::CellLocator(const std::vector<Vec3>& centres) : centres_(centres) {
         items_[std::size_t(fill[bucketOf(centres_[k])]++)] = std::int32_t(k);
 }
 
-std::int32_t CellLocator::nearest(const Vec3& p) const {
-    if (centres_.empty()) return -1;
+template <class Visit, class Done>
+void CellLocator::searchShells(const Vec3& p, Visit visit, Done done) const {
     std::int64_t c[3];
     for (int a = 0; a < 3; ++a)
         c[a] = std::clamp<std::int64_t>(std::int64_t((p[a] - box_.min[a]) / cell_), 0,
                                         dims_[std::size_t(a)] - 1);
-    std::int32_t best = -1;
-    double bestD = 1e300;
-    const std::int64_t shells = std::max({dims_[0], dims_[1], dims_[2]});
-    for (std::int64_t r = 0; r <= shells;
-         ++r) {  // grow the search shell until a candidate is closer than the shell
-        for (std::int64_t k = std::max<std::int64_t>(0, c[2] - r);
-             k <= std::min(dims_[2] - 1, c[2] + r); ++k)
-            for (std::int64_t j = std::max<std::int64_t>(0, c[1] - r);
-                 j <= std::min(dims_[1] - 1, c[1] + r); ++j)
-                for (std::int64_t i = std::max<std::int64_t>(0, c[0] - r);
-                     i <= std::min(dims_[0] - 1, c[0] + r); ++i) {
-                    if (std::max({std::llabs(i - c[0]), std::llabs(j - c[1]),
-                                  std::llabs(k - c[2])}) != r)
-                        continue;
-                    const std::size_t b = std::size_t((k * dims_[1] + j) * dims_[0] + i);
-                    for (std::int32_t s = start_[b]; s < start_[b + 1]; ++s) {
-                        const Vec3 d = centres_[std::size_t(items_[std::size_t(s)])] - p;
-                        const double dd = dot(d, d);
-                        if (dd < bestD) {
-                            bestD = dd;
-                            best = items_[std::size_t(s)];
-                        }
-                    }
-                }
-        if (best >= 0 && std::sqrt(bestD) <= double(r) * cell_) break;
-    }
-    return best;
-}
-
-void CellLocator::nearest(const Vec3& p, int count,
-                          std::vector<std::pair<double, std::int32_t>>& out) const {
-    out.clear();
-    if (centres_.empty() || count <= 0) return;
-    std::int64_t c[3];
-    for (int a = 0; a < 3; ++a)
-        c[a] = std::clamp<std::int64_t>(std::int64_t((p[a] - box_.min[a]) / cell_), 0,
-                                        dims_[std::size_t(a)] - 1);
-    const std::size_t want = std::min(std::size_t(count), centres_.size());
     const std::int64_t shells = std::max({dims_[0], dims_[1], dims_[2]});
     for (std::int64_t r = 0; r <= shells; ++r) {
         for (std::int64_t k = std::max<std::int64_t>(0, c[2] - r);
@@ -121,17 +83,42 @@ void CellLocator::nearest(const Vec3& p, int count,
                     for (std::int32_t s = start_[b]; s < start_[b + 1]; ++s) {
                         const std::int32_t item = items_[std::size_t(s)];
                         const Vec3 d = centres_[std::size_t(item)] - p;
-                        const double dd = dot(d, d);
-                        if (out.size() == want && dd >= out.back().first) continue;
-                        if (out.size() == want) out.pop_back();
-                        out.insert(std::upper_bound(out.begin(), out.end(),
-                                                    std::pair<double, std::int32_t>(dd, item)),
-                                   {dd, item});
+                        visit(dot(d, d), item);
                     }
                 }
-        // Done once the shell beyond cannot hold anything nearer than the last kept.
-        if (out.size() == want && std::sqrt(out.back().first) <= double(r) * cell_) break;
+        // Nothing beyond this shell lies nearer than r cells.
+        if (done(double(r) * cell_)) break;
     }
+}
+
+std::int32_t CellLocator::nearest(const Vec3& p) const {
+    if (centres_.empty()) return -1;
+    std::int32_t best = -1;
+    double bestD = 1e300;
+    searchShells(
+        p,
+        [&](double dd, std::int32_t item) {
+        if (dd < bestD) bestD = dd, best = item;
+        },
+        [&](double reach) { return best >= 0 && std::sqrt(bestD) <= reach; });
+    return best;
+}
+
+void CellLocator::nearest(const Vec3& p, int count,
+                          std::vector<std::pair<double, std::int32_t>>& out) const {
+    out.clear();
+    if (centres_.empty() || count <= 0) return;
+    const std::size_t want = std::min(std::size_t(count), centres_.size());
+    searchShells(
+        p,
+        [&](double dd, std::int32_t item) {
+        if (out.size() == want && dd >= out.back().first) return;
+        if (out.size() == want) out.pop_back();
+        out.insert(
+            std::upper_bound(out.begin(), out.end(), std::pair<double, std::int32_t>(dd, item)),
+            {dd, item});
+        },
+        [&](double reach) { return out.size() == want && std::sqrt(out.back().first) <= reach; });
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -235,14 +222,15 @@ void FlowWorker::publish(const solver::FlowSolver& s,
     }
     snap->yPlus.assign(std::size_t(s.mesh().cellCount), 0.0f);
     snap->wallShear.assign(snap->yPlus.size(), 0.0f);
-    for (const solver::WallFaceState& w : s.wallFaceStates()) {
+    const std::vector<solver::WallFaceState> walls = s.wallFaceStates();  // y+ and the figures
+    for (const solver::WallFaceState& w : walls) {
         const std::size_t c = std::size_t(s.mesh().boundary[std::size_t(w.face)].owner);
         snap->yPlus[c] = std::max(snap->yPlus[c], float(w.yPlus));
         snap->wallShear[c] = std::max(snap->wallShear[c], float(length(w.shear)));
     }
     snap->iteration = s.iteration();
     snap->residuals = s.residuals();
-    snap->figures = app::figuresOfMerit(s, mesher_);
+    snap->figures = app::figuresOfMerit(s, mesher_, &walls);
     if (edits_ < 0 || version != historyVersion_) ++edits_, historyVersion_ = version;
     {
         FlowSnapshot::FigureSample f;

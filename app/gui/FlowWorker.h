@@ -37,6 +37,11 @@ public:
     const std::vector<Vec3>& centres() const { return centres_; }
 
 private:
+    /// Visits the centres bucket shell by shell outwards from p's bucket (visit(squared
+    /// distance, cell)) until done(the distance the next shell starts beyond) says so.
+    template <class Visit, class Done>
+    void searchShells(const Vec3& p, Visit visit, Done done) const;
+
     std::vector<Vec3> centres_;
     Aabb box_;
     double cell_ = 1;

@@ -60,31 +60,24 @@ std::string formatEdits(const std::vector<Edit>& edits) {
 }
 
 void writeProject(const std::string& path, const Project& p) {
-    std::string surface = p.surface;
+    // Files inside the project's folder are stored relative to it, others as they are.
     const fs::path dir = fs::absolute(path).parent_path();
-    std::error_code ec;
-    const fs::path rel = fs::relative(fs::absolute(p.surface), dir, ec);
-    if (!ec && !rel.empty() && rel.native().rfind("..", 0) != 0) surface = rel.string();
+    auto relative = [&](const std::string& file) {
+        std::error_code ec;
+        const fs::path r = fs::relative(fs::absolute(file), dir, ec);
+        return !ec && !r.empty() && r.native().rfind("..", 0) != 0 ? r.string() : file;
+    };
     std::ostringstream out;
-    out << "# FlowSculpt project\n[project]\nformat = 1\nsurface = " << quoted(surface)
-        << "\nvoxel = " << formatNumber(p.voxel) << "\napplied = " << p.applied
-        << "\n\n[view]\ntarget = " << vec(p.view.target)
+    out << "# FlowSculpt project\n[project]\nformat = 1\nsurface = " << quoted(relative(p.surface))
+        << "\nvoxel = " << formatNumber(p.voxel) << "\napplied = " << p.applied << "\n";
+    if (!p.flowCase.empty()) out << "case = " << quoted(relative(p.flowCase)) << "\n";
+    if (!p.solution.empty()) out << "solution = " << quoted(relative(p.solution)) << "\n";
+    out << "\n[view]\ntarget = " << vec(p.view.target)
         << "\ndistance = " << formatNumber(p.view.distance)
         << "\nyaw = " << formatNumber(p.view.yaw) << "\npitch = " << formatNumber(p.view.pitch)
         << "\northographic = " << (p.view.orthographic ? "true" : "false") << "\n\n"
         << formatEdits(p.edits);
-    std::string text = out.str();
-    auto relative = [&](const std::string& file) {
-        const fs::path r = fs::relative(fs::absolute(file), dir, ec);
-        return !ec && !r.empty() && r.native().rfind("..", 0) != 0 ? r.string() : file;
-    };
-    if (!p.flowCase.empty() || !p.solution.empty()) {
-        // In [project], before the [view] table.
-        std::string extra;
-        if (!p.flowCase.empty()) extra += "case = " + quoted(relative(p.flowCase)) + "\n";
-        if (!p.solution.empty()) extra += "solution = " + quoted(relative(p.solution)) + "\n";
-        text.insert(text.find("\n[view]"), extra);
-    }
+    const std::string text = out.str();
     writeFileAtomically(
         path, [&](std::ostream& o) { o << text; }, false);
 }

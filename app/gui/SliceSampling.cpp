@@ -23,6 +23,16 @@ bool flowShown(const SliceSettings& slice, const FlowSnapshot* snap) {
     return slice.field != SliceField::Distance && snap && snap->cells;
 }
 
+/// p's image in the flow domain along its periodic axes (a neighbouring pitch's point).
+Vec3 imageInDomain(Vec3 p, const FlowSnapshot& snap) {
+    for (int k = 0; k < 3; ++k) {
+        if (!snap.periodic[std::size_t(k)]) continue;
+        const double lo = snap.domain.min[k], period = snap.domain.max[k] - lo;
+        if (period > 0) p[k] = lo + (p[k] - lo) - period * std::floor((p[k] - lo) / period);
+    }
+    return p;
+}
+
 double cellValue(const SliceSettings& slice, const FlowSnapshot& snap,
                  const std::vector<float>* turbulence, std::size_t c, Vec3& vel) {
     vel = snap.velocity[c];
@@ -97,12 +107,7 @@ ProbeLine probeLine(const SliceSettings& slice, const Document& doc, const FlowS
         p[u] = box.min[u] + (box.max[u] - box.min[u]) * i / (points - 1);
         p[v] = box.min[v] + std::clamp(at, 0.0, 1.0) * (box.max[v] - box.min[v]);
         out.position.push_back(p[u]);
-        for (int k = 0; k < 3; ++k) {  // its image in the domain along a periodic axis
-            if (!snap->periodic[std::size_t(k)]) continue;
-            const double lo = snap->domain.min[k], period = snap->domain.max[k] - lo;
-            if (period > 0) p[k] = lo + (p[k] - lo) - period * std::floor((p[k] - lo) / period);
-        }
-        pts[std::size_t(i)] = p;
+        pts[std::size_t(i)] = imageInDomain(p, *snap);
     }
     std::vector<float> d;
     if (!doc.geometry().empty()) doc.geometry().signedDistances(pts, d);
@@ -180,15 +185,8 @@ SliceSample sampleSlice(const SliceSettings& slice, const Document& doc, const F
             p[u] = box.min[u] + (i + 0.5) / img.width * e[u];
             p[v] = box.min[v] + (j + 0.5) / img.height * e[v];
             // Beyond the domain along a periodic axis: its image in the domain.
-            if (showFlow)
-                for (int axis = 0; axis < 3; ++axis) {
-                    if (!snap->periodic[std::size_t(axis)]) continue;
-                    const double lo = snap->domain.min[axis], period = snap->domain.max[axis] - lo;
-                    if (period > 0)
-                        p[axis] =
-                            lo + (p[axis] - lo) - period * std::floor((p[axis] - lo) / period);
-                }
-            pts[std::size_t(j) * std::size_t(img.width) + std::size_t(i)] = p;
+            pts[std::size_t(j) * std::size_t(img.width) + std::size_t(i)] =
+                showFlow ? imageInDomain(p, *snap) : p;
         }
     std::vector<float> d;
     doc.geometry().signedDistances(pts, d);

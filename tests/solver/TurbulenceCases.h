@@ -11,6 +11,8 @@
 #include <cstdio>
 #include <cstdlib>
 #include <memory>
+#include <stdexcept>
+#include <string>
 #include <vector>
 
 namespace flowsculpt::test {
@@ -194,6 +196,18 @@ struct TiltedPlateResult {
     std::string message;
 };
 
+/// The fluid region's finite volumes with the immersed walls sampled as `model` has them.
+inline solver::FvMesh immersedWallMesh(const LevelSet& geometry, const MesherSettings& ms,
+                                       solver::Turbulence model, const char* caller) {
+    using namespace solver;
+    FvMesh mesh = buildFvMesh(fluidRegion(buildOctreeMesh(geometry, ms)));
+    if (applyImmersedWallDistances(mesh, "wall", geometry, {},
+                                   model == Turbulence::Laminar ? kNearestLaminarWall
+                                                                : kNearestTurbulentWall) == 0)
+        throw std::runtime_error(std::string(caller) + ": no immersed wall faces");
+    return mesh;
+}
+
 inline TriMesh tiltedSlab(double angleDegrees) {
     const double L = 2, t = 0.01, a = 0.05;
     const double c = std::cos(angleDegrees * kPi / 180), sn = std::sin(angleDegrees * kPi / 180);
@@ -235,11 +249,7 @@ inline TiltedPlateResult tiltedFlatPlate(const TiltedPlateRun& run) {
     ms.seed = Vec3{-0.4, 0.8, dz / 2};
     ms.patchNames = {"inlet", "outlet", "inlet_low", "outlet_top", "front", "back"};
     ms.patchTypes = {"patch", "patch", "patch", "patch", "symmetry", "symmetry"};
-    FvMesh mesh = buildFvMesh(fluidRegion(buildOctreeMesh(geometry, ms)));
-    if (applyImmersedWallDistances(mesh, "wall", geometry, {},
-                                   run.model == Turbulence::Laminar ? kNearestLaminarWall
-                                                                    : kNearestTurbulentWall) == 0)
-        throw std::runtime_error("tiltedFlatPlate: no immersed wall faces");
+    FvMesh mesh = immersedWallMesh(geometry, ms, run.model, "tiltedFlatPlate");
     FlowSettings fs;
     fs.viscosity = nu;
     fs.model = run.model;
@@ -407,11 +417,7 @@ inline BumpResult tmrBump(const BumpRun& run) {
     ms.patchNames = {"inlet", "outlet", "bottom", "top", "front", "back"};
     ms.patchTypes = {"patch", "patch", "symmetry", "symmetry", "symmetry", "symmetry"};
     ms.facePatches.push_back({"plate", "wall", YMin, Aabb{{0.0, 0, -1}, {1.5, 0, 2}}});
-    FvMesh mesh = buildFvMesh(fluidRegion(buildOctreeMesh(geometry, ms)));
-    if (applyImmersedWallDistances(mesh, "wall", geometry, {},
-                                   run.model == Turbulence::Laminar ? kNearestLaminarWall
-                                                                    : kNearestTurbulentWall) == 0)
-        throw std::runtime_error("tmrBump: no immersed wall faces");
+    FvMesh mesh = immersedWallMesh(geometry, ms, run.model, "tmrBump");
     FlowSettings fs;
     fs.viscosity = nu;
     fs.model = run.model;
