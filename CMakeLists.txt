@@ -16,6 +16,26 @@ endif()
 
 option(FLOWSCULPT_BUILD_TESTS "Build the Catch2 tests" ON)
 option(FLOWSCULPT_BUILD_GUI "Build the GLFW/ImGui application" ON)
+option(FLOWSCULPT_BUILD_BENCH "Build the benchmarks (tests/bench)" ON)
+# Sanitizer builds (.ci/sanitize): a list for -fsanitize=, e.g. "address,undefined" or "thread".
+set(FLOWSCULPT_SANITIZE "" CACHE STRING "Sanitizers to build with (-fsanitize=...), empty for none")
+# libFuzzer targets (tests/fuzz): needs clang; every library gets the fuzzer's coverage
+# instrumentation, and the fuzz targets link libFuzzer's main.
+option(FLOWSCULPT_FUZZ "Build the libFuzzer targets in tests/fuzz (clang only)" OFF)
+
+if(FLOWSCULPT_SANITIZE)
+  add_compile_options(-fsanitize=${FLOWSCULPT_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=${FLOWSCULPT_SANITIZE})
+  if(CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    add_compile_options(-fsanitize-ignorelist=${PROJECT_SOURCE_DIR}/cmake/sanitizer-ignorelist.txt)
+  endif()
+endif()
+if(FLOWSCULPT_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "FLOWSCULPT_FUZZ needs clang (CXX=clang++)")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
 
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)

@@ -3,8 +3,31 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <csignal>
 
 namespace flowsculpt::app {
+
+namespace {
+volatile std::sig_atomic_t receivedSignal = 0;
+
+extern "C" void onInterrupt(int signal) {
+    if (receivedSignal != 0) {  // the second one: stop now
+        std::signal(signal, SIG_DFL);
+        std::raise(signal);
+        return;
+    }
+    receivedSignal = signal;
+}
+}  // namespace
+
+void installInterruptHandlers() {
+    std::signal(SIGINT, onInterrupt);
+    std::signal(SIGTERM, onInterrupt);
+}
+
+int interruptSignal() { return int(receivedSignal); }
+
+bool ConsoleProgress::cancelled() const { return receivedSignal != 0; }
 
 ConsoleProgress::ConsoleProgress(bool quiet) : tty_(::isatty(2) != 0), quiet_(quiet) {}
 ConsoleProgress::~ConsoleProgress() { finish(); }

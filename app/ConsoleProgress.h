@@ -19,6 +19,9 @@ public:
     void stage(const std::string& name) override;
     void update(double fraction) override;
     void finish();
+    /// True once SIGINT or SIGTERM arrived (see installInterruptHandlers): every long stage
+    /// stops at its next check and the command exits without writing further files.
+    bool cancelled() const override;
 
 private:
     void draw(double fraction);
@@ -29,5 +32,12 @@ private:
     bool open_ = false;
     std::chrono::steady_clock::time_point last_{};
 };
+
+/// Catches SIGINT and SIGTERM for a CLI run: the first one asks the running stage to stop
+/// (outputs are written whole or not at all, by write-then-rename); a second one ends the
+/// process at once, as the signal's default would.
+void installInterruptHandlers();
+/// The signal that interrupted the run, or 0.
+int interruptSignal();
 
 }  // namespace flowsculpt::app

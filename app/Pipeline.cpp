@@ -113,6 +113,7 @@ solver::SolverStatus solveToConvergence(solver::FlowSolver& flow, bool quiet, Pr
         return !(progress && progress->cancelled());
     });
     if (!quiet) std::fputc('\n', stderr);
+    progress::checkCancelled(progress);  // an interrupted solve writes nothing
     return status;
 }
 
@@ -120,6 +121,7 @@ void writeMeshFiles(const fs::path& dir, const std::vector<std::string>& formats
                     const OctreeMesh& octree, const VolumeMesh& region, Progress* progress) {
     fs::create_directories(dir);
     for (const std::string& f : formats) {
+        progress::checkCancelled(progress);
         if (f == "vtu") {
             progress::stage(progress, "write mesh.vtu");
             writeVtu((dir / "mesh.vtu").string(), octree.mesh, octree.cellFields());

@@ -16,6 +16,8 @@
 #include <CLI/CLI.hpp>
 #include <tbb/global_control.h>
 
+#include <csignal>
+
 #include <cstdio>
 #include <cstdlib>
 #include <exception>
@@ -200,11 +202,27 @@ int main(int argc, char** argv) {
             threadLimit = std::make_unique<tbb::global_control>(
                 tbb::global_control::max_allowed_parallelism, std::size_t(threads));
         app::ConsoleProgress progress(quiet);
+        const bool gui =
+#ifdef FLOWSCULPT_HAVE_GUI
+            guiCmd->parsed() || cli.get_subcommands().empty();
+#else
+            false;
+#endif
+        if (!gui) app::installInterruptHandlers();
+        // A signal that came too late for any stage to see it (a command without long stages,
+        // or one that had finished): its outputs are whole, and the status still says so.
+        auto finished = [] {
+            const int signal = app::interruptSignal();
+            if (signal == 0) return 0;
+            std::fprintf(stderr, "flowsculpt: interrupted by %s after the outputs were written\n",
+                         signal == SIGTERM ? "SIGTERM" : "SIGINT");
+            return 128 + signal;
+        };
         if (sculptCmd->parsed()) {
             app::runSculpt(sculpt, &progress);
             progress.finish();
             std::printf("wrote %s/surface.stl, geometry.vdb, report.json\n", sculpt.outDir.c_str());
-            return 0;
+            return finished();
         }
         if (meshCmd->parsed()) {
             meshOpts.formats.clear();
@@ -220,7 +238,7 @@ int main(int argc, char** argv) {
             app::runMesh(meshOpts, &progress);
             progress.finish();
             if (!quiet) std::printf("wrote %s/report.json\n", meshOpts.outDir.c_str());
-            return 0;
+            return finished();
         }
         if (solveCmd->parsed() || runCmd->parsed()) {
             app::SolveOptions& so = solveCmd->parsed() ? solveOpts : runOpts;
@@ -236,7 +254,7 @@ int main(int argc, char** argv) {
             app::runSolve(so, renderer, &progress);
             progress.finish();
             if (!quiet) std::printf("wrote %s/report.json\n", so.outDir.c_str());
-            return 0;
+            return finished();
         }
         if (morphCmd->parsed()) {
             auto split = [](const std::string& text) {
@@ -264,12 +282,12 @@ int main(int argc, char** argv) {
                 if (!quiet) std::printf("wrote %s/report.json\n", morphOpts.outDir.c_str());
             } else
                 app::runMorphQuality(morphOpts);
-            return 0;
+            return finished();
         }
         if (convertCmd->parsed()) {
             app::runConvert(convertIn, convertOut);
             std::printf("wrote %s\n", convertOut.c_str());
-            return 0;
+            return finished();
         }
 #ifdef FLOWSCULPT_HAVE_GUI
         auto parseSize = [](const std::string& text, int& w, int& h) {
@@ -280,7 +298,7 @@ int main(int argc, char** argv) {
             parseSize(renderSize, renderOpts.width, renderOpts.height);
             gui::renderHeadless(renderOpts);
             if (!quiet) std::printf("wrote %s\n", renderOpts.output.c_str());
-            return 0;
+            return finished();
         }
         if (guiCmd->parsed() || cli.get_subcommands().empty()) {
             parseSize(guiSize, guiOpts.width, guiOpts.height);
@@ -289,6 +307,12 @@ int main(int argc, char** argv) {
 #endif
         std::fputs(cli.help().c_str(), stdout);
         return 0;
+    } catch (const CancelledError&) {
+        const int signal = app::interruptSignal();
+        std::fprintf(stderr,
+                     "\nflowsculpt: interrupted by %s; no output file was left half-written\n",
+                     signal == SIGTERM ? "SIGTERM" : "SIGINT");
+        return 128 + (signal != 0 ? signal : SIGINT);
     } catch (const Error& e) {
         std::fprintf(stderr, "\nflowsculpt: error: %s\n", e.what());
         return 1;

@@ -49,7 +49,7 @@ void writeVtu(const std::string& path, const VolumeMesh& mesh,
             ++cellFaceStart[std::size_t(mesh.neighbour[std::size_t(f)]) + 1];
     }
     for (std::size_t c = 0; c < nc; ++c) cellFaceStart[c + 1] += cellFaceStart[c];
-    std::vector<std::int64_t> cellFaceList(std::size_t(cellFaceStart[nc]));
+    std::vector<std::int64_t> cellFaceList(static_cast<std::size_t>(cellFaceStart[nc]));
     {
         std::vector<std::int64_t> fill(cellFaceStart.begin(), cellFaceStart.end() - 1);
         for (std::int64_t f = 0; f < mesh.faceCount(); ++f) {

@@ -25,6 +25,7 @@
 #include <random>
 #include <set>
 #include <thread>
+#include <tuple>
 
 using namespace flowsculpt;
 using namespace flowsculpt::gui;
@@ -1526,4 +1527,41 @@ TEST_CASE("viewer: a pinned baseline is shown, or its difference from the curren
     v.render();
     CHECK(v.compare == Viewer::Compare::Current);
     CHECK_THAT(v.sliceRange().first, test::Near(2.5, 1e-9, 0));
+}
+
+TEST_CASE("cli: SIGINT or SIGTERM stops a run; nothing is half-written and the status says so",
+          "[cli][solve][signal]") {
+    // The cavity with a tolerance it never reaches: only the signal ends the solve.
+    std::string text =
+        test::readText(std::string(FLOWSCULPT_SOURCE_DIR) + "/assets/cavity/cavity.toml");
+    text =
+        text.substr(0, text.find("[solver]")) +
+        "[solver]\nmax_iterations = 1000000\ntolerance = 1.0e-30\n\n[output]\nmesh = [\"vtu\"]\n";
+    for (const auto& [name, signal, expected] :
+         {std::tuple{"SIGINT", "INT", 130}, std::tuple{"SIGTERM", "TERM", 143}}) {
+        DYNAMIC_SECTION(name) {
+            test::TempDir dir;
+            test::writeText(dir.file("cavity.toml"), text);
+            const std::string out = dir.file("out"), log = dir.file("log.txt");
+            // Signal once the live line shows the solve iterating (at most 120 s of waiting).
+            const std::string script = kExe + " run " + dir.file("cavity.toml") + " --out " + out +
+                                       " 2>" + log + " & pid=$!; for i in $(seq 600); do grep -q " +
+                                       "iteration " + log + " && break; sleep 0.2; done; kill -" +
+                                       signal + " $pid; wait $pid";
+            std::string shellLog;
+            const int status = test::run("sh -c '" + script + "'", &shellLog);
+            const std::string stderrText = test::readText(log);
+            INFO(stderrText);
+            CHECK(status == expected);
+            CHECK(stderrText.find(std::string("interrupted by ") + name) != std::string::npos);
+            // The solve was cut short: no fields, no report, no mesh written after it, and no
+            // temporary file left behind.
+            CHECK_FALSE(fs::exists(out + "/fields.vtu"));
+            CHECK_FALSE(fs::exists(out + "/report.json"));
+            CHECK_FALSE(fs::exists(out + "/mesh.vtu"));
+            if (fs::exists(out))
+                for (const auto& entry : fs::recursive_directory_iterator(out))
+                    CHECK(entry.path().filename().string().find(".tmp") == std::string::npos);
+        }
+    }
 }

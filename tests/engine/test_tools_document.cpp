@@ -183,6 +183,13 @@ blend = 0.01
         },
         {"e.toml:line 3", "three numbers"});
     test::requireError([] { parseTomlTools("[[tool]\nshape = \n", "f.toml"); }, {"f.toml:line 1"});
+    // Table headers that start with no key character: toml++ 3.3.0 asserted here (found by
+    // fuzz_tool_file); its own error must come instead, at the header's line.
+    test::requireError([] { parseTomlTools("\n[@tool]\nshape = 1\n", "h.toml"); },
+                       {"h.toml:line 2", "bare key"});
+    test::requireError(
+        [] { parseTomlTools(std::string("[[tool]]\n[\0\0c[tool]]\n", 21), "i.toml"); },
+        {"i.toml:line 2"});
     test::requireError([] { parseTomlTools("[[tool]]\nshape = \"box\"\nradius = 1\n", "g.toml"); },
                        {"g.toml", "length must be positive"});
 }

@@ -1,0 +1,25 @@
+# libFuzzer targets, one per reader (issue 27). Built only with FLOWSCULPT_FUZZ (clang, in the
+# sanitizer build of .ci/sanitize); run by run_fuzzers.sh over the seed corpora in corpus/ and the
+# kept findings in regressions/.
+set(fuzz_targets_built)
+function(flowsculpt_fuzz name)
+  add_executable(${name} ${name}.cpp)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(${name} PRIVATE ${ARGN} flowsculpt_warnings)
+  target_link_options(${name} PRIVATE -fsanitize=fuzzer)
+  set(fuzz_targets_built ${fuzz_targets_built} ${name} PARENT_SCOPE)
+endfunction()
+
+flowsculpt_fuzz(fuzz_surface engine)
+flowsculpt_fuzz(fuzz_tool_file engine)
+flowsculpt_fuzz(fuzz_vtu engine)
+flowsculpt_fuzz(fuzz_openfoam engine)
+flowsculpt_fuzz(fuzz_fluent engine)
+flowsculpt_fuzz(fuzz_ffd morph)
+flowsculpt_fuzz(fuzz_layers morph)
+flowsculpt_fuzz(fuzz_case flowsculpt_app)
+if(FLOWSCULPT_BUILD_GUI)
+  flowsculpt_fuzz(fuzz_project flowsculpt_viewer)
+  flowsculpt_fuzz(fuzz_script flowsculpt_viewer)
+endif()
+add_custom_target(fuzz_targets DEPENDS ${fuzz_targets_built})
