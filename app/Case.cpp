@@ -405,8 +405,8 @@ void readSolver(const TableReader& top, CaseFile& c) {
     const toml::table* st = subTable(top, "solver");
     if (!st) return;
     const TableReader r(*st, c.path, "solver");
-    r.allowOnly(
-        {"max_iterations", "tolerance", "relax_u", "relax_p", "relax_turbulence", "second_order"});
+    r.allowOnly({"max_iterations", "tolerance", "relax_u", "relax_p", "relax_turbulence",
+                 "second_order", "memory_budget"});
     if (auto n = r.integer("max_iterations")) {
         if (*n < 1 || *n > 10000000) r.fail("max_iterations", "must be between 1 and 10000000");
         c.flow.maxIterations = int(*n);
@@ -428,6 +428,10 @@ void readSolver(const TableReader& top, CaseFile& c) {
         c.flow.relaxTurbulence = *a;
     }
     if (auto b = r.boolean("second_order")) c.flow.secondOrder = *b;
+    if (auto mb = r.number("memory_budget")) {
+        if (!(*mb > 0)) r.fail("memory_budget", "must be positive (bytes)");
+        c.flow.memoryBudgetBytes = *mb;
+    }
 }
 
 // ---- [output] -----------------------------------------------------------------------------------

@@ -7,6 +7,7 @@
 #include "engine/geometry/Document.h"
 #include "engine/io/MeshIO.h"
 #include "engine/io/PolyDataIO.h"
+#include "solver/SolverMemory.h"
 #include "solver/walls/ImmersedWall.h"
 
 #include <algorithm>
@@ -62,7 +63,9 @@ OctreeMesh meshDomain(const LevelSet& geometry, const MesherSettings& mesher, Pr
 }
 
 FlowMesh buildFlowMesh(const OctreeMesh& octree, const LevelSet& geometry,
-                       const MesherSettings& mesher, solver::Turbulence model, bool forExport) {
+                       const MesherSettings& mesher, const solver::FlowSettings& flow,
+                       bool forExport) {
+    const solver::Turbulence model = flow.model;
     FlowMesh m;
     auto t = Clock::now();
     m.fluid = fluidRegion(octree, forExport ? &m.fluidFields : nullptr);
@@ -70,6 +73,7 @@ FlowMesh buildFlowMesh(const OctreeMesh& octree, const LevelSet& geometry,
         throw ConfigError("domain",
                           "the mesh has no fluid cells (is the domain inside the solid?)");
     m.seconds.region = secondsSince(t);
+    solver::checkSolverMemory(m.fluid.cellCount, m.fluid.faceCount(), flow);
     t = Clock::now();
     m.fv = solver::buildFvMesh(m.fluid);
     if (!forExport) m.fluid = VolumeMesh{};

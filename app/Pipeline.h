@@ -59,8 +59,10 @@ struct FlowMesh {
 /// @param forExport keep the fluid zone and its cell data for the exports (the live flow
 ///        worker has no use for them)
 /// @throws ConfigError (key "domain") when the mesh has no fluid cells
+/// @throws BudgetError when the solver's memory estimate for it is over `flow`'s budget (checked
+///         before the finite-volume mesh is built)
 FlowMesh buildFlowMesh(const OctreeMesh& octree, const LevelSet& geometry,
-                       const MesherSettings& mesher, solver::Turbulence model,
+                       const MesherSettings& mesher, const solver::FlowSettings& flow,
                        bool forExport = true);
 
 /// Stage "setup": the solver on the finite-volume mesh (moved in).

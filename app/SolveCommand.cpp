@@ -48,8 +48,8 @@ void runSolve(const SolveOptions& o, ScreenshotRenderer* screenshots, Progress* 
     const OctreeMesh octree =
         locatedIn(c, [&] { return meshDomain(doc->geometry(), c.mesher, progress); });
     timer.start("setup");
-    FlowMesh mesh = locatedIn(
-        c, [&] { return buildFlowMesh(octree, doc->geometry(), c.mesher, c.flow.model); });
+    FlowMesh mesh =
+        locatedIn(c, [&] { return buildFlowMesh(octree, doc->geometry(), c.mesher, c.flow); });
     const std::unique_ptr<solver::FlowSolver> flow =
         locatedIn(c, [&] { return makeFlowSolver(std::move(mesh.fv), c.flow); });
 

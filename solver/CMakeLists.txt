@@ -5,11 +5,13 @@
 #   coupling/   SIMPLEC's pressure correction (Rhie–Chow fluxes, AMG-preconditioned CG)
 #   walls/      immersed walls as cut cells, and the wall treatment (where wall functions go)
 #   post/       forces and per-patch reports
-#   FlowSolver  the driver of the parts; FlowFields, FlowSettings what they share
+#   FlowSolver  the driver of the parts; FlowFields, FlowSettings what they share; SolverMemory
+#               its memory, estimated before it allocates
 # The linear algebra comes from engine/linear; no OpenVDB or Embree here.
 add_library(solver STATIC
   FlowFields.cpp
   FlowSolver.cpp
+  SolverMemory.cpp
   coupling/PressureCorrection.cpp
   equations/MomentumEquation.cpp
   equations/PassiveScalar.cpp

@@ -47,6 +47,7 @@ struct FlowSettings {
     Turbulence model = Turbulence::Laminar;
     bool secondOrder = true;
     Vec3 initialVelocity;
+    double memoryBudgetBytes = 0;  ///< the process's limit for a solve; 0: 75 % of the machine's
     /// By patch name; patches not listed are no-slip walls.
     std::map<std::string, BoundaryCondition> boundary;
 };

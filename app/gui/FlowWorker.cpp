@@ -312,7 +312,7 @@ void FlowWorker::writeExport(const ExportRequest& r, const solver::FlowSolver& s
         const OctreeMesh octree = app::meshDomain(geometry, mesher_);
         check();
         const app::FlowMesh mesh =
-            app::buildFlowMesh(octree, geometry, mesher_, solver.settings().model, true);
+            app::buildFlowMesh(octree, geometry, mesher_, solver.settings(), true);
         if (mesh.fv.cellCount != solver.mesh().cellCount)
             throw Error("the mesh built again has " + std::to_string(mesh.fv.cellCount) +
                         " cells, the solver's " + std::to_string(solver.mesh().cellCount));
@@ -445,8 +445,7 @@ void FlowWorker::loop() {
                 const OctreeMesh octree = app::meshDomain(*geometry, mesher_);
                 stages.mesh = secondsSince(t);
                 t = Clock::now();
-                app::FlowMesh mesh =
-                    app::buildFlowMesh(octree, *geometry, mesher_, flow.model, false);
+                app::FlowMesh mesh = app::buildFlowMesh(octree, *geometry, mesher_, flow, false);
                 stages.region = mesh.seconds.region;
                 stages.fvMesh = mesh.seconds.fvMesh;
                 stages.wallDistances = mesh.seconds.wallDistances;

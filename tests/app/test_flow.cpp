@@ -301,7 +301,7 @@ TEST_CASE("errors as data: the mesher's and the solver's settings come back at t
     const app::CaseFile c2 = app::readCase(dir.file("case2.toml"));
     const std::shared_ptr<Document> doc2 = app::buildCaseGeometry(c2);
     const OctreeMesh octree = app::meshDomain(doc2->geometry(), c2.mesher);
-    app::FlowMesh mesh = app::buildFlowMesh(octree, doc2->geometry(), c2.mesher, c2.flow.model);
+    app::FlowMesh mesh = app::buildFlowMesh(octree, doc2->geometry(), c2.mesher, c2.flow);
     try {
         app::locatedIn(c2, [&] { return app::makeFlowSolver(std::move(mesh.fv), c2.flow); });
         FAIL("a boundary condition for a missing patch was accepted");
@@ -328,7 +328,7 @@ TEST_CASE("cavity case: the shipped Re = 400 case without geometry against Ghia 
     const OctreeMesh octree = app::meshDomain(doc->geometry(), c.mesher);
     CHECK(octree.mesh.cellCount == 128 * 128);
     CHECK(octree.solidCells == 0);
-    app::FlowMesh mesh = app::buildFlowMesh(octree, doc->geometry(), c.mesher, c.flow.model);
+    app::FlowMesh mesh = app::buildFlowMesh(octree, doc->geometry(), c.mesher, c.flow);
     CHECK(mesh.immersedWallFaces == 0);
     const std::unique_ptr<solver::FlowSolver> flow =
         app::makeFlowSolver(std::move(mesh.fv), c.flow);
@@ -1564,4 +1564,31 @@ TEST_CASE("cli: SIGINT or SIGTERM stops a run; nothing is half-written and the s
                     CHECK(entry.path().filename().string().find(".tmp") == std::string::npos);
         }
     }
+}
+
+TEST_CASE("solve: a case over its [solver] memory_budget is refused with the estimate; nothing "
+          "is written",
+          "[cli][solve][errors][memory]") {
+    test::TempDir dir;
+    std::string text =
+        test::readText(std::string(FLOWSCULPT_SOURCE_DIR) + "/assets/cavity/cavity.toml");
+    text = text.substr(0, text.find("[solver]")) +
+           "[solver]\nmax_iterations = 3\nmemory_budget = 5.0e7\n";
+    test::writeText(dir.file("cavity.toml"), text);
+    const std::string out = dir.file("out");
+    std::string log;
+    const int status =
+        test::run(kExe + " -q solve " + dir.file("cavity.toml") + " --out " + out, &log);
+    INFO(log);
+    CHECK(status == 1);
+    CHECK(log.find("the flow solver needs about") != std::string::npos);
+    CHECK(log.find("estimate for 16384 cells") != std::string::npos);
+    CHECK(log.find("budget of 47 MiB") != std::string::npos);
+    CHECK_FALSE(fs::exists(out + "/report.json"));
+    CHECK_FALSE(fs::exists(out + "/fields.vtu"));
+    // A budget that is not a positive number is refused at its line.
+    text = text.substr(0, text.find("memory_budget")) + "memory_budget = -1\n";
+    test::writeText(dir.file("cavity.toml"), text);
+    CHECK(test::run(kExe + " -q solve " + dir.file("cavity.toml") + " --out " + out, &log) == 1);
+    CHECK(log.find("'solver.memory_budget'") != std::string::npos);
 }

@@ -68,7 +68,7 @@ int runPipeline(int repeats, const std::string& casePath) {
         const OctreeMesh octree = app::meshDomain(doc->geometry(), c.mesher);
         const double mesh = since(t);
         app::FlowMesh flowMesh =
-            app::buildFlowMesh(octree, doc->geometry(), c.mesher, c.flow.model, false);
+            app::buildFlowMesh(octree, doc->geometry(), c.mesher, c.flow, false);
         const double fluid = flowMesh.seconds.region, fvMesh = flowMesh.seconds.fvMesh,
                      walls = flowMesh.seconds.wallDistances;
         t = Clock::now();

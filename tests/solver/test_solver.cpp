@@ -5,11 +5,14 @@
 #include "solver/SolverCases.h"
 
 #include "engine/core/Error.h"
+#include "solver/SolverMemory.h"
 #include "solver/equations/PassiveScalar.h"
 #include "solver/post/Forces.h"
 #include "solver/walls/ImmersedWall.h"
 
 #include <tbb/global_control.h>
+
+#include <malloc.h>
 
 #include <fstream>
 #include <sstream>
@@ -1411,4 +1414,85 @@ TEST_CASE("cascade figures: the loss coefficient and the flow angles from two pa
     // No dynamic head at the inlet: no coefficient (rather than a division by zero).
     inlet.meanPressure = 10;
     CHECK(cascadeFigures(inlet, outlet, 2, 0).lossCoefficient == 0.0);
+}
+
+namespace {
+/// The process's peak resident memory since the last resetPeakMemory() (VmHWM), bytes.
+std::uint64_t peakMemoryBytes() {
+    std::ifstream in("/proc/self/status");
+    std::string key;
+    while (in >> key) {
+        if (key == "VmHWM:") {
+            std::uint64_t kb = 0;
+            in >> kb;
+            return kb * 1024;
+        }
+        in.ignore(1 << 12, '\n');
+    }
+    return 0;
+}
+bool resetPeakMemory() {
+    std::ofstream out("/proc/self/clear_refs");
+    out << "5";
+    out.close();
+    return bool(out);
+}
+}  // namespace
+
+TEST_CASE("solver memory: the estimate against the measured growth; over budget, a refusal",
+          "[solver][memory]") {
+    // Every block of 64 KiB or more is mapped and unmapped on its own, so resident memory is what
+    // is allocated (glibc's heap would otherwise keep freed blocks, and the solver reuse them).
+    mallopt(M_MMAP_THRESHOLD, 64 * 1024);
+    // A planar box (4 faces per cell) and a 3-D one (3.05), about 65k cells each.
+    MesherSettings planar = test::slab(0, 1, 0, 1, 256, 256, {"left", "right", "bottom", "lid"});
+    MesherSettings box = planar;
+    box.domain.max = {1, 1, 1};
+    box.cells = {40, 40, 40};
+    box.patchNames = {"left", "right", "bottom", "lid", "front", "back"};
+    for (const auto& [shape, mesher] : {std::pair{"planar", planar}, std::pair{"3-D", box}}) {
+        const VolumeMesh fluid = fluidRegion(buildOctreeMesh(test::emptyGeometry(), mesher));
+        REQUIRE(fluid.cellCount >= 64000);
+        for (const Turbulence model :
+             {Turbulence::Laminar, Turbulence::SpalartAllmaras, Turbulence::KOmegaSST}) {
+            DYNAMIC_SECTION(shape << " " << toString(model)) {
+                FlowSettings fs = test::cavitySettings(400);
+                fs.model = model;
+                fs.maxIterations = 3;
+                const double estimate =
+                    double(estimateSolverMemory(fluid.cellCount, fluid.faceCount(), model));
+                const std::uint64_t before = residentMemoryBytes();
+                const bool peakReset = resetPeakMemory();
+                {
+                    FlowSolver solver(buildFvMesh(fluid), fs);
+                    solver.solve();
+                    CHECK(solver.iteration() == 3);
+                }
+                const double growth = double(peakMemoryBytes()) - double(before);
+                INFO("estimate " << estimate / 1048576 << " MiB, measured growth "
+                                 << growth / 1048576 << " MiB");
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+                WARN(
+                    "sanitizer build: its shadow memory and quarantine make the growth no measure");
+#else
+                // Measured here: estimate / growth 1.06, 1.20, 1.20 (planar laminar, SA, SST) and 1.24,
+                // 1.18, 1.17 (3-D). The coefficients come from whole-process peaks of `solve` over
+                // `mesh` (output buffers included), so the estimate lies above the solver's own growth;
+                // it must never lie below it (a refusal that comes too late), nor 40 % above.
+                if (peakReset) {
+                    CHECK(estimate >= growth);
+                    CHECK(estimate < 1.4 * growth);
+                }
+#endif
+                // Over the budget: refused with the estimate, before anything is allocated.
+                fs.memoryBudgetBytes = double(residentMemoryBytes()) + 0.5 * estimate;
+                test::requireError<BudgetError>(
+                    [&] { checkSolverMemory(fluid.cellCount, fluid.faceCount(), fs); },
+                    {"flow solver needs about",
+                     "estimate for " + std::to_string(fluid.cellCount) + " cells", "budget of"});
+                fs.memoryBudgetBytes = double(residentMemoryBytes()) + 2.0 * estimate;
+                CHECK_NOTHROW(checkSolverMemory(fluid.cellCount, fluid.faceCount(), fs));
+            }
+        }
+    }
 }
