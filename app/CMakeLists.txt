@@ -38,6 +38,7 @@ if(FLOWSCULPT_BUILD_GUI)
     PRIVATE OpenGL::OpenGL OpenGL::EGL flowsculpt_warnings)
 
   add_library(flowsculpt_viewer STATIC
+    gui/Autosave.cpp
     gui/Camera.cpp
     gui/FlowWorker.cpp
     gui/MorphView.cpp

@@ -2,6 +2,8 @@
 // panels. With --script the same handlers are fed from the script.
 #include "app/gui/GuiApp.h"
 
+#include "app/gui/Autosave.h"
+
 #include "app/gui/Panels.h"
 #include "app/gui/Script.h"
 #include "app/gui/Viewer.h"
@@ -15,8 +17,11 @@
 #include <imgui_impl_glfw.h>
 #include <imgui_impl_opengl3.h>
 
+#include <unistd.h>
+
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <memory>
 
 namespace flowsculpt::gui {
@@ -154,6 +159,12 @@ int runGui(const GuiOptions& options) {
         glfwSetWindowSizeCallback(window, [](GLFWwindow* w, int, int) { context(w); });
 
         PanelState panels;
+        // Autosave, and recovery of what a crash left. Scripted sessions (the tests) autosave
+        // only where FLOWSCULPT_AUTOSAVE_DIR says, and are never asked to recover.
+        const std::string autosaveDir = autosaveDirectory();
+        if (!autosaveDir.empty() && (!script || std::getenv("FLOWSCULPT_AUTOSAVE_DIR")))
+            viewer.autosavePath = autosavePathFor(autosaveDir, long(::getpid()));
+        if (!script) panels.recoverable = recoverableAutosaves(autosaveDir);
         auto last = std::chrono::steady_clock::now();
         double smoothed = 0;
         while (!glfwWindowShouldClose(window) && !panels.quit) {
@@ -169,6 +180,7 @@ int runGui(const GuiOptions& options) {
                                               sinceInput < std::chrono::milliseconds(500));
             if (mayIdle && sinceInput > std::chrono::milliseconds(500) && !viewer.needsFrame()) {
                 glfwWaitEventsTimeout(0.05);
+                viewer.autosaveIfDue();
                 if (script) {
                     int w = 0, h = 0;
                     glfwGetFramebufferSize(window, &w, &h);
@@ -224,6 +236,9 @@ int runGui(const GuiOptions& options) {
             if (script) script->frameTime(dt);
         }
         viewer.waitForJob();
+        // A clean close: nothing to recover next time.
+        if (!viewer.autosavePath.empty()) removeAutosave(viewer.autosavePath);
+        for (const std::string& r : panels.recovered) removeAutosave(r);
         for (const Message& m : viewer.messages)
             if (m.level == Message::Level::Error)
                 std::fprintf(stderr, "flowsculpt: %s\n", m.text.c_str());

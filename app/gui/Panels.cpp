@@ -1,11 +1,13 @@
 #include "app/gui/Panels.h"
 
+#include "app/gui/Autosave.h"
 #include "app/gui/Viewer.h"
 
 #include <imgui.h>
 
 #include <algorithm>
 #include <cfloat>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -828,8 +830,52 @@ void legendWindow(Viewer& v) {
 
 }  // namespace
 
+// ---------------------------------------------------------------------------------------------
+// Recovery: an autosave a crash left, offered once at start
+// ---------------------------------------------------------------------------------------------
+
+namespace {
+void recoveryPopup(Viewer& v, PanelState& s) {
+    if (s.recoverable.empty()) return;
+    const char* title = "Recover session";
+    if (!ImGui::IsPopupOpen(title)) ImGui::OpenPopup(title);
+    if (!ImGui::BeginPopupModal(title, nullptr, ImGuiWindowFlags_AlwaysAutoResize)) return;
+    const std::string path = s.recoverable.front();
+    ImGui::TextUnformatted(
+        "FlowSculpt did not close cleanly last time. Its session was autosaved:");
+    ImGui::TextUnformatted(path.c_str());
+    std::error_code ec;
+    const auto age =
+        std::filesystem::file_time_type::clock::now() - std::filesystem::last_write_time(path, ec);
+    if (!ec)
+        ImGui::Text("saved %.0f minutes ago; %d more",
+                    std::chrono::duration<double>(age).count() / 60.0,
+                    int(s.recoverable.size()) - 1);
+    if (ImGui::Button("Recover")) {
+        v.open(path);
+        v.projectPath.clear();  // "Save" asks for a name: the autosave is not the user's file
+        s.recovered.push_back(path);
+        s.recoverable.clear();  // one session at a time; the others wait for the next start
+        ImGui::CloseCurrentPopup();
+    }
+    ImGui::SameLine();
+    if (ImGui::Button("Discard")) {
+        removeAutosave(path);
+        s.recoverable.erase(s.recoverable.begin());
+        ImGui::CloseCurrentPopup();
+    }
+    ImGui::SameLine();
+    if (ImGui::Button("Not now")) {
+        s.recoverable.clear();
+        ImGui::CloseCurrentPopup();
+    }
+    ImGui::EndPopup();
+}
+}  // namespace
+
 void drawPanels(Viewer& v, PanelState& s) {
     menus(v, s);
+    recoveryPopup(v, s);
     if (v.morph()) {
         morphPanel(v, s);
     } else {

@@ -5,6 +5,9 @@
 #include "app/NewFlowCase.h"
 #include "app/gui/FileDialog.h"
 
+#include <string>
+#include <vector>
+
 namespace flowsculpt::gui {
 
 class Viewer;
@@ -21,6 +24,9 @@ struct PanelState {
     std::string caseFolder;
     std::string estimate;
     bool estimateStale = true;
+    /// Autosaves a crash left (Autosave.h), offered for recovery at start; those recovered,
+    /// removed when this session closes cleanly.
+    std::vector<std::string> recoverable, recovered;
 };
 
 void drawPanels(Viewer& v, PanelState& state);

@@ -147,6 +147,7 @@ void Viewer::update() {
         finishJob();
     }
     if (morph_ && morph_->state.pending && !busy()) startMorphJob();
+    autosaveIfDue();
     if (!flow_) return;
     auto snap = flow_->snapshot();
     if (!snap || snap == flowShown_) return;

@@ -122,6 +122,12 @@ public:
     /// told apart by content and extension. Heavy work runs as a background job unless `wait`.
     void open(const std::string& path, bool wait = false);
     void saveProject(const std::string& path);
+    /// Autosave (Autosave.h): where this session saves itself ("" for never) and how often,
+    /// in seconds, while the geometry or the flow has changed. update() does it.
+    std::string autosavePath;
+    double autosaveSeconds = 60;
+    int autosaves() const { return autosaves_; }
+    void autosaveIfDue();
     void exportStl(const std::string& path);
     void exportVdb(const std::string& path);
     void exportToolFile(const std::string& path);
@@ -338,6 +344,13 @@ private:
     std::map<SurfaceChunks::Key, VertexCells> vertexCells_;
     std::chrono::steady_clock::time_point editTime_{};
     std::uint64_t editVersion_ = 0;
+    // Autosave: what was saved last, and when.
+    void writeProjectFiles(const std::string& path);
+    std::uint64_t autosavedVersion_ = ~std::uint64_t(0);
+    const FlowSnapshot* autosavedFlow_ = nullptr;  // compared only, never read
+    std::chrono::steady_clock::time_point lastAutosave_{};
+    int autosaves_ = 0;
+    bool autosaveFailed_ = false;
     bool waitingFirstField_ = false, waitingConverged_ = false;
     std::unique_ptr<MorphView> morph_;
     bool movingControl_ = false, controlMoved_ = false, morphSceneDirty_ = false;

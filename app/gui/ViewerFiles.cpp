@@ -179,37 +179,62 @@ void Viewer::afterLoad() {
 void Viewer::saveProject(const std::string& path) {
     guarded("save project " + path, [&] {
         if (busy()) throw Error("busy: " + job.stage());
-        if (!hasGeometry()) throw Error("nothing to save: no geometry loaded");
-        if (doc.sourcePath().empty())
-            throw Error("the geometry has no source surface file to refer to");
-        Project p;
-        p.surface = fs::absolute(doc.sourcePath()).string();
-        p.voxel = doc.voxelSize();
-        p.edits = doc.allEdits();
-        p.applied = doc.appliedCount();
-        p.view = {fromGlm(camera.target), camera.distance, camera.yaw, camera.pitch,
-                  camera.orthographic};
-        // The flow: its case, and its latest solution beside the project (PROJECT.solution).
-        if (flow_ && !flowCasePath_.empty()) {
-            p.flowCase = fs::absolute(flowCasePath_).string();
-            if (const std::shared_ptr<const FlowSnapshot> snap = flow_->snapshot();
-                snap && snap->cells) {
-                FlowSolution s;
-                s.centres = snap->cells->centres();
-                s.velocity = snap->velocity;
-                s.pressure.assign(snap->pressure.begin(), snap->pressure.end());
-                s.turbulence = snap->turbulence;
-                const std::string file =
-                    (fs::path(path).parent_path() / (fs::path(path).stem().string() + ".solution"))
-                        .string();
-                writeFlowSolution(file, s);
-                p.solution = fs::absolute(file).string();
-            }
-        }
-        writeProject(path, p);
+        writeProjectFiles(path);
         projectPath = path;
         info("saved project " + path);
     });
+}
+
+void Viewer::writeProjectFiles(const std::string& path) {
+    if (!hasGeometry()) throw Error("nothing to save: no geometry loaded");
+    if (doc.sourcePath().empty())
+        throw Error("the geometry has no source surface file to refer to");
+    Project p;
+    p.surface = fs::absolute(doc.sourcePath()).string();
+    p.voxel = doc.voxelSize();
+    p.edits = doc.allEdits();
+    p.applied = doc.appliedCount();
+    p.view = {fromGlm(camera.target), camera.distance, camera.yaw, camera.pitch,
+              camera.orthographic};
+    // The flow: its case, and its latest solution beside the project (PROJECT.solution).
+    if (flow_ && !flowCasePath_.empty()) {
+        p.flowCase = fs::absolute(flowCasePath_).string();
+        if (const std::shared_ptr<const FlowSnapshot> snap = flow_->snapshot();
+            snap && snap->cells) {
+            FlowSolution s;
+            s.centres = snap->cells->centres();
+            s.velocity = snap->velocity;
+            s.pressure.assign(snap->pressure.begin(), snap->pressure.end());
+            s.turbulence = snap->turbulence;
+            const std::string file =
+                (fs::path(path).parent_path() / (fs::path(path).stem().string() + ".solution"))
+                    .string();
+            writeFlowSolution(file, s);
+            p.solution = fs::absolute(file).string();
+        }
+    }
+    writeProject(path, p);
+}
+
+void Viewer::autosaveIfDue() {
+    if (autosavePath.empty() || autosaveFailed_ || busy() || !hasGeometry() ||
+        doc.sourcePath().empty())
+        return;
+    const auto now = std::chrono::steady_clock::now();
+    const bool changed = doc.version() != autosavedVersion_ || flowShown_.get() != autosavedFlow_;
+    if (!changed || std::chrono::duration<double>(now - lastAutosave_).count() < autosaveSeconds)
+        return;
+    try {
+        fs::create_directories(fs::path(autosavePath).parent_path());
+        writeProjectFiles(autosavePath);
+        ++autosaves_;
+    } catch (const std::exception& e) {
+        autosaveFailed_ = true;  // said once, not every frame
+        error(std::string("autosave stopped: ") + e.what());
+    }
+    autosavedVersion_ = doc.version();
+    autosavedFlow_ = flowShown_.get();
+    lastAutosave_ = now;
 }
 
 void Viewer::exportStl(const std::string& path) {

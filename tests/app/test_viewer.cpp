@@ -1,6 +1,7 @@
 // The viewer's logic without a window: a mock renderer records what it is given.
 #include "support/TestSupport.h"
 
+#include "app/gui/Autosave.h"
 #include "app/gui/Camera.h"
 #include "app/gui/Project.h"
 #include "app/gui/Script.h"
@@ -14,6 +15,7 @@
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <unistd.h>
 
 using namespace flowsculpt;
 using namespace flowsculpt::gui;
@@ -533,4 +535,75 @@ TEST_CASE("viewer: resolvability colours what the flow's mesh cannot carry and s
     INFO(v.messages.back().text);
     CHECK(v.unresolvedFraction() > 0.05);
     CHECK(v.unresolvedFraction() < 0.9);
+}
+
+TEST_CASE("autosave: the session saves itself while it changes; a crashed one is found and "
+          "recovered",
+          "[viewer][project][autosave]") {
+    Fixture f;
+    Viewer& v = f.viewer;
+    const std::string dir = f.dir.file("autosave");
+    v.autosavePath = autosavePathFor(dir, long(::getpid()));
+    v.autosaveSeconds = 0;
+    v.update();  // the opened surface: the first save
+    REQUIRE(f.errors() == 0);
+    REQUIRE(v.autosaves() == 1);
+    CHECK(readProject(v.autosavePath).edits.empty());
+    v.update();  // nothing changed: no second save
+    CHECK(v.autosaves() == 1);
+
+    Tool cyl;
+    cyl.shape = ToolShape::Cylinder;
+    cyl.radius = 0.08;
+    cyl.length = 1.4;
+    v.pushEdit(cyl);
+    v.pushEdit(OffsetEdit{0.01});
+    v.undo();
+    v.update();
+    CHECK(v.autosaves() == 2);
+    const Project saved = readProject(v.autosavePath);
+    CHECK(saved.edits.size() == 2);
+    CHECK(saved.applied == 1);
+    CHECK(v.projectPath.empty());  // autosave is not a "save as"
+    const double savedVolume = v.doc.geometry().volume();
+
+    // Not due yet: an edit waits for the interval.
+    v.autosaveSeconds = 3600;
+    v.redo();
+    v.update();
+    CHECK(v.autosaves() == 2);
+
+    // This process runs, so its autosave is not offered; one whose process is gone is.
+    CHECK(recoverableAutosaves(dir).empty());
+    const std::string crashed = autosavePathFor(dir, 2147483646L);
+    std::filesystem::copy_file(v.autosavePath, crashed);
+    test::writeText(dir + "/autosave-x.toml", "not ours");
+    test::writeText(dir + "/notes.txt", "not ours");
+    const std::vector<std::string> found = recoverableAutosaves(dir);
+    REQUIRE(found.size() == 1);
+    CHECK(found[0] == crashed);
+
+    // Recovering it gives the session back as it was autosaved.
+    render::MockRenderer mock2;
+    Viewer w(&mock2);
+    w.voxelsAcross = 64;
+    w.resize(800, 600);
+    w.open(crashed, true);
+    REQUIRE(w.hasGeometry());
+    CHECK(w.doc.allEdits().size() == 2);
+    CHECK(w.doc.appliedCount() == 1);
+    CHECK(w.doc.geometry().volume() == savedVolume);
+    removeAutosave(crashed);
+    CHECK(recoverableAutosaves(dir).empty());
+    CHECK_FALSE(std::filesystem::exists(crashed));
+
+    // A folder it cannot write stops autosave with one message, not one per frame.
+    test::writeText(f.dir.file("blocker"), "a file where the folder should be");
+    v.autosavePath = f.dir.file("blocker") + "/autosave-1.toml";
+    v.autosaveSeconds = 0;
+    v.pushEdit(OffsetEdit{0.005});
+    v.update();
+    v.pushEdit(OffsetEdit{0.005});
+    v.update();
+    CHECK(f.errors() == 1);
 }
