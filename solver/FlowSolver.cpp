@@ -164,9 +164,23 @@ bool FlowSolver::iterate() {
         savedU_ = fields_.U;  // only where an interrupt can come: a copy of every velocity
     const Residuals before = residuals_;
     std::array<double, 3> momentumResidual{};
-    const bool momentumSolved =
-        momentum_.solve(fields_, capped ? std::max(1, momentumCap_) : 50, interrupt_,
-                        momentumResidual, profile_.momentumIterations);
+    // A linear solver that refuses its matrix (a NaN diagonal: the fields went bad before the
+    // guard below could see them) ends the run as a divergence of that equation, not as an
+    // exception out of solve().
+    auto refused = [&](const char* equation, const Error& e) {
+        status_ = SolverStatus::Diverged;
+        message_ = "solver diverged at iteration " + std::to_string(iteration_ + 1) + " in the " +
+                   equation + " equation: " + e.what() +
+                   " (try a smaller relaxation, a finer mesh or a lower Reynolds number)";
+        return false;
+    };
+    bool momentumSolved = false;
+    try {
+        momentumSolved = momentum_.solve(fields_, capped ? std::max(1, momentumCap_) : 50,
+                                         interrupt_, momentumResidual, profile_.momentumIterations);
+    } catch (const Error& e) {
+        return refused("momentum", e);
+    }
     clock.charge(profile_.momentum);
     if (momentumSolved) {
         residuals_.ux = momentumResidual[0];
@@ -182,9 +196,14 @@ bool FlowSolver::iterate() {
         savedFlux_ = fields_.flux;
         savedBoundaryFlux_ = fields_.boundaryFlux;
     }
-    const PressureCorrection::Result corrected = pressure_.correct(
-        fields_, momentum_.rAU(), momentum_.rAUSimple(), settings_.relaxVelocity,
-        settings_.relaxPressure, capped ? std::max(1, pressureCap_) : 100, interrupt_);
+    PressureCorrection::Result corrected;
+    try {
+        corrected = pressure_.correct(fields_, momentum_.rAU(), momentum_.rAUSimple(),
+                                      settings_.relaxVelocity, settings_.relaxPressure,
+                                      capped ? std::max(1, pressureCap_) : 100, interrupt_);
+    } catch (const Error& e) {
+        return refused("pressure", e);
+    }
     profile_.pressurePreconditioner += corrected.preconditionerSeconds;
     profile_.pressureIterations += corrected.iterations;
     clock.charge(profile_.pressure);
@@ -202,7 +221,11 @@ bool FlowSolver::iterate() {
     if (turbulence_) {
         walls_.lawOfTheWall(settings_.viscosity, fields_.U, fields_.p, fields_.wallGradP,
                             fields_.wallViscosity, fields_.frictionVelocity, fields_.wallStress);
-        turbulence_->correct(fields_, capped ? std::max(1, momentumCap_) : 50, {}, residuals_);
+        try {
+            turbulence_->correct(fields_, capped ? std::max(1, momentumCap_) : 50, {}, residuals_);
+        } catch (const Error& e) {
+            return refused("turbulence model's", e);
+        }
         clock.charge(profile_.turbulence);
     }
     profile_.total +=
@@ -254,6 +277,7 @@ bool FlowSolver::iterate() {
 }
 
 SolverStatus FlowSolver::solve(const std::function<bool(int, const Residuals&)>& onIteration) {
+    if (status_ == SolverStatus::Diverged) return status_;  // stays stopped (found by a test)
     status_ = SolverStatus::Running;
     while (iteration_ < settings_.maxIterations) {
         if (!iterate() || interrupted_) return status_;

@@ -1,6 +1,8 @@
 # Tests: Catch2, one binary per module, registered with CTest. The Catch2 main is compiled
 # once (object library) and linked into every binary.
 find_package(Catch2 REQUIRED)
+# Per test binary; the sanitizer builds (.ci/sanitize) run several times slower and raise it.
+set(FLOWSCULPT_TEST_TIMEOUT 900 CACHE STRING "ctest timeout of each test binary, seconds")
 include(Catch)
 
 add_library(catch_main OBJECT catch_main.cpp)
@@ -17,7 +19,7 @@ function(flowsculpt_test name)
     FLOWSCULPT_EXE="$<TARGET_FILE:flowsculpt>")
   add_dependencies(${name} flowsculpt)
   add_test(NAME ${name} COMMAND ${name} --durations yes)
-  set_tests_properties(${name} PROPERTIES TIMEOUT 900)
+  set_tests_properties(${name} PROPERTIES TIMEOUT ${FLOWSCULPT_TEST_TIMEOUT})
 endfunction()
 
 flowsculpt_test(test_engine

@@ -1,7 +1,11 @@
 // The `flowsculpt sculpt` command end to end, and its output checked by outside tools.
 #include "support/TestSupport.h"
 
+#include "engine/io/MeshIO.h"
+
 #include <nlohmann/json.hpp>
+
+#include <algorithm>
 
 #include <filesystem>
 
@@ -93,9 +97,20 @@ TEST_CASE("mesh: the demo blade, all three formats, checked by OpenFOAM", "[cli]
     CHECK(report["cells"]["total"].get<std::int64_t>() ==
           report["cells"]["fluid"].get<std::int64_t>() +
               report["cells"]["solid"].get<std::int64_t>());
-    CHECK(fs::exists(out + "/mesh.vtu"));
-    CHECK(fs::exists(out + "/mesh.msh"));
-    CHECK(fs::exists(out + "/openfoam/constant/polyMesh/faces"));
+    // Each file holds the mesh the report describes: all cells in the VTU (with its cell data),
+    // the fluid region in Fluent's and OpenFOAM's.
+    const std::int64_t total = report["cells"]["total"], fluid = report["cells"]["fluid"];
+    std::vector<CellField> fields;
+    const VolumeMesh vtu = readVtu(out + "/mesh.vtu", &fields);
+    CHECK(vtu.cellCount == total);
+    CHECK(vtu.faceCount() == report["faces"].get<std::int64_t>());
+    CHECK(std::any_of(fields.begin(), fields.end(),
+                      [](const CellField& f) { return f.name == "zone"; }));
+    CHECK(readFluent(out + "/mesh.msh").cellCount == fluid);
+    const VolumeMesh foam = readOpenFoam(out + "/openfoam/constant/polyMesh");
+    CHECK(foam.cellCount == fluid);
+    CHECK(foam.faceCount() == report["exported"]["faces"].get<std::int64_t>());
+    CHECK(foam.pointCount() == report["exported"]["points"].get<std::int64_t>());
     if (test::haveTool("checkMesh")) {
         REQUIRE(test::run("export WM_PROJECT_DIR=/usr/share/openfoam; cd " + out +
                               "/openfoam && checkMesh",

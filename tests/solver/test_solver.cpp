@@ -683,19 +683,26 @@ TEST_CASE("Schäfer–Turek 2D-1 (Re = 20): drag, lift and pressure drop on the 
     REQUIRE(f.status == SolverStatus::Converged);
     INFO("cD " << f.cD << " (ref " << cD << "), cL " << f.cL << " (ref " << cL << "), dp " << f.dp
                << " (ref " << dp << ")");
-    CHECK_THAT(f.cD, test::NearRel(cD, 0.02));
-    CHECK_THAT(f.dp, test::NearRel(dp, 0.02));
+    // Bands: the 1996 bounds' half-widths (cD 5.57-5.59, dp 0.1172-0.1176: 0.18 % and 0.17 %
+    // of the refined values). Measured on this grid: cD -0.069 %, dp -0.04 %.
+    CHECK_THAT(f.cD, test::NearRel(cD, 0.002));
+    CHECK_THAT(f.dp, test::NearRel(dp, 0.002));
     // The lift is 0.5 % low (0.010564). With each wall face's shear taken at the foot of its
     // cell's normal rather than at the face's centroid, and no normal pressure gradient at the
     // wall, it was 2.8 % low (0.010326): on a curved wall the foot and the centroid are up to
     // a cell apart, and the lift is the small difference of two distributions; with the
     // centroid alone, 1.3 % low. Moved across the stream by 1/4, 1/2, 3/4 of a cell, the lift
     // sits +0.8, -0.7, +0.8 % of its value off the line through the whole-cell moves (with the
-    // centroid alone: +2.2, -1.0, +2.0 %; at the foot: up to 4.9 %).
-    CHECK_THAT(f.cL, test::NearRel(cL, 0.02));
+    // centroid alone: +2.2, -1.0, +2.0 %; at the foot: up to 4.9 %). Band 1 %: twice the
+    // measured error, a third of the 1996 bounds' half-width (0.0104-0.0110, 2.8 %).
+    CHECK_THAT(f.cL, test::NearRel(cL, 0.01));
     INFO("recirculation length " << f.recirculation << " (bounds' middle " << recirculation << ")");
     REQUIRE(recirculation > 0);
-    CHECK_THAT(f.recirculation, test::NearRel(recirculation, 0.02));
+    // Measured 0.08532: +0.73 % of the bounds' middle, 0.15 % above their upper end (0.0852;
+    // half-width 0.6 %, no refined value published). It is the zero crossing of the velocity
+    // interpolated between the centres of the wake box's cells (0.031 D, level 4), a fifth of
+    // a cell off the middle. Band 1 %: the measured offset with a quarter of it to spare.
+    CHECK_THAT(f.recirculation, test::NearRel(recirculation, 0.01));
     // The wall force is what the momentum equations of the wall cells leave to the walls, so
     // it must match what the channel's momentum balance leaves for the cylinder (the two
     // differ by the least-squares gradient's small non-conservation at level changes).
@@ -731,7 +738,13 @@ TEST_CASE("a cylinder on the channel's centreline has no lift: the mesh and the 
                << "), box cL " << f.cLBox);
     CHECK(std::fabs(f.cL) < 0.02 * reference);
     CHECK(std::fabs(f.cLBox) < 0.02 * reference);
-    CHECK(f.cD > 5.5);  // the flow is there
+    // The flow is the case's own: the drag of the centred cylinder read 5.5731, 0.11 % below
+    // the off-centre reference (5.57954); moved 0.005 towards the centreline the cylinder's
+    // drag changes by less than the 1996 bounds (0.2 %), and the band is those bounds.
+    double cDReference = 0;
+    for (const auto& row : test::readCsvRows(kValidation + "schaefer_turek_1996_cylinder_2d.csv"))
+        if (row[0] == "2D-1" && row[1] == "cD") cDReference = std::stod(row[4]);
+    CHECK_THAT(f.cD, test::NearRel(cDReference, 0.002));
 }
 
 TEST_CASE("a fixed cylinder in exact Couette flow: torque and velocity along an immersed wall in "
@@ -1494,5 +1507,112 @@ TEST_CASE("solver memory: the estimate against the measured growth; over budget,
                 CHECK_NOTHROW(checkSolverMemory(fluid.cellCount, fluid.faceCount(), fs));
             }
         }
+    }
+}
+
+TEST_CASE("plane Poiseuille flow at density 2.5 with the outlet at 1000 Pa: pressure in Pa, the "
+          "outlet's level, the wall shear",
+          "[solver][poiseuille][density]") {
+    // The same channel as above (ny = 16), in a fluid of density 2.5 with the outlet held at
+    // 1000 Pa: the kinematic solution is unchanged, so dp/dx = -12 rho nu U / H^2 (within the
+    // 1 % the unit-density run meets), the outlet's mean pressure is 1000 Pa (the outlet face
+    // value is the prescribed one), and the walls' viscous force is rho nu dU/dy over them.
+    const double H = 1.0, L = 4.0, Ubar = 1.0, nu = 0.05, rho = 2.5, pOut = 1000;
+    MesherSettings s = test::slab(0, L, 0, H, 64, 16, {"inlet", "outlet", "bottom", "top"});
+    FvMesh mesh = buildFvMesh(fluidRegion(buildOctreeMesh(test::emptyGeometry(), s)));
+    auto exact = [&](const Vec3& p) { return 6 * Ubar * p.y * (H - p.y) / (H * H); };
+    FlowSettings fs = ductFlow(nu, 1e-9, [&](const Vec3& p) { return Vec3{exact(p), 0, 0}; });
+    fs.density = rho;
+    fs.boundary["outlet"].pressure = pOut;
+    fs.boundary["bottom"] = test::bc(BoundaryType::Wall);
+    fs.boundary["top"] = test::bc(BoundaryType::Wall);
+    fs.boundary["front"] = test::bc(BoundaryType::Symmetry);
+    fs.boundary["back"] = test::bc(BoundaryType::Symmetry);
+    FlowSolver solver(std::move(mesh), fs);
+    REQUIRE(solver.solve() == SolverStatus::Converged);
+    const DevelopedFlow flow = middleThird(solver, 0, L, exact);
+    const double slope = -12 * rho * nu * Ubar / (H * H);
+    INFO("dp/dx " << flow.pressureSlope << " (exact " << slope << "), velocity error "
+                  << flow.velocityError);
+    CHECK(flow.velocityError < 0.01);
+    CHECK_THAT(flow.pressureSlope, test::NearRel(slope, 0.01));
+    double outletPressure = 0, inletPressure = 0, wallViscousX = 0;
+    for (const PatchFlow& pf : solver.patchFlows()) {
+        if (pf.name == "outlet") outletPressure = pf.meanPressure;
+        if (pf.name == "inlet") inletPressure = pf.meanPressure;
+        if (pf.name == "bottom" || pf.name == "top") wallViscousX += pf.viscousForce.x;
+    }
+    CHECK_THAT(outletPressure, test::Near(pOut, 1e-9 * pOut, 0.0));
+    // The inlet sits the whole length upstream: about 1000 + 12 rho nu U L / H^2 (= 1006 Pa),
+    // more by the developing length's excess, which the parabolic inlet keeps small.
+    CHECK_THAT(inletPressure - pOut, test::NearRel(-slope * L, 0.03));
+    // The walls' drag on the fluid in x: two walls of length L and depth dz, shear rho nu 6U/H.
+    const double dz = L / 64;
+    CHECK_THAT(wallViscousX, test::NearRel(2 * rho * nu * 6 * Ubar / H * L * dz, 0.02));
+}
+
+TEST_CASE("solver status: the iteration cap, and the divergence guard naming the equation",
+          "[solver][status]") {
+    MesherSettings s = test::slab(0, 1, 0, 1, 32, 32, {"left", "right", "bottom", "lid"});
+    const VolumeMesh fluid = fluidRegion(buildOctreeMesh(test::emptyGeometry(), s));
+    SECTION("the cap: stops at max_iterations, not converged") {
+        FlowSettings fs = test::cavitySettings(100);
+        fs.maxIterations = 7;
+        FlowSolver solver(buildFvMesh(fluid), fs);
+        int calls = 0;
+        CHECK(solver.solve([&](int, const Residuals&) { return ++calls > 0; }) ==
+              SolverStatus::MaxIterations);
+        CHECK(solver.iteration() == 7);
+        CHECK(calls == 7);
+        CHECK(std::string(statusName(SolverStatus::MaxIterations)) == "max_iterations");
+    }
+    SECTION("a flow far faster than its boundaries: momentum diverged, at its iteration") {
+        // Started at 1e7 m/s in a cavity whose lid moves at 1 m/s, at full relaxation: measured,
+        // it blows up to 1e13 m/s by iteration 285, and the guard stops it there.
+        FlowSettings fs = test::cavitySettings(100);
+        fs.initialVelocity = {1e7, 0, 0};
+        fs.relaxVelocity = 1.0;
+        FlowSolver solver(buildFvMesh(fluid), fs);
+        CHECK(solver.solve() == SolverStatus::Diverged);
+        INFO(solver.message());
+        CHECK(solver.iteration() < fs.maxIterations);
+        CHECK(solver.message().find("diverged at iteration " + std::to_string(solver.iteration()) +
+                                    " in the momentum equation: velocity") != std::string::npos);
+        CHECK(solver.message().find("m/s") != std::string::npos);
+        const int stoppedAt = solver.iteration();
+        CHECK(solver.solve() == SolverStatus::Diverged);  // and it stays stopped
+        CHECK(solver.iteration() == stoppedAt);
+    }
+    SECTION("NaN in the fields: diverged, not converged or running on") {
+        FlowSettings fs = test::cavitySettings(100);
+        fs.initialVelocity = {std::numeric_limits<double>::quiet_NaN(), 0, 0};
+        FlowSolver solver(buildFvMesh(fluid), fs);
+        // Measured: the pressure equation's multigrid refuses the NaN diagonal before the guard
+        // looks at the fields; that is the divergence of the pressure equation, not an exception.
+        SolverStatus status = SolverStatus::Running;
+        CHECK_NOTHROW(status = solver.solve());
+        CHECK(status == SolverStatus::Diverged);
+        INFO(solver.message());
+        CHECK(solver.message().find("diverged at iteration 1 in the") != std::string::npos);
+        CHECK(solver.message().find("nan") != std::string::npos);
+    }
+    SECTION("an absurd inlet nu~ stops the run as a divergence") {
+        // A channel whose inlet brings in nu~ = 1e300 (no reader lets one through). Measured:
+        // the eddy viscosity it makes breaks the pressure equation's matrix in the first
+        // iteration, before nu~'s own equation runs, and the message says so.
+        MesherSettings c = test::slab(0, 4, 0, 1, 16, 4, {"inlet", "outlet", "bottom", "top"});
+        FlowSettings fs = ductFlow(1e-3, 1e-9, [](const Vec3&) { return Vec3{1, 0, 0}; });
+        fs.model = Turbulence::SpalartAllmaras;
+        fs.boundary["inlet"].turbulence.nuTilda = 1e300;
+        fs.boundary["inlet"].turbulence.defaulted = false;
+        fs.boundary["front"] = test::bc(BoundaryType::Symmetry);
+        fs.boundary["back"] = test::bc(BoundaryType::Symmetry);
+        FlowSolver solver(buildFvMesh(fluidRegion(buildOctreeMesh(test::emptyGeometry(), c))), fs);
+        SolverStatus status = SolverStatus::Running;
+        CHECK_NOTHROW(status = solver.solve());
+        CHECK(status == SolverStatus::Diverged);
+        INFO(solver.message());
+        CHECK(solver.message().find("diverged at iteration 1 in the pressure equation") !=
+              std::string::npos);
     }
 }
