@@ -171,3 +171,66 @@ TEST_CASE("case file: bad keys, types and values name the key and the line", "[c
         CHECK_FALSE(fs::exists(dir.file("o" + std::to_string(i) + "/report.json")));
     }
 }
+
+TEST_CASE("mesh: --format picks the files, --region all keeps both zones, --snap moves the wall "
+          "onto the surface",
+          "[cli][mesh][snap]") {
+    test::TempDir dir;
+    test::writeText(dir.file("case.toml"),
+                    caseText("", kDomain + "seed = [-0.015, 0.0, 0.07]\n[domain.patches]\nxmin = "
+                                           "\"inlet\"\nxmax = \"outlet\"\n"));
+    std::string log;
+    auto mesh = [&](const std::string& out, const std::string& options) {
+        const int status = test::run(
+            kExe + " -q mesh " + dir.file("case.toml") + " --out " + out + " " + options, &log);
+        INFO(log);
+        REQUIRE(status == 0);
+        return nlohmann::json::parse(test::readText(out + "/report.json"));
+    };
+    // Only the format asked for.
+    const std::string vtuOnly = dir.file("vtu");
+    const auto r1 = mesh(vtuOnly, "--format vtu");
+    CHECK(readVtu(vtuOnly + "/mesh.vtu").cellCount == r1["cells"]["total"].get<std::int64_t>());
+    CHECK_FALSE(fs::exists(vtuOnly + "/mesh.msh"));
+    CHECK_FALSE(fs::exists(vtuOnly + "/openfoam"));
+    CHECK(test::run(kExe + " -q mesh " + dir.file("case.toml") + " --out " + dir.file("bad") +
+                        " --format stl",
+                    &log) != 0);
+    CHECK(log.find("stl") != std::string::npos);
+    CHECK_FALSE(fs::exists(dir.file("bad/report.json")));
+    // Both zones: Fluent gets every cell, fluid and solid, in two zones.
+    const std::string all = dir.file("all");
+    const auto r2 = mesh(all, "--format fluent --region all");
+    const VolumeMesh both = readFluent(all + "/mesh.msh");
+    CHECK(both.cellCount == r2["cells"]["total"].get<std::int64_t>());
+    std::int64_t zoned = 0;
+    for (const CellZone& z : both.cellZones) zoned += std::int64_t(z.cells.size());
+    CHECK(both.cellZones.size() == 2);
+    CHECK(zoned == both.cellCount);
+    // Snapped: the wall nodes move onto the surface (the report's distances) and no cell is
+    // left inverted; against the castellated export, the wall's points have moved.
+    const std::string plain = dir.file("plain"), snapped = dir.file("snapped");
+    mesh(plain, "--format openfoam");
+    const auto r3 = mesh(snapped, "--format openfoam --snap");
+    REQUIRE(r3.contains("snap"));
+    const auto& snap = r3["snap"];
+    INFO(snap.dump());
+    CHECK(snap["distance_after"]["mean"].get<double>() <
+          0.1 * snap["distance_before"]["mean"].get<double>());
+    CHECK(snap["negative_cells_after_repair"].get<int>() == 0);
+    const VolumeMesh a = readOpenFoam(plain + "/openfoam/constant/polyMesh"),
+                     b = readOpenFoam(snapped + "/openfoam/constant/polyMesh");
+    REQUIRE(a.pointCount() == b.pointCount());
+    CHECK(a.owner == b.owner);  // the same topology
+    std::int64_t moved = 0;
+    for (std::size_t i = 0; i < a.points.size(); ++i) moved += !(a.points[i] == b.points[i]);
+    CHECK(moved >=
+          snap["wall_nodes"].get<std::int64_t>() - snap["scaled_back_nodes"].get<std::int64_t>());
+    if (test::haveTool("checkMesh")) {
+        REQUIRE(test::run("export WM_PROJECT_DIR=/usr/share/openfoam; cd " + snapped +
+                              "/openfoam && checkMesh",
+                          &log) == 0);
+        INFO(log);
+        CHECK(log.find("Mesh OK.") != std::string::npos);
+    }
+}

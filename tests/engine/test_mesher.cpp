@@ -3,6 +3,7 @@
 #include "support/TestSupport.h"
 
 #include "engine/core/Error.h"
+#include "engine/core/Progress.h"
 #include "engine/geometry/LevelSet.h"
 #include "engine/mesh/OctreeMesher.h"
 
@@ -344,4 +345,40 @@ TEST_CASE("memory estimate of a planar slab counts the surface inside the domain
                      << " cells)");
     CHECK(estimate > 0.5 * built);
     CHECK(estimate < 4.0 * built);
+}
+
+namespace {
+/// Progress that asks to stop once a stage of the given name starts, and counts the stages.
+class CancelAtStage : public Progress {
+public:
+    explicit CancelAtStage(std::string stage) : stage_(std::move(stage)) {}
+    void stage(const std::string& name) override {
+        stages.push_back(name);
+        if (name == stage_) hit_ = true;
+    }
+    bool cancelled() const override { return hit_; }
+    std::vector<std::string> stages;
+
+private:
+    std::string stage_;
+    std::atomic<bool> hit_{false};
+};
+}  // namespace
+
+TEST_CASE("mesher: a cancel stops it in the stage it was asked in; the next run is whole",
+          "[mesher][cancel]") {
+    const LevelSet geometry = sphere({0.5, 0.5, 0.5}, 0.3, 0.01);
+    const MesherSettings s = unitBox(8, 3, 2);
+    // The stages that check: the refinement's levels and the face loops.
+    for (const char* at : {"octree: refine", "mesh: faces"}) {
+        CancelAtStage cancel(at);
+        INFO("cancelled at " << at);
+        CHECK_THROWS_AS(buildOctreeMesh(geometry, s, &cancel), CancelledError);
+        REQUIRE_FALSE(cancel.stages.empty());
+        CHECK(cancel.stages.back() == at);  // stopped there, no later stage began
+    }
+    CancelAtStage never("no such stage");
+    const OctreeMesh m = buildOctreeMesh(geometry, s, &never);
+    requireValidMesh(m);
+    CHECK(never.stages.size() >= 8);
 }

@@ -1616,3 +1616,53 @@ TEST_CASE("solver status: the iteration cap, and the divergence guard naming the
               std::string::npos);
     }
 }
+
+namespace {
+/// Plane Poiseuille flow (as above) with the channel's downstream part one level finer
+/// (x > 1.5 of 4): the profile and the pressure gradient must hold across the 2:1 interface.
+/// Errors over the middle third, which the interface crosses.
+PoiseuilleResult poiseuilleAcrossInterface(int ny) {
+    const double H = 1.0, L = 4.0, Ubar = 1.0, nu = 0.05;
+    MesherSettings s = test::slab(0, L, 0, H, 4 * ny, ny, {"inlet", "outlet", "bottom", "top"});
+    s.planarAxis = 2;
+    s.refine.push_back({Aabb{{1.5, -1, -1}, {L + 1, H + 1, 1}}, 1});
+    FvMesh mesh = buildFvMesh(fluidRegion(buildOctreeMesh(test::emptyGeometry(), s)));
+    auto exact = [&](const Vec3& p) { return 6 * Ubar * p.y * (H - p.y) / (H * H); };
+    FlowSettings fs = ductFlow(nu, 1e-10, [&](const Vec3& p) { return Vec3{exact(p), 0, 0}; });
+    fs.boundary["bottom"] = test::bc(BoundaryType::Wall);
+    fs.boundary["top"] = test::bc(BoundaryType::Wall);
+    fs.boundary["front"] = test::bc(BoundaryType::Symmetry);
+    fs.boundary["back"] = test::bc(BoundaryType::Symmetry);
+    FlowSolver solver(std::move(mesh), fs);
+    const SolverStatus st = solver.solve();
+    INFO("ny " << ny << ": " << solver.message() << " after " << solver.iteration());
+    REQUIRE(st == SolverStatus::Converged);
+    const DevelopedFlow flow = middleThird(solver, 0, L, exact);
+    const double exactSlope = -12 * nu * Ubar / (H * H);
+    return {flow.velocityError, std::fabs(flow.pressureSlope - exactSlope) / std::fabs(exactSlope)};
+}
+}  // namespace
+
+TEST_CASE("plane Poiseuille flow across a refinement interface: error and order on three grids",
+          "[solver][poiseuille][interface]") {
+    const PoiseuilleResult coarse = poiseuilleAcrossInterface(8),
+                           medium = poiseuilleAcrossInterface(16),
+                           fine = poiseuilleAcrossInterface(32);
+    INFO("velocity errors " << coarse.velocityError << " " << medium.velocityError << " "
+                            << fine.velocityError);
+    INFO("gradient errors " << coarse.gradientError << " " << medium.gradientError << " "
+                            << fine.gradientError);
+    // Measured: velocity 0.63 %, 0.17 %, 0.062 % (orders 1.9 and 1.4; on the uniform grids above
+    // the profile is exact to 1e-7: the error is the interface's); the pressure gradient
+    // 0.37 %, 0.019 %, 0.12 %, not monotone: the fitted slope spans the interface, where the
+    // pressure carries a small local step. Checked: the velocity converges at better than first
+    // order on both refinements and lies within 0.1 % on the finest; the gradient within 0.5 %
+    // on every grid.
+    const double order1 = std::log2(coarse.velocityError / medium.velocityError),
+                 order2 = std::log2(medium.velocityError / fine.velocityError);
+    INFO("observed velocity orders " << order1 << ", " << order2);
+    CHECK(order1 > 1.3);
+    CHECK(order2 > 1.3);
+    CHECK(fine.velocityError < 0.001);
+    for (const PoiseuilleResult* r : {&coarse, &medium, &fine}) CHECK(r->gradientError < 0.005);
+}
