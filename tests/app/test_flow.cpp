@@ -140,13 +140,29 @@ TEST_CASE("solve: a channel with an obstacle writes fields, residuals and a repo
     const int iterations = report["iterations"];
     CHECK(iterations > 10);
     CHECK(iterations <= 150);
-    // Forces: the obstacle is pushed downstream; the total is the sum of its parts.
+    // Forces: the obstacle is pushed downstream, and what all the walls take (the obstacle's
+    // and the channel's) is what the fluid's momentum balance leaves between inlet and outlet:
+    // sum over walls of Fx = p_in A_in - p_out A_out - (mdot U)_in - (mdot U)_out (outward
+    // mass flows; the mass-averaged velocity times the mass flow is the momentum flux).
     REQUIRE(report["forces"]["total"].size() == 3);
     CHECK(report["forces"]["total"][0].get<double>() > 0);
-    const auto& wall = report["forces"]["wall"];
-    CHECK_THAT(
-        wall["total"][0].get<double>(),
-        test::NearRel(wall["pressure"][0].get<double>() + wall["viscous"][0].get<double>(), 1e-12));
+    double wallsX = 0;
+    for (const char* patch : {"wall", "bottom_wall", "top_wall"}) {
+        INFO(patch);
+        REQUIRE(report["forces"].contains(patch));
+        wallsX += report["forces"][patch]["total"][0].get<double>();
+    }
+    double balanceX = 0;
+    for (const auto& [name, sign] : {std::pair{"inlet", 1.0}, std::pair{"outlet", -1.0}}) {
+        const auto& patch = report["patches"][name];
+        balanceX +=
+            sign * patch["mean_pressure"].get<double>() * patch["area"].get<double>() -
+            patch["mass_flow"].get<double>() * patch["mass_averaged_velocity"][0].get<double>();
+    }
+    INFO("walls' Fx " << wallsX << ", momentum balance " << balanceX);
+    // Measured: 0.11 % apart (the viscous normal stresses on the inlet and outlet, which the
+    // balance leaves out, and the residual tolerance of 1e-5); band 0.5 %.
+    CHECK_THAT(wallsX, test::NearRel(balanceX, 0.005));
     // Mass: what enters leaves (continuity residual is small), inflow = ∫ 6 y (0.4 - y) / 0.16 dy × 0.05.
     const double in = report["patches"]["inlet"]["mass_flow"],
                  outFlow = report["patches"]["outlet"]["mass_flow"];

@@ -263,6 +263,21 @@ TEST_CASE("morph: identity FFD leaves the mesh bit for bit; a bump morphs with l
         CHECK(r1.optimiser.flaggedBefore > 0);
         CHECK(r1.optimiser.worstDeltaRpiAfter <= 2.0);
         CHECK(r1.optimiser.flaggedAfter == 0);
+        CHECK_FALSE(r1.optimiser.timedOut);
+        {
+            // With no time at all the tabu search stops before its first sweep (its one record
+            // is the state it started from), says so, and hands back the best state it saw.
+            MorphSettings hurried = settings;
+            hurried.optimiser.maxSeconds = 1e-9;
+            MorphReport r3;
+            morphPoints(mesh, shapes, faces, &layers, strong, hurried, r3);
+            CHECK(r3.optimiser.timedOut);
+            CHECK(std::count_if(r3.optimiser.steps.begin(), r3.optimiser.steps.end(),
+                                [](const OptimiserStep& st) { return st.phase == "tabu"; }) == 1);
+            CHECK(r3.optimiser.worstDeltaRpiBefore == r1.optimiser.worstDeltaRpiBefore);
+            CHECK(r3.optimiser.worstDeltaRpiAfter <= r3.optimiser.worstDeltaRpiBefore);
+            CHECK(r3.optimiser.flaggedAfter > 0);  // not repaired: there was no time
+        }
         const MeshQuality q = meshQuality(mesh, shapes, faces, p1);
         CHECK(q.negativeCells == 0);
         double worst = 0;
@@ -686,16 +701,51 @@ TEST_CASE("blade fixture (Gmsh): mixed hex/prism layers flagged; the paper's two
         const MeshQuality q = meshQuality(mesh, shapes, faces, p);
         CHECK(q.negativeCells == 0);
         CHECK(r.optimiser.worstDeltaRpiAfter <= 2.0);
-        double rise = 0;
-        const BoundaryPatch& hub = mesh.patches[std::size_t(mesh.findPatch("hub"))];
-        for (std::int64_t f = hub.start; f < hub.start + hub.size; ++f)
-            for (int k = 0; k < mesh.facePointCount(f); ++k) {
-                const std::size_t n = std::size_t(mesh.face(f)[k]);
-                CHECK(p[n].z >= -1e-15);  // the hub only rises
-                rise = std::max(rise, p[n].z);
+        // Every wall node lands where the FFD formula puts it (x + the Bernstein-weighted
+        // moves at its lattice parameters; unmoved outside the box): the springs and the
+        // optimiser move only the nodes off the walls. So the hub's rise is the formula's.
+        const FfdBox fillet = readFfdFile(dataDir + "blade_fillet.toml");
+        auto ffdPosition = [&](const Vec3& x, double scale) {
+            Vec3 stu;
+            if (!fillet.invert(x, stu) || !FfdBox::inside(stu)) return x;
+            return x + fillet.displacement(stu, scale);
+        };
+        auto worstWallOffset = [&](const std::vector<Vec3>& q, double scale, double& rise) {
+            double worst = 0;
+            rise = 0;
+            for (const char* wall : {"blade", "hub"}) {
+                const BoundaryPatch& patch = mesh.patches[std::size_t(mesh.findPatch(wall))];
+                for (std::int64_t f = patch.start; f < patch.start + patch.size; ++f)
+                    for (int k = 0; k < mesh.facePointCount(f); ++k) {
+                        const std::size_t n = std::size_t(mesh.face(f)[k]);
+                        worst = std::max(worst, length(q[n] - ffdPosition(mesh.points[n], scale)));
+                        if (std::string(wall) == "hub") rise = std::max(rise, q[n].z);
+                    }
             }
-        CHECK(rise > 0.001);  // a fillet of a few millimetres (chord 100 mm)
-        CHECK(rise < 0.003);
+            return worst;
+        };
+        double rise = 0, expectedRise = 0;
+        CHECK(worstWallOffset(p, 1.0, rise) < 1e-12);
+        for (std::int64_t f = 0; f < mesh.faceCount(); ++f) {
+            const int patch = mesh.patchOf(f);
+            if (patch < 0 || mesh.patches[std::size_t(patch)].name != "hub") continue;
+            for (int k = 0; k < mesh.facePointCount(f); ++k)
+                expectedRise = std::max(
+                    expectedRise, ffdPosition(mesh.points[std::size_t(mesh.face(f)[k])], 1.0).z);
+        }
+        INFO("hub rise " << rise << ", the FFD formula's " << expectedRise);
+        CHECK(expectedRise > 0.001);  // a fillet of a few millimetres (chord 100 mm)
+        CHECK_THAT(rise, test::Near(expectedRise, 1e-12, 0.0));
+        // A stack's step k of K morphs with the moves scaled by k / K: at 1 / 2 the wall nodes
+        // are half-way, by the same formula.
+        settings.scale = 0.5;
+        MorphReport half;
+        const std::vector<Vec3> ph =
+            morphPoints(mesh, shapes, faces, &layers, fillet, settings, half);
+        double halfRise = 0;
+        CHECK(worstWallOffset(ph, 0.5, halfRise) < 1e-12);
+        CHECK_THAT(halfRise, test::Near(0.5 * expectedRise, 1e-12, 0.0));
+        CHECK(meshQuality(mesh, shapes, faces, ph).negativeCells == 0);
     }
 }
 
@@ -1207,4 +1257,54 @@ TEST_CASE("skewness repair: the worst face skewness, then the worst non-orthogon
                 withRepair);
     CHECK(withRepair.hasSkewness);
     CHECK(withRepair.skewness.after < withRepair.skewness.before);
+}
+
+TEST_CASE("cell quality: warpage and RPI against their formulas on cells that are not ideal",
+          "[morph][quality]") {
+    // A unit cube with its corner (1,1,1) lifted by h: only the top face warps (the two side
+    // faces at that corner stay planar). Its corner normals are (0,0,1), (0,-h,1), (-h,-h,1)
+    // and (-h,0,1); the widest pair, (0,-h,1) and (-h,0,1), is acos(1 / (1 + h^2)) apart.
+    for (const double h : {0.05, 0.1, 0.3}) {
+        VolumeMesh hex;
+        for (int k = 0; k < 2; ++k)
+            for (int j = 0; j < 2; ++j)
+                for (int i = 0; i < 2; ++i)
+                    hex.points.push_back(Vec3{double(i), double(j), double(k)});
+        hex.points[7].z += h;
+        const std::int32_t quads[6][4] = {{0, 4, 6, 2}, {1, 3, 7, 5}, {0, 1, 5, 4},
+                                          {2, 6, 7, 3}, {0, 2, 3, 1}, {4, 5, 7, 6}};
+        for (const auto& q : quads) hex.addFace(q, 4, 0);
+        hex.cellCount = 1;
+        hex.patches.push_back({"wall", "wall", 0, 6, ""});
+        const CellShapes shapes = classifyCells(hex);
+        REQUIRE(shapes.kind[0] == CellKind::Hex);
+        const CellMetrics m = evaluateCell(hex, shapes, cellFaces(hex), hex.points, 0);
+        INFO("h = " << h);
+        CHECK(m.warpage == Approx(std::acos(1 / (1 + h * h))).epsilon(1e-12));
+        CHECK(m.minTetVolume > 0);
+    }
+    // The corner tetrahedron (0,0,0), (1,0,0), (0,1,0), (0,0,1): V = 1/6, faces three halves
+    // and sqrt(3)/2, so RPI = V^2 / (3/2 + sqrt(3)/2)^3 = 0.0020973..., below the regular
+    // tetrahedron's 0.002673.
+    VolumeMesh tet;
+    tet.points = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+    const std::int32_t tris[4][3] = {{0, 2, 1}, {0, 1, 3}, {0, 3, 2}, {1, 2, 3}};
+    for (const auto& t : tris) tet.addFace(t, 3, 0);
+    tet.cellCount = 1;
+    tet.patches.push_back({"wall", "wall", 0, 4, ""});
+    const CellShapes ts = classifyCells(tet);
+    REQUIRE(ts.kind[0] == CellKind::Tet);
+    const CellMetrics m = evaluateCell(tet, ts, cellFaces(tet), tet.points, 0);
+    const double area = 1.5 + std::sqrt(3.0) / 2;
+    CHECK(m.minTetVolume == Approx(1.0 / 6).epsilon(1e-12));
+    CHECK(m.rpi == Approx((1.0 / 36) / (area * area * area)).epsilon(1e-12));
+    CHECK(m.warpage == 0);
+    // Flattened towards its base (apex at height 0.01), the RPI falls as V^2: the measure a
+    // morph that squashes cells must see.
+    tet.points[3].z = 0.01;
+    const CellMetrics flat = evaluateCell(tet, ts, cellFaces(tet), tet.points, 0);
+    const double sloped = 0.5 * std::sqrt(1 + 2 * 0.01 * 0.01);  // |(0.01, 0.01, 1)| / 2
+    const double flatArea = 0.5 + 2 * 0.5 * 0.01 + sloped;
+    CHECK(flat.rpi ==
+          Approx((0.01 / 6) * (0.01 / 6) / (flatArea * flatArea * flatArea)).epsilon(1e-9));
 }
