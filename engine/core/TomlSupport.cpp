@@ -4,7 +4,67 @@
 
 namespace flowsculpt::toml_support {
 
+namespace {
+/// TOML allows characters beyond ASCII only inside strings and comments. toml++ 3.3.0 reaches
+/// __builtin_unreachable (undefined behaviour: found by fuzz_ffd) when it asks whether such a
+/// character elsewhere is white space, and after a backslash in a basic string. This scan
+/// refuses those places first, with the line, and passes everything else through unchanged.
+void refuseNonAsciiOutsideStrings(const std::string& text, const std::string& file) {
+    const std::size_t n = text.size();
+    std::int64_t line = 1;
+    auto fail = [&](const std::string& what) { throw InputError(file, lineRef(line), what); };
+    auto at = [&](std::size_t i) { return i < n ? static_cast<unsigned char>(text[i]) : 0u; };
+    std::size_t i = 0;
+    while (i < n) {
+        const unsigned char c = at(i);
+        if (c == '\n') {
+            ++line;
+            ++i;
+        } else if (c == '#') {  // a comment: to the end of the line
+            while (i < n && text[i] != '\n') ++i;
+        } else if (c == '"' || c == '\'') {
+            const bool multi = at(i + 1) == c && at(i + 2) == c;
+            const std::size_t quote = multi ? 3 : 1;
+            i += quote;
+            while (i < n) {
+                const unsigned char d = at(i);
+                if (d == c && (!multi || (at(i + 1) == c && at(i + 2) == c))) {
+                    i += quote;
+                    // A multi-line string may end in up to two more quotes of its own.
+                    while (multi && at(i) == c) ++i;
+                    break;
+                }
+                if (d == '\n') {
+                    if (!multi) break;  // unterminated: toml++ says so
+                    ++line;
+                } else if (d == '\\' && c == '"') {
+                    // An escape. After a backslash toml++ looks for white space (a multi-line
+                    // string's line-ending backslash), which must not meet a non-ASCII byte.
+                    std::size_t j = i + 1;
+                    while (at(j) == ' ' || at(j) == '\t' || at(j) == '\r' || at(j) == '\n') {
+                        if (at(j) == '\n') ++line;
+                        ++j;
+                    }
+                    if (at(j) >= 0x80)
+                        fail("a character beyond ASCII right after a backslash in a string "
+                             "(write it as \\uXXXX)");
+                    i = j == i + 1 ? i + 2 : j;
+                    continue;
+                }
+                ++i;
+            }
+        } else {
+            if (c >= 0x80)
+                fail("a character beyond ASCII outside a string or a comment (TOML allows "
+                     "them only there)");
+            ++i;
+        }
+    }
+}
+}  // namespace
+
 toml::table parseDocument(const std::string& text, const std::string& file) {
+    refuseNonAsciiOutsideStrings(text, file);
     try {
         return toml::parse(text, file);
     } catch (const toml::parse_error& e) {

@@ -379,7 +379,16 @@ public:
     std::vector<std::int64_t> ints(const ArrayInfo* a) const {
         const std::vector<double> d = doubles(a);
         std::vector<std::int64_t> v(d.size());
-        for (std::size_t i = 0; i < d.size(); ++i) v[i] = std::int64_t(d[i]);
+        for (std::size_t i = 0; i < d.size(); ++i) {
+            // A connectivity, offset or type value must be a whole number an index can hold
+            // (a float array's 1e29 or NaN cast to an integer is undefined: found by fuzz_vtu).
+            if (!(std::fabs(d[i]) < 9.0e15) || d[i] != std::floor(d[i]))
+                throw InputError(path, "",
+                                 "array '" + (a->attr.count("Name") ? a->attr.at("Name") : "?") +
+                                     "': value " + std::to_string(d[i]) + " at index " +
+                                     std::to_string(i) + " is not a whole number in range");
+            v[i] = std::int64_t(d[i]);
+        }
         return v;
     }
     /// A FieldData array of newline-terminated names (ours: patch and zone names).

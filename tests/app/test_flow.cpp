@@ -781,7 +781,8 @@ namespace {
 /// Updates and renders until `done` or the timeout; returns whether it got there.
 template <class Done>
 bool pump(Viewer& v, double seconds, Done done) {
-    const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+    const auto until = std::chrono::steady_clock::now() +
+                       std::chrono::duration<double>(seconds * test::timeScale());
     while (std::chrono::steady_clock::now() < until) {
         v.update();
         v.render();

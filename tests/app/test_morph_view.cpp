@@ -370,15 +370,17 @@ TEST_CASE("morph view: a scripted morph session", "[morph-view][script]") {
     text.replace(text.find("walls = [\"blade\"]"), std::string("walls = [\"blade\"]").size(),
                  "walls = [\"blade\"]\nmoving = [\"hub\", \"tip\"]");
     test::writeText(ffd, text);
-    const std::string script = "open " + f.mesh + "\nopen " + ffd +
-                               "\nwait-idle\nexpect morph-moved 8\nexpect morph-negative 0\n"
-                               "expect morph-worst-below 2.0001\nmorph select 3 2 1\nmorph delta 0 "
-                               "0.002 0\nexpect morph-moved 9\n"
-                               "expect morph-negative 0\nmorph save-ffd " +
-                               f.dir.file("saved.toml") + "\nmorph export " + f.dir.file("out") +
-                               "\n";
+    // No time limit on the tabu search: its result must not depend on the machine's speed (a
+    // sanitizer build, eight times slower, stopped it at its default 10 s with dRPI 2.68).
+    const std::string script =
+        "open " + f.mesh + "\nwait-idle\nmorph optimise-seconds 0\nopen " + ffd +
+        "\nwait-idle\nexpect morph-moved 8\nexpect morph-negative 0\n"
+        "expect morph-worst-below 2.0001\nmorph select 3 2 1\nmorph delta 0 "
+        "0.002 0\nexpect morph-moved 9\n"
+        "expect morph-negative 0\nmorph save-ffd " +
+        f.dir.file("saved.toml") + "\nmorph export " + f.dir.file("out") + "\n";
     const auto commands = parseScript(script, "morph.txt");
-    REQUIRE(commands.size() == 12);
+    REQUIRE(commands.size() == 14);
     ScriptRunner runner(commands, "morph.txt");
     int w = 1000, h = 700;
     bool resize = false;
@@ -386,7 +388,8 @@ TEST_CASE("morph view: a scripted morph session", "[morph-view][script]") {
     int frames = 0;
     const auto start = std::chrono::steady_clock::now();
     for (; runner.step(f.viewer, w, h, resize) &&
-           std::chrono::steady_clock::now() - start < std::chrono::seconds(300);
+           std::chrono::steady_clock::now() - start <
+               std::chrono::duration<double>(300 * test::timeScale());
          ++frames) {
         f.viewer.update();
         f.viewer.render();

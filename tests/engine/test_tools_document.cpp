@@ -190,6 +190,32 @@ blend = 0.01
     test::requireError(
         [] { parseTomlTools(std::string("[[tool]]\n[\0\0c[tool]]\n", 21), "i.toml"); },
         {"i.toml:line 2"});
+    // Characters beyond ASCII: fine in strings and comments; elsewhere, and right after a
+    // backslash in a string, toml++ 3.3.0 reached __builtin_unreachable (found by fuzz_ffd), so
+    // they are refused first, at their line.
+    CHECK(parseTomlTools("# f\xc3\xbcr K\xc3\xbchlung\n[[tool]]\nshape = \"sphere\"\nradius = 1\n"
+                         "# \xc3\xa9t\xc3\xa9\n",
+                         "a.toml")
+              .size() == 1);
+    test::requireError(
+        [] { parseTomlTools("[[tool]]\nshape = \"sph\xc3\xa8re\"\nradius = 1\n", "b.toml"); },
+        {"b.toml:line 2", "sph"});  // inside a string: the tool reader's own error
+    test::requireError([] { parseTomlTools("[[tool]]\nshape = \xc3\xbc\n", "c.toml"); },
+                       {"c.toml:line 2", "beyond ASCII outside a string"});
+    test::requireError([] { parseTomlTools("[[tool]]\nshape = \"sphere\"  \xc3\xbc\n", "e.toml"); },
+                       {"e.toml:line 2", "beyond ASCII outside a string"});
+    test::requireError(
+        [] { parseTomlTools("[[tool]]\nshape = \"\"\"a\\\n \xc3\xbc\"\"\"\n", "d.toml"); },
+        {"d.toml:line 3", "right after a backslash"});
+    // Multi-line and literal strings, with quotes and hashes inside, pass through to the
+    // reader (which then refuses the first unknown key by name, 'bad', at its line 7).
+    test::requireError(
+        [] {
+        parseTomlTools("[[tool]]\nshape = 'sphere'\nradius = 1\nnote = '''a\"#\n\xc3\xbc'''\n"
+                       "operation = \"\"\"add\"\"\"\nbad = 1\n",
+                       "f.toml");
+        },
+        {"f.toml:line 7", "tool[1].bad"});
     test::requireError([] { parseTomlTools("[[tool]]\nshape = \"box\"\nradius = 1\n", "g.toml"); },
                        {"g.toml", "length must be positive"});
 }

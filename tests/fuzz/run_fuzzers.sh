@@ -22,7 +22,10 @@ for exe in "$bin"/fuzz_*; do
   mkdir -p "$corpus" "$findings"
   [ -d "$here/corpus/$target" ] && cp "$here/corpus/$target"/* "$corpus"/ 2>/dev/null || true
   if [ "$target" = layers ]; then export FLOWSCULPT_FUZZ_LAYER_SEED="$corpus/seed.layers"; fi
-  opts=(-timeout=10 -rss_limit_mb=2560 -malloc_limit_mb=1024 -artifact_prefix="$findings/")
+  # A fixed seed: the same binary and corpus explore the same inputs, so a CI run repeats the
+  # one before it (FLOWSCULPT_FUZZ_SEED=0 asks libFuzzer for a fresh seed).
+  opts=(-seed="${FLOWSCULPT_FUZZ_SEED:-1}" -timeout=10 -rss_limit_mb=2560 -malloc_limit_mb=1024
+        -artifact_prefix="$findings/")
   regressions=("$here/regressions/$target"/*)
   if [ -e "${regressions[0]}" ]; then
     if ! "$exe" "${opts[@]}" "${regressions[@]}" >"$work/$target-regressions.log" 2>&1; then

@@ -13,7 +13,10 @@
 #include <tbb/global_control.h>
 
 #include <malloc.h>
+#include <unistd.h>
 
+#include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <sstream>
 
@@ -1429,6 +1432,18 @@ TEST_CASE("cascade figures: the loss coefficient and the flow angles from two pa
     CHECK(cascadeFigures(inlet, outlet, 2, 0).lossCoefficient == 0.0);
 }
 
+// Sanitizer builds (gcc says so by macros, clang by __has_feature).
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#define FLOWSCULPT_SANITIZED 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
+#define FLOWSCULPT_SANITIZED 1
+#endif
+#endif
+#ifndef FLOWSCULPT_SANITIZED
+#define FLOWSCULPT_SANITIZED 0
+#endif
+
 namespace {
 /// The process's peak resident memory since the last resetPeakMemory() (VmHWM), bytes.
 std::uint64_t peakMemoryBytes() {
@@ -1452,50 +1467,85 @@ bool resetPeakMemory() {
 }
 }  // namespace
 
+namespace {
+/// The two boxes of the memory test: planar (4 faces per cell) and 3-D (3.05), 65k cells each.
+VolumeMesh memoryTestMesh(const std::string& shape) {
+    MesherSettings s = test::slab(0, 1, 0, 1, 256, 256, {"left", "right", "bottom", "lid"});
+    if (shape == "3-D") {
+        s.domain.max = {1, 1, 1};
+        s.cells = {40, 40, 40};
+        s.patchNames = {"left", "right", "bottom", "lid", "front", "back"};
+    }
+    return fluidRegion(buildOctreeMesh(test::emptyGeometry(), s));
+}
+FlowSettings memoryTestFlow(Turbulence model) {
+    FlowSettings fs = test::cavitySettings(400);
+    fs.model = model;
+    fs.maxIterations = 3;
+    return fs;
+}
+}  // namespace
+
+// Run by the test below in a fresh process (FLOWSCULPT_MEMORY_PROBE="SHAPE MODEL"): a process
+// that ran other tests keeps their freed memory and the solver reuses it, so its growth would
+// be no measure. Prints "growth BYTES".
+TEST_CASE("solver memory probe (run in its own process by the memory test)", "[.][memory-probe]") {
+    const char* probe = std::getenv("FLOWSCULPT_MEMORY_PROBE");
+    REQUIRE(probe != nullptr);
+    std::istringstream words(probe);
+    std::string shape, model;
+    words >> shape >> model;
+    // Every block of 64 KiB or more is mapped and unmapped on its own, so resident memory is
+    // what is allocated.
+    mallopt(M_MMAP_THRESHOLD, 64 * 1024);
+    const VolumeMesh fluid = memoryTestMesh(shape);
+    const FlowSettings fs = memoryTestFlow(model == "sa"    ? Turbulence::SpalartAllmaras
+                                           : model == "sst" ? Turbulence::KOmegaSST
+                                                            : Turbulence::Laminar);
+    const std::uint64_t before = residentMemoryBytes();
+    REQUIRE(resetPeakMemory());
+    {
+        FlowSolver solver(buildFvMesh(fluid), fs);
+        solver.solve();
+        REQUIRE(solver.iteration() == 3);
+    }
+    std::printf("growth %.0f\n", double(peakMemoryBytes()) - double(before));
+}
+
 TEST_CASE("solver memory: the estimate against the measured growth; over budget, a refusal",
           "[solver][memory]") {
-    // Every block of 64 KiB or more is mapped and unmapped on its own, so resident memory is what
-    // is allocated (glibc's heap would otherwise keep freed blocks, and the solver reuse them).
-    mallopt(M_MMAP_THRESHOLD, 64 * 1024);
-    // A planar box (4 faces per cell) and a 3-D one (3.05), about 65k cells each.
-    MesherSettings planar = test::slab(0, 1, 0, 1, 256, 256, {"left", "right", "bottom", "lid"});
-    MesherSettings box = planar;
-    box.domain.max = {1, 1, 1};
-    box.cells = {40, 40, 40};
-    box.patchNames = {"left", "right", "bottom", "lid", "front", "back"};
-    for (const auto& [shape, mesher] : {std::pair{"planar", planar}, std::pair{"3-D", box}}) {
-        const VolumeMesh fluid = fluidRegion(buildOctreeMesh(test::emptyGeometry(), mesher));
+    for (const char* shape : {"planar", "3-D"}) {
+        const VolumeMesh fluid = memoryTestMesh(shape);
         REQUIRE(fluid.cellCount >= 64000);
         for (const Turbulence model :
              {Turbulence::Laminar, Turbulence::SpalartAllmaras, Turbulence::KOmegaSST}) {
             DYNAMIC_SECTION(shape << " " << toString(model)) {
-                FlowSettings fs = test::cavitySettings(400);
-                fs.model = model;
-                fs.maxIterations = 3;
+                FlowSettings fs = memoryTestFlow(model);
                 const double estimate =
                     double(estimateSolverMemory(fluid.cellCount, fluid.faceCount(), model));
-                const std::uint64_t before = residentMemoryBytes();
-                const bool peakReset = resetPeakMemory();
-                {
-                    FlowSolver solver(buildFvMesh(fluid), fs);
-                    solver.solve();
-                    CHECK(solver.iteration() == 3);
-                }
-                const double growth = double(peakMemoryBytes()) - double(before);
-                INFO("estimate " << estimate / 1048576 << " MiB, measured growth "
-                                 << growth / 1048576 << " MiB");
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#if FLOWSCULPT_SANITIZED
                 WARN(
                     "sanitizer build: its shadow memory and quarantine make the growth no measure");
 #else
-                // Measured here: estimate / growth 1.06, 1.20, 1.20 (planar laminar, SA, SST) and 1.24,
-                // 1.18, 1.17 (3-D). The coefficients come from whole-process peaks of `solve` over
-                // `mesh` (output buffers included), so the estimate lies above the solver's own growth;
-                // it must never lie below it (a refusal that comes too late), nor 40 % above.
-                if (peakReset) {
-                    CHECK(estimate >= growth);
-                    CHECK(estimate < 1.4 * growth);
-                }
+                std::string out;
+                const int status = test::run(
+                    std::string("FLOWSCULPT_MEMORY_PROBE='") + shape + " " + toString(model) +
+                        "' /proc/" + std::to_string(::getpid()) + "/exe '[memory-probe]'",
+                    &out);
+                INFO(out);
+                REQUIRE(status == 0);
+                const std::size_t at = out.find("growth ");
+                REQUIRE(at != std::string::npos);
+                const double growth = std::atof(out.c_str() + at + 7);
+                INFO("estimate " << estimate / 1048576 << " MiB, measured growth "
+                                 << growth / 1048576 << " MiB");
+                // Measured here: estimate / growth 1.06, 1.20, 1.20 (planar laminar, SA, SST) and
+                // 1.24, 1.18, 1.17 (3-D). The coefficients come from whole-process peaks of
+                // `solve` over `mesh` (output buffers included), so the estimate lies above the
+                // solver's own growth; it must never lie below it (a refusal that comes too late),
+                // nor 40 % above.
+                CHECK(estimate >= growth);
+                CHECK(estimate < 1.4 * growth);
 #endif
                 // Over the budget: refused with the estimate, before anything is allocated.
                 fs.memoryBudgetBytes = double(residentMemoryBytes()) + 0.5 * estimate;

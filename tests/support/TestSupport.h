@@ -99,6 +99,15 @@ inline std::string readText(const std::string& path) {
     return s.str();
 }
 
+/// How much longer than usual waits may take: FLOWSCULPT_TEST_TIME_SCALE (the sanitizer builds
+/// run several times slower and set it), else 1. Scales the tests' wait limits, which are there
+/// so a broken worker fails the test instead of hanging it, never to measure speed.
+inline double timeScale() {
+    const char* s = std::getenv("FLOWSCULPT_TEST_TIME_SCALE");
+    const double f = s ? std::atof(s) : 1.0;
+    return f >= 1.0 ? f : 1.0;
+}
+
 inline bool inCi() {
     const char* ci = std::getenv("CI");
     return ci && std::string(ci) == "true";
