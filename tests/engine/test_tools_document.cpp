@@ -2,6 +2,7 @@
 #include "support/TestSupport.h"
 
 #include "engine/core/Error.h"
+#include "engine/core/TomlSupport.h"
 #include "engine/geometry/Document.h"
 #include "engine/io/SurfaceIO.h"
 #include "engine/io/ToolFile.h"
@@ -216,6 +217,15 @@ blend = 0.01
                        "f.toml");
         },
         {"f.toml:line 7", "tool[1].bad"});
+    // A quote glued to a bad value opens no string: toml++ reads on through it (found by
+    // fuzz_tool_file), so a character beyond ASCII after it is refused too.
+    test::requireError([] { parseTomlTools("[[tool]]\nshape =0\"x\xc5\x83\"\n", "g.toml"); },
+                       {"g.toml:line 2", "beyond ASCII outside a string"});
+    test::requireError([] { parseTomlTools("[[tool]]\nradius = 25E'x\xef\xba\xbb'\n", "h2.toml"); },
+                       {"h2.toml:line 2", "beyond ASCII outside a string"});
+    // Arrays of strings and inline tables still open their strings after [ , { and =.
+    CHECK_NOTHROW(toml_support::parseDocument(
+        "a = [\"\xc3\xbc\", '\xc3\xa9']\nb = {c = \"\xc3\xbc\", d.\"\xc3\xa9\" = 1}\n", "i2.toml"));
     test::requireError([] { parseTomlTools("[[tool]]\nshape = \"box\"\nradius = 1\n", "g.toml"); },
                        {"g.toml", "length must be positive"});
 }
