@@ -14,14 +14,14 @@ void refuseNonAsciiOutsideStrings(const std::string& text, const std::string& fi
     std::int64_t line = 1;
     auto fail = [&](const std::string& what) { throw InputError(file, lineRef(line), what); };
     auto at = [&](std::size_t i) { return i < n ? static_cast<unsigned char>(text[i]) : 0u; };
-    // A quote opens a string only where a token can start (after =, [, {, a comma, a dot or
-    // at the start of a line). Glued to a bad value ("0\"x"), toml++ reads on through it as
+    // A quote opens a string only where a token can start (after =, [, {, a comma or at the
+    // start of a line; not after a dot, which may be a number's: "-0.\"x" is one bad value). Glued to a bad value ("0\"x"), toml++ reads on through it as
     // part of that value, so what follows is outside any string (found by fuzz_tool_file).
     auto startsToken = [&](std::size_t k) {
         while (k > 0 && (text[k - 1] == ' ' || text[k - 1] == '\t')) --k;
         if (k == 0) return true;
         const char p = text[k - 1];
-        return p == '\n' || p == '\r' || p == '=' || p == '[' || p == '{' || p == ',' || p == '.';
+        return p == '\n' || p == '\r' || p == '=' || p == '[' || p == '{' || p == ',';
     };
     std::size_t i = 0;
     while (i < n) {

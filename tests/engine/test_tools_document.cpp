@@ -225,7 +225,11 @@ blend = 0.01
                        {"h2.toml:line 2", "beyond ASCII outside a string"});
     // Arrays of strings and inline tables still open their strings after [ , { and =.
     CHECK_NOTHROW(toml_support::parseDocument(
-        "a = [\"\xc3\xbc\", '\xc3\xa9']\nb = {c = \"\xc3\xbc\", d.\"\xc3\xa9\" = 1}\n", "i2.toml"));
+        "a = [\"\xc3\xbc\", '\xc3\xa9']\nb = {c = \"\xc3\xbc\", d.\"e\" = 1}\n", "i2.toml"));
+    // After a dot a quote opens nothing (it may end a number, "-0.\"x" being one bad value), so
+    // a dotted quoted key beyond ASCII is refused too: the price of never meeting the bug.
+    test::requireError([] { parseTomlTools("[[tool]]\nshape = -0.\"a\xef\xb5\xbf\"\n", "j.toml"); },
+                       {"j.toml:line 2", "beyond ASCII outside a string"});
     test::requireError([] { parseTomlTools("[[tool]]\nshape = \"box\"\nradius = 1\n", "g.toml"); },
                        {"g.toml", "length must be positive"});
 }
