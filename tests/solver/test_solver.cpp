@@ -78,13 +78,19 @@ struct PoiseuilleResult {
 
 /// Plane Poiseuille flow in a channel of height H between walls, parabolic inlet, pressure
 /// outlet: the profile must stay parabolic and dp/dx = -12 ν Ū / H².
-PoiseuilleResult poiseuille(int ny) {
+/// With `refineFrom` >= 0 the channel is one level finer downstream of x = refineFrom (a 2:1
+/// interface across the flow).
+PoiseuilleResult poiseuille(int ny, double refineFrom = -1, double tolerance = 1e-9) {
     const double H = 1.0, L = 4.0, Ubar = 1.0, nu = 0.05;  // Re = 20
     const int nx = 4 * ny;
     MesherSettings s = test::slab(0, L, 0, H, nx, ny, {"inlet", "outlet", "bottom", "top"});
+    if (refineFrom >= 0) {
+        s.planarAxis = 2;
+        s.refine.push_back({Aabb{{refineFrom, -1, -1}, {L + 1, H + 1, 1}}, 1});
+    }
     FvMesh mesh = buildFvMesh(fluidRegion(buildOctreeMesh(test::emptyGeometry(), s)));
     auto exact = [&](const Vec3& p) { return 6 * Ubar * p.y * (H - p.y) / (H * H); };
-    FlowSettings fs = ductFlow(nu, 1e-9, [&](const Vec3& p) { return Vec3{exact(p), 0, 0}; });
+    FlowSettings fs = ductFlow(nu, tolerance, [&](const Vec3& p) { return Vec3{exact(p), 0, 0}; });
     fs.boundary["bottom"] = test::bc(BoundaryType::Wall);
     fs.boundary["top"] = test::bc(BoundaryType::Wall);
     fs.boundary["front"] = test::bc(BoundaryType::Symmetry);
@@ -1667,37 +1673,12 @@ TEST_CASE("solver status: the iteration cap, and the divergence guard naming the
     }
 }
 
-namespace {
-/// Plane Poiseuille flow (as above) with the channel's downstream part one level finer
-/// (x > 1.5 of 4): the profile and the pressure gradient must hold across the 2:1 interface.
-/// Errors over the middle third, which the interface crosses.
-PoiseuilleResult poiseuilleAcrossInterface(int ny) {
-    const double H = 1.0, L = 4.0, Ubar = 1.0, nu = 0.05;
-    MesherSettings s = test::slab(0, L, 0, H, 4 * ny, ny, {"inlet", "outlet", "bottom", "top"});
-    s.planarAxis = 2;
-    s.refine.push_back({Aabb{{1.5, -1, -1}, {L + 1, H + 1, 1}}, 1});
-    FvMesh mesh = buildFvMesh(fluidRegion(buildOctreeMesh(test::emptyGeometry(), s)));
-    auto exact = [&](const Vec3& p) { return 6 * Ubar * p.y * (H - p.y) / (H * H); };
-    FlowSettings fs = ductFlow(nu, 1e-10, [&](const Vec3& p) { return Vec3{exact(p), 0, 0}; });
-    fs.boundary["bottom"] = test::bc(BoundaryType::Wall);
-    fs.boundary["top"] = test::bc(BoundaryType::Wall);
-    fs.boundary["front"] = test::bc(BoundaryType::Symmetry);
-    fs.boundary["back"] = test::bc(BoundaryType::Symmetry);
-    FlowSolver solver(std::move(mesh), fs);
-    const SolverStatus st = solver.solve();
-    INFO("ny " << ny << ": " << solver.message() << " after " << solver.iteration());
-    REQUIRE(st == SolverStatus::Converged);
-    const DevelopedFlow flow = middleThird(solver, 0, L, exact);
-    const double exactSlope = -12 * nu * Ubar / (H * H);
-    return {flow.velocityError, std::fabs(flow.pressureSlope - exactSlope) / std::fabs(exactSlope)};
-}
-}  // namespace
-
 TEST_CASE("plane Poiseuille flow across a refinement interface: error and order on three grids",
           "[solver][poiseuille][interface]") {
-    const PoiseuilleResult coarse = poiseuilleAcrossInterface(8),
-                           medium = poiseuilleAcrossInterface(16),
-                           fine = poiseuilleAcrossInterface(32);
+    // The channel one level finer downstream of x = 1.5 (of 4): the interface crosses the
+    // middle third, where the errors are taken.
+    const PoiseuilleResult coarse = poiseuille(8, 1.5, 1e-10), medium = poiseuille(16, 1.5, 1e-10),
+                           fine = poiseuille(32, 1.5, 1e-10);
     INFO("velocity errors " << coarse.velocityError << " " << medium.velocityError << " "
                             << fine.velocityError);
     INFO("gradient errors " << coarse.gradientError << " " << medium.gradientError << " "
